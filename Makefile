@@ -1,0 +1,40 @@
+# hopperflow: the two commands of the README, and a few more.
+#   make run      install dependencies, build, run the default case
+#   make test     install dependencies, build, run every test (ctest)
+#   make asan     the unit tests under -fsanitize=address,undefined
+#   make figures  draw the theory figures (Fig. 3, Fig. 6 curves) into figures/
+BUILD   ?= build
+JOBS    ?= 2
+PYTHON  ?= /usr/bin/python3
+CMAKE_FLAGS ?=
+
+.PHONY: all deps build run test asan figures clean
+
+all: build
+
+deps:
+	@scripts/install-deps
+
+$(BUILD)/CMakeCache.txt:
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j$(JOBS)
+
+run: build
+	$(BUILD)/hopperflow
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
+
+asan: deps
+	cmake -S . -B $(BUILD)-asan -DCMAKE_BUILD_TYPE=Debug -DHF_SANITIZE=ON
+	cmake --build $(BUILD)-asan -j$(JOBS)
+	cd $(BUILD)-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	    ctest --output-on-failure -j$(JOBS) -L unit
+
+figures: build
+	$(PYTHON) tools/plot_theory.py --hopperflow $(BUILD)/hopperflow --out figures
+
+clean:
+	rm -rf $(BUILD) $(BUILD)-asan

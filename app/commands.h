@@ -1,0 +1,23 @@
+/* The CLI's commands and the option handling they share (app/ only; not library API). */
+#ifndef HF_COMMANDS_H
+#define HF_COMMANDS_H
+
+#include "hopperflow.h"
+
+/* Options common to every command: [FILE] [--set section.key=value]... [--scale S]. */
+typedef struct hf_cli_config {
+    const char *file;       /* configuration file, NULL for the defaults */
+    const char *sets[256];  /* --set assignments in order */
+    int n_sets;
+    const char *scale;      /* --scale value, NULL if not given */
+} hf_cli_config;
+
+/* Consume argv[*i] (and its argument) if it is a common option or the FILE:
+ * 1 consumed, 0 not ours, -1 malformed (message printed). */
+int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i);
+/* Defaults, FILE, --set, --scale, validation; diagnostics to stderr. 0 or exit status 2. */
+int hf_cli_load(const hf_cli_config *cc, hf_config *cfg);
+
+/* Commands implemented in other files of app/ (argv[0] is the command name). */
+
+#endif

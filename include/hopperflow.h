@@ -1,0 +1,184 @@
+/*
+ * hopperflow: granular discharge from flat-based cylindrical hoppers.
+ *
+ * The one public header of the library. Conventions (see docs/architecture.md):
+ *   - SI units everywhere.
+ *   - Fallible functions return an hf_status; detail goes into an hf_diag that the
+ *     caller owns. The library never prints and never calls exit().
+ *   - Exported names are hf_<module>_<verb>.
+ */
+#ifndef HOPPERFLOW_H
+#define HOPPERFLOW_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HF_VERSION "0.1.0"
+
+/* ------------------------------------------------------------------------------------------ */
+/* Status codes: one X-macro list makes both the enum and the messages.                       */
+
+#define HF_STATUS_LIST(X)                                                   \
+    X(HF_OK, "success")                                                     \
+    X(HF_EINVAL, "invalid input")                                           \
+    X(HF_EIO, "input/output error")                                         \
+    X(HF_ENOMEM, "out of memory")                                           \
+    X(HF_EDOM, "argument outside the domain of the function")               \
+    X(HF_ECONVERGE, "numerical method did not converge to the tolerance")   \
+    X(HF_ECORRUPT, "corrupt or mismatched file")                            \
+    X(HF_ENONFINITE, "non-finite value")                                    \
+    X(HF_EINTERRUPTED, "interrupted")
+
+typedef enum hf_status {
+#define HF_STATUS_ENUM(name, msg) name,
+    HF_STATUS_LIST(HF_STATUS_ENUM)
+#undef HF_STATUS_ENUM
+    HF_STATUS_COUNT
+} hf_status;
+
+/* The message of a status code (never NULL). */
+const char *hf_status_message(hf_status s);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Diagnostics: errors and warnings collected as text lines, owned by the caller.            */
+
+typedef struct hf_diag {
+    int n_errors;   /* number of "error:" lines appended */
+    int n_warnings; /* number of "warning:" lines appended */
+    char *text;     /* all lines, each ending in '\n'; NULL until the first line */
+    size_t len;     /* bytes used in text, excluding the terminating NUL */
+    size_t cap;     /* bytes allocated for text */
+} hf_diag;
+
+void hf_diag_init(hf_diag *d);
+void hf_diag_free(hf_diag *d);
+/* Append one line "error: ..." / "warning: ..." (printf-style; the newline is added). */
+void hf_diag_error(hf_diag *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void hf_diag_warning(hf_diag *d, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* ------------------------------------------------------------------------------------------ */
+/* Configuration: INI file -> validated struct (src/core/config.c holds the key table).      */
+
+/* Where a value came from, for error messages. */
+typedef struct hf_origin {
+    char where[256]; /* "file.ini:12", "--set", or "" for the default */
+} hf_origin;
+
+#define HF_CONFIG_MAX_KEYS 128
+
+typedef struct hf_config {
+    struct {
+        double outlet_diameter; /* D0, m, default 1.0 */
+        double diameter;        /* D, m, default 3.0 */
+        double fill_height;     /* H, m, default 6.0 */
+        double beverloo_k;      /* k in D_B = D0 - k d, default 1.5 */
+    } hopper;
+    struct {
+        double diameter; /* d, m, default 0.0625 */
+        double density;  /* rho_p, kg/m^3, default 2700 */
+        double friction; /* mu, default 0.3 */
+    } particles;
+    struct {
+        double viscosity; /* eta, Pa s, default 1.8e-5 */
+        double density;   /* rho_g, kg/m^3, default 1.2 */
+    } gas;
+    struct {
+        double scale;   /* s, multiplies every length (Table I), default 1 */
+        double gravity; /* g, m/s^2, default 9.8 */
+    } run;
+    struct {
+        double voidage;         /* eps_b, gas fraction in the free-fall region, default 0.44 */
+        double alpha;           /* ratio of gas to solid volume flow, default -1 */
+        double carman_kozeny;   /* K, default 180 */
+        double cone_angle;      /* beta, degrees, default 45 */
+        double compressibility; /* Crewdson's c, default 0.025 */
+        double bulk_density;    /* rho_b, kg/m^3; default (1 - voidage) * particles.density */
+        double beverloo_c;      /* C in Eq. (1), default pi/5 (Eq. 14) */
+    } theory;
+
+    /* Book-keeping, filled by the loader. */
+    char file[256];                       /* the last file loaded, "" for none */
+    hf_origin origins[HF_CONFIG_MAX_KEYS]; /* per key of the table: "" while at default */
+} hf_config;
+
+/* Fill cfg with the defaults of the key table. */
+void hf_config_init(hf_config *cfg);
+/* Read an INI file over the current values. Errors name file:line, key, value and range. */
+hf_status hf_config_load_file(hf_config *cfg, const char *path, hf_diag *diag);
+/* Apply one "section.key=value" override (from --set). */
+hf_status hf_config_set(hf_config *cfg, const char *assignment, const char *origin, hf_diag *diag);
+/* Cross-key checks (D0 > k d, ...) and the range warnings. Call after all loads and sets. */
+hf_status hf_config_validate(hf_config *cfg, hf_diag *diag);
+/* Was "section.key" given explicitly (file or --set)? */
+int hf_config_is_set(const hf_config *cfg, const char *section, const char *key);
+/* Write the effective configuration as INI text with units and origins (valid input again). */
+void hf_config_print(const hf_config *cfg, void *stdio_file);
+/* Effective length: value times run.scale. */
+double hf_config_length(const hf_config *cfg, double value);
+
+/* ------------------------------------------------------------------------------------------ */
+/* Discharge-rate theory (src/theory): pure functions of their arguments.                   */
+
+typedef struct hf_theory_params {
+    double D0;         /* outlet diameter, m */
+    double d;          /* particle diameter, m */
+    double k_beverloo; /* k in D_B = D0 - k d */
+    double rho_p;      /* particle density, kg/m^3 */
+    double rho_b;      /* bulk density in the free-fall region, kg/m^3 */
+    double voidage;    /* eps_b, gas volume fraction there */
+    double eta;        /* gas viscosity, Pa s */
+    double g;          /* gravity, m/s^2 */
+    double alpha;      /* gas/solid volume-flow ratio for the gas law, Eq. (19) */
+    double K;          /* Carman-Kozeny constant */
+    double beta;       /* cone angle of the stagnant zone, radians */
+    double c;          /* Crewdson's compressibility index */
+    double C;          /* Beverloo constant for Eq. (1), pi/5 from Eq. (14) */
+} hf_theory_params;
+
+#define HF_THEORY_N_ALTENKIRCH 3
+extern const double hf_theory_altenkirch_alpha[HF_THEORY_N_ALTENKIRCH]; /* -1, 0, 1 */
+
+typedef struct hf_theory_result {
+    double D_B, R_B;        /* Beverloo diameter and hemisphere radius, m */
+    double tau_i, tau_eta;  /* Eq. (18), (19), s */
+    double k, stokes;       /* k = (tau_i/tau_eta)^2, St = 1/sqrt(k) */
+    double bracket_quad;    /* bracket of Eq. (25) by quadrature */
+    double bracket_closed;  /* bracket of Eq. (26), corrected sign */
+    double Q_beverloo;      /* Eq. (1) with C, kg/s */
+    double Q_gas;           /* Eq. (25), kg/s */
+    double Q_gas_closed;    /* Eq. (26), kg/s */
+    double Q_terminal;      /* Eq. (28), kg/s */
+    double Q_crewdson;      /* Eq. (4), kg/s */
+    double C_crewdson;      /* Q_crewdson / (rho_b sqrt(g) D_B^(5/2)) */
+    double gamma_altenkirch[HF_THEORY_N_ALTENKIRCH]; /* Eq. (7) */
+    double C_altenkirch[HF_THEORY_N_ALTENKIRCH];     /* Eq. (6) */
+    double Q_altenkirch[HF_THEORY_N_ALTENKIRCH];     /* Eq. (1) with Eq. (6), kg/s */
+} hf_theory_result;
+
+/* v(a) = 1 + W0(-exp(-1 - a)), a >= 0: the nondimensional outlet velocity, Eq. (24), with
+ * a = k h. Accurate to a few ulp for every a >= 0, including a -> 0 where v ~ sqrt(2a). */
+double hf_theory_lambert_v(double a);
+/* Bracket of Eq. (25), I(k) = 2 int_0^1 h v(k h) dh, by adaptive quadrature. */
+hf_status hf_theory_bracket_quad(double k, double *bracket);
+/* Bracket of the closed form, Eq. (26)-(27) (sign corrected), evaluated without cancellation. */
+double hf_theory_bracket_closed(double k);
+/* Nondimensional outlet profiles over rbar = r/R_B in [0,1]: Eq. (13) normalised by its
+ * centre value sqrt(2k), i.e. (1 - rbar^2)^(1/4), and Eq. (24), 1 + W(-exp(-k h - 1)). */
+double hf_theory_profile_free(double rbar);
+double hf_theory_profile_drag(double k, double rbar);
+/* Eq. (1)/(14): Q = C rho_b sqrt(g) D_B^(5/2). */
+double hf_theory_beverloo(double C, double rho_b, double g, double D_B);
+/* Eq. (6)-(7): Altenkirch's C for a given gamma and cone angle beta (radians). */
+double hf_theory_altenkirch_C(double gamma, double beta);
+/* Fill p from a validated configuration (lengths times run.scale). */
+void hf_theory_params_from_config(const hf_config *cfg, hf_theory_params *p);
+/* Evaluate every model. HF_EDOM when D_B <= 0 or a parameter is non-positive. */
+hf_status hf_theory_evaluate(const hf_theory_params *p, hf_theory_result *r);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

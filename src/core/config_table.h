@@ -1,0 +1,38 @@
+/* Internal: the configuration key table (src/core/config.c) and helpers the CLI and the
+ * tests use. Not part of the public API. */
+#ifndef HF_CONFIG_TABLE_H
+#define HF_CONFIG_TABLE_H
+
+#include "hopperflow.h"
+
+#include <stddef.h>
+
+typedef enum hf_cfg_type { HF_CFG_REAL } hf_cfg_type;
+
+enum {
+    HF_CFG_LENGTH = 1u << 0,   /* multiplied by run.scale */
+    HF_CFG_OPTIONAL = 1u << 1, /* no default value; derived when not given */
+};
+
+typedef struct hf_cfg_key {
+    const char *section;  /* INI section */
+    const char *key;      /* key within the section */
+    hf_cfg_type type;     /* value type */
+    size_t offset;        /* offset of the field in hf_config */
+    const char *def;      /* default as text (NULL: optional, derived) */
+    const char *unit;     /* SI unit ("" for none) */
+    double lo, hi;        /* allowed range */
+    int lo_incl, hi_incl; /* whether the bounds are allowed */
+    unsigned flags;       /* HF_CFG_* */
+    const char *doc;      /* one-line description */
+} hf_cfg_key;
+
+extern const hf_cfg_key hf_cfg_keys[];
+extern const size_t hf_cfg_n_keys;
+
+const hf_cfg_key *hf_cfg_find(const char *section, const char *key);
+void hf_cfg_range_text(const hf_cfg_key *k, char *buf, size_t n);
+int hf_cfg_parse_real(const char *s, double *out);
+void hf_cfg_format_real(double v, char *buf, size_t n);
+
+#endif

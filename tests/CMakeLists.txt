@@ -1,0 +1,22 @@
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+
+# Unit tests: one cmocka program per file in tests/unit, label "unit".
+file(GLOB HF_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.c)
+foreach(src ${HF_UNIT_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE hopperflow_lib PkgConfig::CMOCKA)
+  target_compile_definitions(${name} PRIVATE HF_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS unit)
+endforeach()
+
+# Command-line tests: shell scripts run against the built program, label "cli".
+file(GLOB HF_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+foreach(src ${HF_CLI_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME cli_${name} COMMAND bash ${src} $<TARGET_FILE:hopperflow>)
+  set_tests_properties(cli_${name} PROPERTIES LABELS cli
+    ENVIRONMENT "HF_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endforeach()
