@@ -41,7 +41,9 @@ static int load_reference(void **state)
         char *c1 = strchr(line, ','), *c2 = c1 ? strchr(c1 + 1, ',') : NULL;
         assert_non_null(c2);
         *c1 = '\0';
-        snprintf(rows[n_rows].kind, sizeof rows[n_rows].kind, "%s", line);
+        size_t len = strlen(line);
+        assert_true(len < sizeof rows[n_rows].kind);
+        memcpy(rows[n_rows].kind, line, len + 1);
         rows[n_rows].x = strtod(c1 + 1, NULL);
         rows[n_rows].value = strtod(c2 + 1, NULL);
         n_rows++;
