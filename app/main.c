@@ -328,26 +328,23 @@ static int print_profiles(int points, out_format fmt)
 /* Parse "a,b,c" into scales; 0 on success. */
 static int parse_scales(const char *list, double *out, int max, int *n)
 {
-    char buf[1024];
-    snprintf(buf, sizeof buf, "%s", list);
     *n = 0;
-    for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+    for (const char *p = list;;) {
         char *end;
-        double v = strtod(tok, &end);
-        if (end == tok || *end || !(v > 0.0) || !isfinite(v) || *n >= max) {
+        double v = strtod(p, &end);
+        if (end == p || (*end && *end != ',') || !(v > 0.0) || !isfinite(v) || *n >= max) {
+            size_t len = strcspn(p, ",");
             fprintf(stderr,
-                    "error: --scales %s: '%s' is not a positive number (allowed: up to %d "
+                    "error: --scales: '%.*s' is not a positive number (allowed: up to %d "
                     "comma-separated scale factors in (0, inf))\n",
-                    list, tok, max);
+                    (int)len, p, max);
             return 2;
         }
         out[(*n)++] = v;
+        if (!*end)
+            return 0;
+        p = end + 1;
     }
-    if (*n == 0) {
-        fprintf(stderr, "error: --scales needs at least one scale factor\n");
-        return 2;
-    }
-    return 0;
 }
 
 static int cmd_theory(int argc, char **argv)

@@ -93,6 +93,8 @@ PYEOF
 expect 0 '"Q_altenkirch_p1"' -- "$HF" theory --table1 --json
 expect 0 "^1,0.0625,1," -- "$HF" theory --scales 1,0.5 --csv
 expect 2 "'x' is not a positive number" -- "$HF" theory --scales 1,x
+long=$(seq -f '%.0f' 1 200 | sed 's/^/1e-3*/' | awk -F'*' '{printf "%s%.6g", (NR>1?",":""), $1*$2}')
+[[ $("$HF" theory --scales "$long" --csv | wc -l) -eq 201 ]] && ok || bad "--scales with 200 values"
 
 # Fig. 3 profiles: at St = 100 the profile is the no-drag one, at r = 1 all vanish
 "$HF" theory --profile --csv --points 11 > "$tmp/p.csv" || bad "--profile failed"
