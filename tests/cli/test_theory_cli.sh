@@ -115,5 +115,10 @@ grep -Eq "^diameter = 4 +; m, hopper \(cylinder\) diameter D \[--set" "$tmp/eff.
 grep -v '^;' "$tmp/eff.ini" | sed 's/ \[.*//' > "$tmp/b"
 diff -q "$tmp/a" "$tmp/b" >/dev/null && ok || { bad "config round trip"; diff "$tmp/a" "$tmp/b" | head; }
 
+# the shipped template is the defaults written out
+a=$("$HF" theory --json "$HF_SOURCE_DIR/examples/paper-theory.ini" | grep -v '"version"')
+b=$("$HF" theory --json | grep -v '"version"')
+[[ "$a" == "$b" ]] && ok || bad "examples/paper-theory.ini differs from the defaults"
+
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
