@@ -245,8 +245,8 @@ static void test_altenkirch(void **state)
     /* gamma = 0: C = (pi/6) (1 - cos^(3/2) beta) / sin^(5/2) beta */
     expect_rel(hf_theory_altenkirch_C(0.0, beta),
                M_PI / 6.0 * (1.0 - pow(c, 1.5)) / pow(sin(beta), 2.5), 1e-15, "gamma=0", 0);
-    /* moderate gamma: the stable form equals the printed one (no cancellation yet) */
-    for (double g = 0.01; g < 3.0; g *= 2.0) {
+    /* moderate |gamma|, either sign: the stable form equals the printed one */
+    for (double g = -3.0; g < 3.0; g = g < 0 ? (g < -0.01 ? g / 2.0 : 0.01) : g * 2.0) {
         double printed = M_PI / 6.0 *
                          (pow(g * g + 1, 1.5) - pow(g * g + c, 1.5) + 1.5 * g * (c - 1.0)) /
                          pow(sin(beta), 2.5);
