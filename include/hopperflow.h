@@ -120,6 +120,26 @@ void hf_config_print(const hf_config *cfg, void *stdio_file);
 double hf_config_length(const hf_config *cfg, double value);
 
 /* ------------------------------------------------------------------------------------------ */
+/* Time-series analysis (src/core/series.c): steady window and error bar of a sampled rate.   */
+
+#define HF_SERIES_MIN_BLOCKS 16 /* fewest blocks a blocking level may have */
+
+typedef struct hf_series_result {
+    size_t start, end; /* steady window [start, end) in samples (MSER-5 at both ends) */
+    double mean;       /* mean over the window */
+    double stderr_;    /* standard error of the mean, blocking (Flyvbjerg-Petersen) */
+    int levels;        /* blocking levels examined */
+} hf_series_result;
+
+/* Mean of x[0..n) and its standard error accounting for correlation (blocking); HF_EDOM
+ * when n < 2 HF_SERIES_MIN_BLOCKS. */
+hf_status hf_series_mean_stderr(const double *x, size_t n, double *mean, double *stderr_,
+                                int *levels);
+/* Steady window of a uniformly sampled rate q[0..n): start-up and end transients cut by
+ * MSER-5, then the mean and its error over what is left. */
+hf_status hf_series_steady(const double *q, size_t n, hf_series_result *r);
+
+/* ------------------------------------------------------------------------------------------ */
 /* Discharge-rate theory (src/theory): pure functions of their arguments.                   */
 
 typedef struct hf_theory_params {

@@ -1,0 +1,143 @@
+/* Steady-window and error-bar tests on synthetic series whose answers are known:
+ * white noise and AR(1) noise (known variance of the mean), a start-up transient and a
+ * run-out at the end. Tolerances from sampling theory, with fixed seeds. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include "hopperflow.h"
+
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <math.h>
+#include <stdlib.h>
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* AR(1): x_i = mu + y_i, y_i = phi y_{i-1} + e_i, e ~ N(0, s^2), started stationary. */
+static void ar1(gsl_rng *rng, double *x, size_t n, double mu, double phi, double s)
+{
+    double y = gsl_ran_gaussian(rng, s / sqrt(1.0 - phi * phi));
+    for (size_t i = 0; i < n; i++) {
+        x[i] = mu + y;
+        y = phi * y + gsl_ran_gaussian(rng, s);
+    }
+}
+
+/* Coverage of the 95 % interval and the median ratio of estimated to true error. */
+static void check_coverage(double phi, size_t n, double min_cover, double lo, double hi)
+{
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 12345u + (unsigned)(phi * 100));
+    const int reps = 300;
+    double *x = malloc(n * sizeof *x), ratio[300];
+    /* exact variance of the mean of a stationary AR(1) of n samples */
+    const double s = 1.0, var_x = s * s / (1.0 - phi * phi);
+    double sum = 0.0;
+    for (size_t k = 1; k < n; k++)
+        sum += 2.0 * (1.0 - (double)k / n) * pow(phi, (double)k);
+    const double true_err = sqrt(var_x * (1.0 + sum) / n);
+    int covered = 0;
+    for (int r = 0; r < reps; r++) {
+        ar1(rng, x, n, 3.0, phi, s);
+        double mean, err;
+        int levels;
+        assert_int_equal(hf_series_mean_stderr(x, n, &mean, &err, &levels), HF_OK);
+        covered += fabs(mean - 3.0) <= 1.96 * err;
+        ratio[r] = err / true_err;
+    }
+    qsort(ratio, reps, sizeof ratio[0], cmp_double);
+    const double cover = (double)covered / reps, median = ratio[reps / 2];
+    if (!(cover >= min_cover && median >= lo && median <= hi))
+        fail_msg("phi=%g: coverage %.3f (min %.2f), median err ratio %.3f (allowed [%g, %g])",
+                 phi, cover, min_cover, median, lo, hi);
+    free(x);
+    gsl_rng_free(rng);
+}
+
+static void test_white_noise(void **state)
+{
+    (void)state;
+    /* exact error for white noise; the max over levels errs on the safe side. 300
+     * replicates: the binomial spread of a 95 % coverage is 1.3 %, so 0.91 is 3 sigma off. */
+    check_coverage(0.0, 4096, 0.91, 0.9, 1.35);
+}
+
+static void test_correlated_noise(void **state)
+{
+    (void)state;
+    /* phi = 0.9: the naive error would be sqrt(19) = 4.4 times too small */
+    check_coverage(0.9, 8192, 0.90, 0.8, 1.35);
+}
+
+static void test_transients(void **state)
+{
+    (void)state;
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 7u);
+    const size_t n = 4000;
+    const double Q = 10.0, tau = 50.0, noise = 0.5;
+    double *q = malloc(n * sizeof *q);
+    for (size_t i = 0; i < n; i++) {
+        double base = Q * (1.0 - exp(-(double)i / tau));
+        if (i > n - 300) /* the hopper runs empty: the rate falls to zero */
+            base *= (double)(n - i) / 300.0;
+        q[i] = base + gsl_ran_gaussian(rng, noise);
+    }
+    hf_series_result r;
+    assert_int_equal(hf_series_steady(q, n, &r), HF_OK);
+    /* the transient is cut where its bias is below the noise of the mean: a few tau */
+    if (!(r.start >= 2 * tau && r.start <= 10 * tau))
+        fail_msg("start %zu not in [2 tau, 10 tau]", r.start);
+    if (!(r.end <= n - 200 && r.end >= n - 400))
+        fail_msg("end %zu not in [n - 400, n - 200]", r.end);
+    if (!(fabs(r.mean - Q) <= 3.0 * r.stderr_))
+        fail_msg("mean %.5g vs %.5g (stderr %.3g)", r.mean, Q, r.stderr_);
+    /* white noise of 0.5 over ~3500 samples */
+    const double expect = noise / sqrt((double)(r.end - r.start));
+    assert_true(r.stderr_ >= 0.8 * expect && r.stderr_ <= 1.6 * expect);
+    free(q);
+    gsl_rng_free(rng);
+}
+
+static void test_stationary_keeps_everything(void **state)
+{
+    (void)state;
+    /* a constant rate with no transients: nothing worth cutting, the error is zero */
+    double q[256];
+    for (int i = 0; i < 256; i++)
+        q[i] = 2.5;
+    hf_series_result r;
+    assert_int_equal(hf_series_steady(q, 256, &r), HF_OK);
+    assert_int_equal(r.start, 0);
+    assert_int_equal(r.end, 256);
+    assert_true(r.mean == 2.5 && r.stderr_ == 0.0);
+}
+
+static void test_too_short(void **state)
+{
+    (void)state;
+    double q[20] = {0}, m, e;
+    hf_series_result r;
+    assert_int_equal(hf_series_steady(q, 20, &r), HF_EDOM);
+    assert_int_equal(hf_series_mean_stderr(q, 20, &m, &e, NULL), HF_EDOM);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_white_noise),
+        cmocka_unit_test(test_correlated_noise),
+        cmocka_unit_test(test_transients),
+        cmocka_unit_test(test_stationary_keeps_everything),
+        cmocka_unit_test(test_too_short),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
