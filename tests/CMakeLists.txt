@@ -7,7 +7,8 @@ foreach(src ${HF_UNIT_TESTS})
   add_executable(${name} ${src})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE hopperflow_lib PkgConfig::CMOCKA)
-  target_compile_definitions(${name} PRIVATE HF_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  target_compile_definitions(${name} PRIVATE HF_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+                                           HF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS unit)
 endforeach()
@@ -20,3 +21,6 @@ foreach(src ${HF_CLI_TESTS})
   set_tests_properties(cli_${name} PROPERTIES LABELS cli
     ENVIRONMENT "HF_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# Validation tests of the DEM: tests/validation (label "validation").
+add_subdirectory(validation)
