@@ -18,6 +18,14 @@ int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i);
 /* Defaults, FILE, --set, --scale, validation; diagnostics to stderr. 0 or exit status 2. */
 int hf_cli_load(const hf_cli_config *cc, hf_config *cfg);
 
+/* Progress display for hf_run_control.progress (app/progress.c); user points to this. */
+typedef struct hf_cli_progress_state {
+    double last_print; /* wall seconds of the last line printed */
+} hf_cli_progress_state;
+void hf_cli_progress(void *user, const hf_progress_info *info);
+/* Route SIGINT and SIGTERM to a flag for hf_run_control.stop. */
+volatile int *hf_cli_install_signals(void);
+
 /* Commands implemented in other files of app/ (argv[0] is the command name). */
 
 #endif

@@ -120,6 +120,31 @@ void hf_config_print(const hf_config *cfg, void *stdio_file);
 double hf_config_length(const hf_config *cfg, double value);
 
 /* ------------------------------------------------------------------------------------------ */
+/* Run control: how a long case reports progress and learns that it should stop.             */
+
+typedef struct hf_progress_info {
+    const char *phase;    /* "fill", "settle", "discharge", ... */
+    double sim_time;      /* simulated time, s */
+    double end_time;      /* simulated time at which the phase ends at the latest, s */
+    double fraction_done; /* best estimate of the fraction of the whole run done, [0, 1] */
+    double wall_seconds;  /* wall time since the run started, s */
+    long long step;       /* steps taken */
+    size_t particles;     /* particles in the domain */
+    double flow_rate;     /* current flow-rate estimate, kg/s (NaN when none) */
+    double flow_rate_rel_err; /* its relative standard error (NaN when none) */
+} hf_progress_info;
+
+typedef struct hf_run_control {
+    /* Set to non-zero (from a signal handler, say) to ask the run to write a checkpoint and
+     * return HF_EINTERRUPTED. NULL: never. */
+    volatile int *stop;
+    /* Called about every `interval` wall seconds, and once at the end of each phase. */
+    void (*progress)(void *user, const hf_progress_info *info);
+    void *user;      /* passed to progress */
+    double interval; /* wall seconds between progress calls, default 1 */
+} hf_run_control;
+
+/* ------------------------------------------------------------------------------------------ */
 /* Time-series analysis (src/core/series.c): steady window and error bar of a sampled rate.   */
 
 #define HF_SERIES_MIN_BLOCKS 16 /* fewest blocks a blocking level may have */
