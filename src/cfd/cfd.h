@@ -1,0 +1,203 @@
+/*
+ * The gas phase: volume-averaged, constant-density gas on a uniform Cartesian grid
+ * (paper Sec. III B, Eqs. 39-41). See docs/gas.md for the equations, the grid, the scheme
+ * and what the tests show.
+ *
+ * Grid (semi-staggered, as in the paper): nx*ny*nz cubic cells of side h covering the box
+ * [lo, lo + n h]. Superficial velocity u' and the particle-gas force density f_g live at the
+ * (nx+1)(ny+1)(nz+1) cell VERTICES; voidage eps, its time derivative and the pressure p at the
+ * nx*ny*nz cell CENTRES. In addition the solver keeps the volume flux through every cell face
+ * (the conservative velocity, see gas.c): mass conservation holds exactly for those fluxes.
+ *
+ * Array layouts (all arrays the caller passes or receives):
+ *   cell   c = i + nx*(j + ny*k)                    0 <= i < nx, ...
+ *   vertex v = i + (nx+1)*(j + (ny+1)*k)            0 <= i <= nx, ...
+ *   vertex vectors interleaved: f[3*v + d], d = 0, 1, 2 for x, y, z.
+ * Box faces are numbered 0..5 = x-, x+, y-, y+, z-, z+ (HF_CFD_FACE_*).
+ *
+ * Ownership: the caller owns what *_init returns and frees it with the matching *_free.
+ * Functions return hf_status and never print or exit.
+ */
+#ifndef HF_CFD_H
+#define HF_CFD_H
+
+#include "hopperflow.h"
+
+#include <stddef.h>
+
+enum { HF_CFD_FACE_XLO = 0, HF_CFD_FACE_XHI, HF_CFD_FACE_YLO, HF_CFD_FACE_YHI,
+       HF_CFD_FACE_ZLO, HF_CFD_FACE_ZHI };
+
+typedef enum hf_cfd_bc_type {
+    HF_CFD_BC_WALL = 0, /* no slip: u' = 0 on the face */
+    HF_CFD_BC_SLIP,     /* symmetry plane: normal u' = 0, zero normal gradient of the rest */
+    HF_CFD_BC_OPEN      /* fixed pressure p (hydrostatic along the face, see below) and zero
+                           normal gradient of every velocity component */
+} hf_cfd_bc_type;
+
+typedef struct hf_cfd_bc {
+    hf_cfd_bc_type type; /* boundary type of this box face; default (0) wall */
+    double p;            /* OPEN only: pressure at the face centre, Pa; along the face the
+                            fixed value is p + rho_g g.(x - x_centre), so that a face that is
+                            not horizontal is in hydrostatic balance */
+} hf_cfd_bc;
+
+/* Caller-supplied solid predicate for a cell with corners cell_lo, cell_hi (m): nonzero when
+ * the cell is solid or intersects a solid boundary (its vertices then get u' = 0). */
+typedef int (*hf_cfd_solid_fn)(const double cell_lo[3], const double cell_hi[3], void *ctx);
+
+typedef struct hf_cfd_grid {
+    int n[3];              /* cells per direction, >= 1 */
+    double h;              /* cell side, m */
+    double lo[3];          /* lower corner of the box, m */
+    double hi[3];          /* upper corner, lo + n h, m */
+    hf_cfd_bc bc[6];       /* boundary condition per box face */
+    unsigned char *solid;  /* per cell: 1 solid, 0 fluid (owned) */
+    size_t n_cells;        /* nx ny nz */
+    size_t n_vertices;     /* (nx+1)(ny+1)(nz+1) */
+} hf_cfd_grid;
+
+/* A grid of n cells of side h from lo; bc: six face conditions (NULL: all walls); solid:
+ * predicate (NULL: all fluid). HF_EINVAL on a non-positive size or count or a non-finite
+ * corner; HF_ENOMEM. */
+hf_status hf_cfd_grid_init(hf_cfd_grid *g, const int n[3], const double lo[3], double h,
+                           const hf_cfd_bc bc[6], hf_cfd_solid_fn solid, void *ctx);
+void hf_cfd_grid_free(hf_cfd_grid *g);
+/* Index helpers (no bounds checks). */
+static inline size_t hf_cfd_cell_index(const hf_cfd_grid *g, int i, int j, int k)
+{
+    return (size_t)i + (size_t)g->n[0] * ((size_t)j + (size_t)g->n[1] * (size_t)k);
+}
+static inline size_t hf_cfd_vertex_index(const hf_cfd_grid *g, int i, int j, int k)
+{
+    return (size_t)i + (size_t)(g->n[0] + 1) * ((size_t)j + (size_t)(g->n[1] + 1) * (size_t)k);
+}
+
+/* Physical and numerical parameters. hf_gas_params_default fills the defaults given here. */
+typedef struct hf_gas_params {
+    double rho;          /* gas density rho_g, kg/m^3; default 1.2 (air) */
+    double eta;          /* gas dynamic viscosity, Pa s; default 1.8e-5 (air) */
+    double gravity[3];   /* gravitational acceleration, m/s^2; default (0, 0, -9.81) */
+    double rtol;         /* pressure solve: relative residual |r|/|b|; default 1e-8 */
+    double atol;         /* pressure solve: absolute residual floor, same units as the
+                            right-hand side (Pa m); default 0 */
+    int max_iter;        /* pressure solve: most PCG iterations; default 500 */
+    int precond;         /* 0: geometric multigrid V-cycle (default); 1: Jacobi (for
+                            comparison only) */
+    int project_stages;  /* 1: project the first Runge-Kutta stage onto the continuity
+                            constraint too (two pressure solves per step; ten times more
+                            accurate in time when the caller gives deps/dt at the end of the
+                            step, little gain with the default volume-exact source, see
+                            docs/gas.md); 0: only the end of the step; default 0 */
+} hf_gas_params;
+
+void hf_gas_params_default(hf_gas_params *p);
+
+/* Statistics of the last step and totals. */
+typedef struct hf_gas_stats {
+    int iterations;         /* PCG iterations of the last step's final pressure solve */
+    double residual;        /* its final true relative residual |b - A p'| / |b| */
+    double residual_abs;    /* its final true absolute residual |b - A p'|_2 */
+    double div_max;         /* max over fluid cells of |sum of face fluxes + V deps/dt| / V
+                               after the last step, 1/s (the continuity error, Eq. 39) */
+    long steps;             /* steps taken */
+    long iterations_total;  /* PCG iterations over all steps and solves */
+    long solves;            /* pressure solves over all steps (1 or 2 per step) */
+    int iterations_max;     /* most PCG iterations in one step */
+} hf_gas_stats;
+
+typedef struct hf_gas hf_gas;
+
+/* A gas at rest with eps = 1 everywhere and the hydrostatic pressure p = p_ref + rho_g g.(x -
+ * x_ref), referenced to the centre of the first open face (x-, x+, y-, ... order) and its
+ * pressure, or to p = 0 at the box centre when there is no open face. The grid is copied.
+ * HF_EINVAL on bad parameters (par NULL: defaults). */
+hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params *par);
+void hf_gas_free(hf_gas *gas);
+
+/* Voidage eps at the cell centres (n_cells values, 0 < eps <= 1 in fluid cells; solid cells
+ * are ignored) for the end of the next step, and its time derivative deps_dt (1/s, kept until
+ * the next call). With deps_dt NULL the next step uses (eps - eps_previous) / dt, which makes
+ * the gas-volume balance exact. Before the first step the voidage set is the initial one (no
+ * change over the first step). HF_EINVAL on a value out of range or non-finite. */
+hf_status hf_gas_set_voidage(hf_gas *gas, const double *eps, const double *deps_dt);
+
+/* The particle-gas interaction force density f_g of Eq. (42) at the vertices (the drag of the
+ * gas on the particles per unit volume; the gas momentum gets -f_g), given as
+ * f_g = beta u' + f_explicit (N/m^3): f_explicit 3 values per vertex (NULL: zero), beta
+ * (kg/(m^3 s), >= 0) one per vertex (NULL: zero). The beta part is integrated implicitly.
+ * Kept until set again. */
+hf_status hf_gas_set_forces(hf_gas *gas, const double *f_explicit, const double *beta);
+
+/* Advance by dt (s). On failure (HF_ECONVERGE: the pressure solve did not reach its
+ * tolerance; HF_EINVAL: bad dt or, in a connected fluid region without an open face (a closed
+ * box, a sealed pocket), a voidage change that does not conserve its gas volume;
+ * HF_ENONFINITE) the state is left as before the call; the statistics describe the failed
+ * solve. */
+hf_status hf_gas_step(hf_gas *gas, double dt);
+
+/* A time step the explicit parts of the scheme are stable for (advection CFL 0.5 and the
+ * viscous limit), s. */
+double hf_gas_stable_dt(const hf_gas *gas);
+
+const hf_gas_stats *hf_gas_get_stats(const hf_gas *gas);
+const hf_cfd_grid *hf_gas_grid(const hf_gas *gas);
+double hf_gas_time(const hf_gas *gas);
+
+/* Field access. */
+void hf_gas_vertex_velocity(const hf_gas *gas, int i, int j, int k, double u[3]); /* u' */
+double hf_gas_cell_pressure(const hf_gas *gas, int i, int j, int k);
+double hf_gas_cell_voidage(const hf_gas *gas, int i, int j, int k);
+/* Copy u' (3 n_vertices, interleaved) / p (n_cells) out. */
+void hf_gas_copy_velocity(const hf_gas *gas, double *u);
+void hf_gas_copy_pressure(const hf_gas *gas, double *p);
+/* Set u' at the vertices (initial condition; fixed components are kept at zero). */
+hf_status hf_gas_set_velocity(hf_gas *gas, const double *u);
+/* Volume flux (m^3/s) through cell face: dir 0, 1, 2 for faces normal to x, y, z; the face
+ * of index (i, j, k) is the lower face of cell (i, j, k) (i in 0..nx for dir 0, ...); positive
+ * in the +dir direction. */
+double hf_gas_face_flux(const hf_gas *gas, int dir, int i, int j, int k);
+/* Net outward volume flux (m^3/s) through each box face (6 values) and their sum (return). */
+double hf_gas_boundary_flux(const hf_gas *gas, double flux[6]);
+/* Continuity residual of cell (i, j, k): (sum of outward face fluxes)/V + deps/dt, 1/s. */
+double hf_gas_cell_divergence(const hf_gas *gas, int i, int j, int k);
+
+/* At a point x (m) in the box: the interstitial velocity u = u'/eps (trilinear in the vertex
+ * values of u'/eps), the pressure gradient (trilinear in the vertex gradients of the
+ * semi-staggered stencil), the vorticity curl u (curl of that trilinear field). HF_EDOM
+ * outside the box. */
+hf_status hf_gas_interp_velocity(const hf_gas *gas, const double x[3], double u[3]);
+hf_status hf_gas_interp_grad_p(const hf_gas *gas, const double x[3], double gp[3]);
+hf_status hf_gas_interp_vorticity(const hf_gas *gas, const double x[3], double w[3]);
+
+/* ------------------------------------------------------------------------------------------ */
+/* The pressure solver on its own (poisson.c), exposed for the tests and for reuse:
+ * A x = b with A x|_c = sum over the faces f of c of k_f (x_c - x_nb(f)), the 7-point
+ * cell-centred operator with face coefficients k_f >= 0; boundary faces (i = 0, n) act as a
+ * Dirichlet neighbour x = 0 with their coefficient (0: Neumann). Cells whose faces all have
+ * k = 0 are inactive (x = 0). Face arrays as the face fluxes above: kx[(i) + (nx+1)(j + ny k)]
+ * and so on. A connected set of active cells with no positive boundary coefficient makes the
+ * operator singular: b is then projected to zero mean on that set and x returned with zero
+ * mean there. */
+typedef struct hf_poisson hf_poisson;
+hf_status hf_poisson_init(hf_poisson **out, const int n[3]);
+void hf_poisson_free(hf_poisson *ps);
+/* Copy the coefficients in and rebuild the coarse levels (O(n) work). */
+hf_status hf_poisson_set_coeffs(hf_poisson *ps, const double *kx, const double *ky,
+                                const double *kz);
+/* Solve to |b - A x| <= max(rtol |b|, atol) from x = 0 with PCG; precond 0 multigrid,
+ * 1 Jacobi. iters, relres, absres: the count and the final true residuals (any may be NULL).
+ * HF_ECONVERGE after max_iter. */
+hf_status hf_poisson_solve(hf_poisson *ps, const double *b, double *x, double rtol, double atol,
+                           int max_iter, int precond, int *iters, double *relres,
+                           double *absres);
+/* Connected component of the active cells that a cell belongs to (-1: inactive), and whether
+ * a component is closed (reaches no Dirichlet face: singular, zero-mean solution). Valid
+ * after hf_poisson_set_coeffs. */
+int hf_poisson_component(const hf_poisson *ps, size_t cell);
+int hf_poisson_component_closed(const hf_poisson *ps, int id);
+/* y = A x (for checks). */
+void hf_poisson_apply(const hf_poisson *ps, const double *x, double *y);
+int hf_poisson_levels(const hf_poisson *ps);
+
+#endif
