@@ -47,3 +47,6 @@ include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+
+# Benchmarks (bench/): bench_dem prints particle-steps/s; not tests.
+add_subdirectory(bench)

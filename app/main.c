@@ -448,6 +448,8 @@ static const command commands[] = {
     {"theory", cmd_theory, "discharge rate from the paper's laws (Beverloo, gas drag, Crewdson, "
                            "Altenkirch)"},
     {"config", cmd_config, "print the effective configuration with units and origins"},
+    {"run", hf_cmd_run, "run a case (box: particles from a CSV in a box of planes)"},
+    {"bench", hf_cmd_bench, "time the DEM on a settled dense packing (hopperflow bench dem)"},
 };
 
 static void print_main_help(FILE *f)

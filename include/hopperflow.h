@@ -68,8 +68,24 @@ typedef struct hf_origin {
 } hf_origin;
 
 #define HF_CONFIG_MAX_KEYS 128
+#define HF_CONFIG_STR 256 /* bytes of a string value (file names) */
+
+/* Case types ([case] type). */
+typedef enum hf_case_type { HF_CASE_HOPPER = 0, HF_CASE_BOX = 1 } hf_case_type;
+
+/* Faces of a box ([box] walls): bit HF_FACE_BIT(k, side) for axis k (0 x, 1 y, 2 z) and side
+ * 0 lo / 1 hi, in the order xlo xhi ylo yhi zlo zhi. */
+#define HF_FACE_BIT(axis, side) (1u << (2 * (axis) + (side)))
 
 typedef struct hf_config {
+    struct {
+        int type; /* hf_case_type: hopper or box, default hopper */
+    } case_;
+    struct {
+        double lo[3];   /* lower corner, m, default 0 0 0 */
+        double hi[3];   /* upper corner, m, default 1 1 1 */
+        unsigned walls; /* solid faces (HF_FACE_BIT mask), default all six; the others are open */
+    } box;
     struct {
         double outlet_diameter; /* D0, m, default 1.0 */
         double diameter;        /* D, m, default 3.0 */
@@ -80,14 +96,30 @@ typedef struct hf_config {
         double diameter; /* d, m, default 0.0625 */
         double density;  /* rho_p, kg/m^3, default 2700 */
         double friction; /* mu, default 0.3 */
+        char file[HF_CONFIG_STR];    /* CSV x,y,z,vx,vy,vz,wx,wy,wz,diameter,density; relative
+                                        to the case file; default "" */
+        double stiffness;            /* k_n, N/m; 0 = auto (from max_overlap), default auto */
+        double tangential_stiffness; /* k_t, N/m; NAN until derived: default 2/7 k_n */
+        double restitution;          /* normal coefficient of restitution e, default 0.5 */
+        double tangential_damping;   /* C_t / C_n, default 1 */
+        double max_overlap;          /* target largest overlap / d for auto stiffness, 0.001 */
     } particles;
+    struct {
+        double friction;    /* wall friction; default particles.friction */
+        double restitution; /* wall restitution; default particles.restitution */
+    } walls;
     struct {
         double viscosity; /* eta, Pa s, default 1.8e-5 */
         double density;   /* rho_g, kg/m^3, default 1.2 */
     } gas;
     struct {
-        double scale;   /* s, multiplies every length (Table I), default 1 */
-        double gravity; /* g, m/s^2, default 9.8 */
+        double scale;      /* s, multiplies every length (Table I), default 1 */
+        double gravity[3]; /* gravity vector, m/s^2, default 0 0 -9.8 (one number: magnitude
+                              along -z); hf_config_gravity_magnitude() gives |g| */
+        double duration;   /* simulated time, s, default 1 */
+        double dt;         /* time step, s; 0 = auto (dt_fraction of the contact time) */
+        double dt_fraction; /* auto time step as a fraction of the shortest contact time, 0.02 */
+        double skin;       /* Verlet skin as a fraction of the largest diameter, default 0.1 */
     } run;
     struct {
         double voidage;         /* eps_b, gas fraction in the free-fall region, default 0.44 */
@@ -118,6 +150,8 @@ int hf_config_is_set(const hf_config *cfg, const char *section, const char *key)
 void hf_config_print(const hf_config *cfg, void *stdio_file);
 /* Effective length: value times run.scale. */
 double hf_config_length(const hf_config *cfg, double value);
+/* |run.gravity|, m/s^2 (the theory's g). */
+double hf_config_gravity_magnitude(const hf_config *cfg);
 
 /* ------------------------------------------------------------------------------------------ */
 /* Run control: how a long case reports progress and learns that it should stop.             */

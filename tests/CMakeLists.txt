@@ -21,3 +21,6 @@ foreach(src ${HF_CLI_TESTS})
   set_tests_properties(cli_${name} PROPERTIES LABELS cli
     ENVIRONMENT "HF_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# Validation tests of the DEM: tests/validation (label "validation").
+add_subdirectory(validation)

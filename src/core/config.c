@@ -25,43 +25,80 @@
 #define ANY -INF, INF, 0, 0
 #define OPEN01 0.0, 1.0, 0, 0
 
+#define FACES "xlo xhi ylo yhi zlo zhi"
+#define UNIT01 0.0, 1.0, 0, 1
+
 const hf_cfg_key hf_cfg_keys[] = {
+    {"case", "type", HF_CFG_ENUM, F(case_.type), "hopper", "", ANY, 0,
+     "what `hopperflow run` simulates: hopper (discharge) or box (a general small DEM box)",
+     "hopper box"},
+    {"box", "lo", HF_CFG_VEC3, F(box.lo), "0 0 0", "m", ANY, 0, "lower corner x y z of the box",
+     NULL},
+    {"box", "hi", HF_CFG_VEC3, F(box.hi), "1 1 1", "m", ANY, 0, "upper corner x y z of the box",
+     NULL},
+    {"box", "walls", HF_CFG_FACES, F(box.walls), FACES, "", ANY, 0,
+     "solid faces of the box (the others are open: particles leaving there are removed)", FACES},
     {"hopper", "outlet_diameter", HF_CFG_REAL, F(hopper.outlet_diameter), "1.0", "m", POS,
-     HF_CFG_LENGTH, "outlet (orifice) diameter D0"},
+     HF_CFG_LENGTH, "outlet (orifice) diameter D0", NULL},
     {"hopper", "diameter", HF_CFG_REAL, F(hopper.diameter), "3.0", "m", POS, HF_CFG_LENGTH,
-     "hopper (cylinder) diameter D"},
+     "hopper (cylinder) diameter D", NULL},
     {"hopper", "fill_height", HF_CFG_REAL, F(hopper.fill_height), "6.0", "m", POS, HF_CFG_LENGTH,
-     "fill height H of the packed bed"},
+     "fill height H of the packed bed", NULL},
     {"hopper", "beverloo_k", HF_CFG_REAL, F(hopper.beverloo_k), "1.5", "", NONNEG, 0,
-     "k in the Beverloo diameter D_B = D0 - k d"},
+     "k in the Beverloo diameter D_B = D0 - k d", NULL},
     {"particles", "diameter", HF_CFG_REAL, F(particles.diameter), "0.0625", "m", POS,
-     HF_CFG_LENGTH, "particle diameter d"},
+     HF_CFG_LENGTH, "particle diameter d", NULL},
     {"particles", "density", HF_CFG_REAL, F(particles.density), "2700", "kg/m^3", POS, 0,
-     "particle (solid) density rho_p"},
+     "particle (solid) density rho_p", NULL},
     {"particles", "friction", HF_CFG_REAL, F(particles.friction), "0.3", "", NONNEG, 0,
-     "particle-particle Coulomb friction coefficient mu"},
+     "particle-particle Coulomb friction coefficient mu", NULL},
+    {"particles", "file", HF_CFG_STRING, F(particles.file), "", "", ANY, HF_CFG_PATH,
+     "CSV of the initial particles, header x,y,z,vx,vy,vz,wx,wy,wz,diameter,density (SI)", NULL},
+    {"particles", "stiffness", HF_CFG_REAL_AUTO, F(particles.stiffness), "auto", "N/m", POS, 0,
+     "normal spring stiffness k_n, or auto (from max_overlap and the case's velocity and load)",
+     NULL},
+    {"particles", "tangential_stiffness", HF_CFG_REAL, F(particles.tangential_stiffness), NULL,
+     "N/m", POS, HF_CFG_OPTIONAL, "tangential spring stiffness k_t; default 2/7 of k_n", NULL},
+    {"particles", "restitution", HF_CFG_REAL, F(particles.restitution), "0.5", "", UNIT01, 0,
+     "normal coefficient of restitution e (sets the dashpot C_n)", NULL},
+    {"particles", "tangential_damping", HF_CFG_REAL, F(particles.tangential_damping), "1", "",
+     NONNEG, 0, "tangential dashpot C_t as a fraction of C_n", NULL},
+    {"particles", "max_overlap", HF_CFG_REAL, F(particles.max_overlap), "0.001", "", OPEN01, 0,
+     "target largest overlap as a fraction of d, for stiffness = auto", NULL},
+    {"walls", "friction", HF_CFG_REAL, F(walls.friction), NULL, "", NONNEG, HF_CFG_OPTIONAL,
+     "particle-wall Coulomb friction; default particles.friction", NULL},
+    {"walls", "restitution", HF_CFG_REAL, F(walls.restitution), NULL, "", UNIT01,
+     HF_CFG_OPTIONAL, "particle-wall restitution; default particles.restitution", NULL},
     {"gas", "viscosity", HF_CFG_REAL, F(gas.viscosity), "1.8e-5", "Pa s", POS, 0,
-     "dynamic viscosity eta"},
-    {"gas", "density", HF_CFG_REAL, F(gas.density), "1.2", "kg/m^3", POS, 0, "gas density rho_g"},
+     "dynamic viscosity eta", NULL},
+    {"gas", "density", HF_CFG_REAL, F(gas.density), "1.2", "kg/m^3", POS, 0, "gas density rho_g", NULL},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
-     "scale factor s multiplying every length (Table I)"},
-    {"run", "gravity", HF_CFG_REAL, F(run.gravity), "9.8", "m/s^2", POS, 0,
-     "magnitude of gravity g"},
+     "scale factor s multiplying every length (Table I)", NULL},
+    {"run", "gravity", HF_CFG_GRAVITY, F(run.gravity), "0 0 -9.8", "m/s^2", ANY, 0,
+     "gravity vector gx gy gz, or one number: its magnitude g, pointing along -z", NULL},
+    {"run", "duration", HF_CFG_REAL, F(run.duration), "1", "s", POS, 0,
+     "simulated time of `hopperflow run`", NULL},
+    {"run", "dt", HF_CFG_REAL_AUTO, F(run.dt), "auto", "s", POS, 0,
+     "DEM time step, or auto (dt_fraction of the shortest contact time)", NULL},
+    {"run", "dt_fraction", HF_CFG_REAL, F(run.dt_fraction), "0.02", "", 0.0, 1.0, 0, 1, 0,
+     "auto time step as a fraction of the contact time t_c of the smallest particle", NULL},
+    {"run", "skin", HF_CFG_REAL, F(run.skin), "0.1", "", POS, 0,
+     "Verlet neighbour-list skin as a fraction of the largest particle diameter", NULL},
     {"theory", "voidage", HF_CFG_REAL, F(theory.voidage), "0.44", "", OPEN01, 0,
-     "eps_b, gas volume fraction in the free-fall region"},
+     "eps_b, gas volume fraction in the free-fall region", NULL},
     {"theory", "alpha", HF_CFG_REAL, F(theory.alpha), "-1", "", ANY, 0,
-     "ratio of gas to solid volume flow in the gas law, Eq. (19); -1 for a closed hopper"},
+     "ratio of gas to solid volume flow in the gas law, Eq. (19); -1 for a closed hopper", NULL},
     {"theory", "carman_kozeny", HF_CFG_REAL, F(theory.carman_kozeny), "180", "", POS, 0,
-     "Carman-Kozeny constant K (Crewdson, Altenkirch)"},
+     "Carman-Kozeny constant K (Crewdson, Altenkirch)", NULL},
     {"theory", "cone_angle", HF_CFG_REAL, F(theory.cone_angle), "45", "degrees", 0.0, 90.0, 0, 1,
-     0, "angle beta of the stagnant zone from the vertical (Crewdson, Altenkirch)"},
+     0, "angle beta of the stagnant zone from the vertical (Crewdson, Altenkirch)", NULL},
     {"theory", "compressibility", HF_CFG_REAL, F(theory.compressibility), "0.025", "", NONNEG, 0,
-     "Crewdson's compressibility index c"},
+     "Crewdson's compressibility index c", NULL},
     {"theory", "bulk_density", HF_CFG_REAL, F(theory.bulk_density), NULL, "kg/m^3", POS,
      HF_CFG_OPTIONAL,
-     "bulk density rho_b in the free-fall region; default (1 - voidage) * particles.density"},
+     "bulk density rho_b in the free-fall region; default (1 - voidage) * particles.density", NULL},
     {"theory", "beverloo_c", HF_CFG_REAL, F(theory.beverloo_c), "0.62831853071795865", "", POS,
-     0, "Beverloo constant C in Eq. (1); pi/5 from Eq. (14)"},
+     0, "Beverloo constant C in Eq. (1); pi/5 from Eq. (14)", NULL},
 };
 const size_t hf_cfg_n_keys = sizeof hf_cfg_keys / sizeof hf_cfg_keys[0];
 
@@ -183,9 +220,192 @@ static int in_range(const hf_cfg_key *k, double v)
     return 1;
 }
 
+/* Split text into blank-separated words (at most max); returns the count, or max + 1 if more. */
+static int split_words(const char *text, char words[][64], int max)
+{
+    int n = 0;
+    const char *p = text;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == ',')
+            p++;
+        if (!*p)
+            return n;
+        if (n == max)
+            return max + 1;
+        size_t len = strcspn(p, " \t,");
+        if (len > 63)
+            len = 63;
+        memcpy(words[n], p, len);
+        words[n][len] = '\0';
+        n++;
+        p += strcspn(p, " \t,");
+    }
+}
+
+/* Index of word in the blank-separated list, or -1. */
+static int choice_index(const char *choices, const char *word)
+{
+    char list[256], *save = NULL;
+    snprintf(list, sizeof list, "%s", choices);
+    int i = 0;
+    for (char *t = strtok_r(list, " ", &save); t; t = strtok_r(NULL, " ", &save), i++)
+        if (!strcmp(t, word))
+            return i;
+    return -1;
+}
+
+static int is_auto(const char *s)
+{
+    while (*s == ' ' || *s == '\t')
+        s++;
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == ' ' || s[n - 1] == '\t'))
+        n--;
+    return n == 4 && !strncmp(s, "auto", 4);
+}
+
+/* Parse text for key k into cfg. Returns 0 on success, 1 when the text has the wrong form and
+ * 2 when a number is out of range; *bad receives the offending word. base_dir: directory that
+ * relative paths are relative to ("" for the working directory). */
+static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
+                       const char *base_dir, char *bad, size_t nbad)
+{
+    void *field = (char *)cfg + k->offset;
+    snprintf(bad, nbad, "%s", value);
+    switch (k->type) {
+    case HF_CFG_REAL: {
+        double v;
+        if (!hf_cfg_parse_real(value, &v))
+            return 1;
+        if (!in_range(k, v))
+            return 2;
+        *(double *)field = v;
+        return 0;
+    }
+    case HF_CFG_REAL_AUTO: {
+        double v;
+        if (is_auto(value)) {
+            *(double *)field = 0.0;
+            return 0;
+        }
+        if (!hf_cfg_parse_real(value, &v))
+            return 1;
+        if (!in_range(k, v))
+            return 2;
+        *(double *)field = v;
+        return 0;
+    }
+    case HF_CFG_VEC3:
+    case HF_CFG_GRAVITY: {
+        char w[4][64];
+        int n = split_words(value, w, 3);
+        double v[3];
+        if (k->type == HF_CFG_GRAVITY && n == 1) {
+            if (!hf_cfg_parse_real(w[0], &v[0]))
+                return 1;
+            if (v[0] < 0.0) /* a magnitude */
+                return 2;
+            double *g = field;
+            g[0] = g[1] = 0.0;
+            g[2] = -v[0];
+            return 0;
+        }
+        if (n != 3)
+            return 1;
+        for (int i = 0; i < 3; i++) {
+            if (!hf_cfg_parse_real(w[i], &v[i])) {
+                snprintf(bad, nbad, "%.63s", w[i]);
+                return 1;
+            }
+            if (!in_range(k, v[i])) {
+                snprintf(bad, nbad, "%.63s", w[i]);
+                return 2;
+            }
+        }
+        memcpy(field, v, sizeof v);
+        return 0;
+    }
+    case HF_CFG_STRING: {
+        char *dst = field;
+        while (*value == ' ' || *value == '\t')
+            value++;
+        if ((k->flags & HF_CFG_PATH) && value[0] && value[0] != '/' && base_dir && base_dir[0]) {
+            if ((size_t)snprintf(dst, HF_CONFIG_STR, "%s/%s", base_dir, value) >= HF_CONFIG_STR)
+                return 1;
+        } else if ((size_t)snprintf(dst, HF_CONFIG_STR, "%s", value) >= HF_CONFIG_STR) {
+            return 1;
+        }
+        return 0;
+    }
+    case HF_CFG_ENUM: {
+        char w[2][64];
+        if (split_words(value, w, 1) != 1)
+            return 1;
+        int i = choice_index(k->choices, w[0]);
+        if (i < 0)
+            return 1;
+        *(int *)field = i;
+        return 0;
+    }
+    case HF_CFG_FACES: {
+        char w[8][64];
+        int n = split_words(value, w, 7);
+        if (n > 7)
+            return 1;
+        unsigned mask = 0;
+        if (n == 1 && !strcmp(w[0], "none")) {
+            *(unsigned *)field = 0;
+            return 0;
+        }
+        for (int i = 0; i < n; i++) {
+            int c = choice_index(k->choices, w[i]);
+            if (c < 0) {
+                snprintf(bad, nbad, "%.63s", w[i]);
+                return 1;
+            }
+            mask |= 1u << c;
+        }
+        *(unsigned *)field = mask;
+        return 0;
+    }
+    }
+    return 1;
+}
+
+/* What a key expects, for error messages. */
+static void expected_text(const hf_cfg_key *k, char *buf, size_t n)
+{
+    char range[96];
+    hf_cfg_range_text(k, range, sizeof range);
+    switch (k->type) {
+    case HF_CFG_REAL:
+        snprintf(buf, n, "a real number in %s", range);
+        break;
+    case HF_CFG_REAL_AUTO:
+        snprintf(buf, n, "auto or a real number in %s", range);
+        break;
+    case HF_CFG_VEC3:
+        snprintf(buf, n, "three real numbers x y z%s%s", k->unit[0] ? ", " : "", k->unit);
+        break;
+    case HF_CFG_GRAVITY:
+        snprintf(buf, n, "three real numbers gx gy gz, or one magnitude >= 0 (along -z)%s%s",
+                 k->unit[0] ? ", " : "", k->unit);
+        break;
+    case HF_CFG_STRING:
+        snprintf(buf, n, "a text of at most %d characters", HF_CONFIG_STR - 1);
+        break;
+    case HF_CFG_ENUM:
+        snprintf(buf, n, "one of: %s", k->choices);
+        break;
+    case HF_CFG_FACES:
+        snprintf(buf, n, "a list of faces from: %s, or none", k->choices);
+        break;
+    }
+}
+
 /* Set one key from its text; on failure append an error naming origin, key, value, range. */
 static hf_status assign(hf_config *cfg, const char *section, const char *key, const char *value,
-                        const char *origin, hf_diag *diag)
+                        const char *origin, const char *base_dir, hf_diag *diag)
 {
     const hf_cfg_key *k = hf_cfg_find(section, key);
     if (!k) {
@@ -203,21 +423,35 @@ static hf_status assign(hf_config *cfg, const char *section, const char *key, co
         }
         return HF_EINVAL;
     }
-    char range[96];
+    char range[96], bad[256], expected[256];
     hf_cfg_range_text(k, range, sizeof range);
-    double v;
-    if (!hf_cfg_parse_real(value, &v)) {
-        hf_diag_error(diag, "%s: %s.%s = '%s' is not a number (expected a real number in %s)",
-                      origin, section, key, value, range);
+    expected_text(k, expected, sizeof expected);
+    int rc = parse_value(cfg, k, value, base_dir, bad, sizeof bad);
+    if (rc == 1) {
+        if (k->type == HF_CFG_REAL)
+            hf_diag_error(diag, "%s: %s.%s = '%s' is not a number (expected a real number in %s)",
+                          origin, section, key, value, range);
+        else if (strcmp(bad, value))
+            hf_diag_error(diag, "%s: %s.%s = '%s': '%s' is not valid (expected %s)", origin,
+                          section, key, value, bad, expected);
+        else
+            hf_diag_error(diag, "%s: %s.%s = '%s' is not valid (expected %s)", origin, section,
+                          key, value, expected);
         return HF_EINVAL;
     }
-    if (!in_range(k, v)) {
-        hf_diag_error(diag, "%s: %s.%s = %s is out of range: allowed %s (%s)", origin, section,
-                      key, value, range, k->doc);
+    if (rc == 2) {
+        if (k->type == HF_CFG_GRAVITY && !strcmp(bad, value))
+            hf_diag_error(diag, "%s: %s.%s = %s is out of range: a magnitude must be >= 0 (%s)",
+                          origin, section, key, value, k->doc);
+        else if (strcmp(bad, value))
+            hf_diag_error(diag, "%s: %s.%s = %s is out of range: component %s, allowed %s (%s)",
+                          origin, section, key, value, bad, range, k->doc);
+        else
+            hf_diag_error(diag, "%s: %s.%s = %s is out of range: allowed %s (%s)", origin,
+                          section, key, value, range, k->doc);
         return HF_EINVAL;
     }
     size_t i = key_index(k);
-    *real_field(cfg, k) = v;
     snprintf(cfg->origins[i].where, sizeof cfg->origins[i].where, "%s", origin);
     return HF_OK;
 }
@@ -227,11 +461,23 @@ void hf_config_init(hf_config *cfg)
     memset(cfg, 0, sizeof *cfg);
     for (size_t i = 0; i < hf_cfg_n_keys; i++) {
         const hf_cfg_key *k = &hf_cfg_keys[i];
-        double v = NAN;
-        if (k->def && !hf_cfg_parse_real(k->def, &v))
-            v = NAN; /* a table bug; the unit test of the table catches it */
-        *real_field(cfg, k) = v;
+        char bad[256];
+        if (!k->def) {
+            /* optional, derived later: NAN marks "not given" (real keys only) */
+            if (k->type == HF_CFG_REAL || k->type == HF_CFG_REAL_AUTO)
+                *real_field(cfg, k) = NAN;
+            continue;
+        }
+        if (parse_value(cfg, k, k->def, NULL, bad, sizeof bad) != 0 &&
+            (k->type == HF_CFG_REAL || k->type == HF_CFG_REAL_AUTO))
+            *real_field(cfg, k) = NAN; /* a table bug; the unit test of the table catches it */
     }
+}
+
+double hf_config_gravity_magnitude(const hf_config *cfg)
+{
+    const double *g = cfg->run.gravity;
+    return sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
 }
 
 int hf_config_is_set(const hf_config *cfg, const char *section, const char *key)
@@ -274,6 +520,7 @@ typedef struct load_state {
     hf_diag *diag;
     reader_state *reader;
     const char *path;
+    char base_dir[HF_CONFIG_STR]; /* directory of the file: relative paths start there */
     int failed;
 } load_state;
 
@@ -300,7 +547,7 @@ static int on_key(void *user, const char *section, const char *name, const char 
             hf_diag_warning(ls->diag, "%s: %s.%s given again (first at %s); the later value wins",
                             origin, section, name, prev);
     }
-    if (assign(ls->cfg, section, name, val, origin, ls->diag) != HF_OK)
+    if (assign(ls->cfg, section, name, val, origin, ls->base_dir, ls->diag) != HF_OK)
         ls->failed = 1;
     return 1; /* keep going: report every error of the file at once */
 }
@@ -313,7 +560,11 @@ hf_status hf_config_load_file(hf_config *cfg, const char *path, hf_diag *diag)
         return HF_EIO;
     }
     reader_state rs = {f, 0, 0};
-    load_state ls = {cfg, diag, &rs, path, 0};
+    load_state ls = {cfg, diag, &rs, path, "", 0};
+    const char *slash = strrchr(path, '/');
+    if (slash)
+        snprintf(ls.base_dir, sizeof ls.base_dir, "%.*s", (int)(slash - path + (slash == path)),
+                 path);
     int rc = ini_parse_stream(read_line, &rs, on_key, &ls);
     fclose(f);
     if (rs.long_line) {
@@ -353,7 +604,7 @@ hf_status hf_config_set(hf_config *cfg, const char *assignment, const char *orig
         value++;
     for (size_t n = strlen(key); n && key[n - 1] == ' '; n--)
         key[n - 1] = '\0';
-    return assign(cfg, buf, key, value, where, diag);
+    return assign(cfg, buf, key, value, where, NULL, diag);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -423,6 +674,23 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
                             "used as the prefactor and eps_b in the drag time scale",
                             cfg->theory.bulk_density, eps, implied);
     }
+    /* walls default to the particles' coefficients */
+    if (isnan(cfg->walls.friction))
+        cfg->walls.friction = cfg->particles.friction;
+    if (isnan(cfg->walls.restitution))
+        cfg->walls.restitution = cfg->particles.restitution;
+    if (cfg->case_.type == HF_CASE_BOX)
+        for (int k = 0; k < 3; k++)
+            if (!(cfg->box.hi[k] > cfg->box.lo[k])) {
+                hf_diag_error(diag,
+                              "box.hi = %g %g %g (%s) must exceed box.lo = %g %g %g (%s) in "
+                              "every component",
+                              cfg->box.hi[0], cfg->box.hi[1], cfg->box.hi[2],
+                              origin_of(cfg, "box", "hi"), cfg->box.lo[0], cfg->box.lo[1],
+                              cfg->box.lo[2], origin_of(cfg, "box", "lo"));
+                bad = 1;
+                break;
+            }
     if (bad)
         return HF_EINVAL;
 
@@ -457,6 +725,53 @@ void hf_cfg_format_real(double v, char *buf, size_t n)
     }
 }
 
+void hf_cfg_format_value(const hf_config *cfg, const hf_cfg_key *k, char *buf, size_t n)
+{
+    const void *field = (const char *)cfg + k->offset;
+    char a[40], b[40], c[40];
+    switch (k->type) {
+    case HF_CFG_REAL:
+        hf_cfg_format_real(*(const double *)field, buf, n);
+        return;
+    case HF_CFG_REAL_AUTO:
+        if (*(const double *)field == 0.0)
+            snprintf(buf, n, "auto");
+        else
+            hf_cfg_format_real(*(const double *)field, buf, n);
+        return;
+    case HF_CFG_VEC3:
+    case HF_CFG_GRAVITY: {
+        const double *v = field;
+        hf_cfg_format_real(v[0], a, sizeof a);
+        hf_cfg_format_real(v[1], b, sizeof b);
+        hf_cfg_format_real(v[2], c, sizeof c);
+        snprintf(buf, n, "%s %s %s", a, b, c);
+        return;
+    }
+    case HF_CFG_STRING:
+        snprintf(buf, n, "%s", (const char *)field);
+        return;
+    case HF_CFG_ENUM:
+    case HF_CFG_FACES: {
+        char list[256], *save = NULL;
+        snprintf(list, sizeof list, "%s", k->choices);
+        const unsigned mask = k->type == HF_CFG_FACES ? *(const unsigned *)field
+                                                      : 1u << *(const int *)field;
+        size_t len = 0;
+        buf[0] = '\0';
+        int i = 0;
+        for (char *t = strtok_r(list, " ", &save); t; t = strtok_r(NULL, " ", &save), i++)
+            if (mask & (1u << i))
+                len += (size_t)snprintf(buf + len, len < n ? n - len : 0, "%s%s", len ? " " : "",
+                                        t);
+        if (!len)
+            snprintf(buf, n, "none");
+        return;
+    }
+    }
+    snprintf(buf, n, "?");
+}
+
 void hf_config_print(const hf_config *cfg, void *stdio_file)
 {
     FILE *out = stdio_file;
@@ -471,16 +786,19 @@ void hf_config_print(const hf_config *cfg, void *stdio_file)
             section = k->section;
             fprintf(out, "%s[%s]\n", i ? "\n" : "", section);
         }
-        char val[40], line[96];
-        hf_cfg_format_real(*(const double *)((const char *)cfg + k->offset), val, sizeof val);
-        snprintf(line, sizeof line, "%s = %s", k->key, val);
+        char val[HF_CONFIG_STR + 64], line[HF_CONFIG_STR + 96];
+        hf_cfg_format_value(cfg, k, val, sizeof val);
         const char *where = cfg->origins[i].where;
+        /* an optional key still at "not given": a comment, so the output reads back */
+        const int unset = (k->type == HF_CFG_REAL || k->type == HF_CFG_REAL_AUTO) &&
+                          isnan(*(const double *)((const char *)cfg + k->offset));
+        snprintf(line, sizeof line, "%s%s = %s", unset ? "; " : "", k->key, val);
         fprintf(out, "%-34s ; %s%s%s", line, k->unit[0] ? k->unit : "-", ", ", k->doc);
         if (where[0])
             fprintf(out, " [%s]", where);
         else if (!k->def)
             fprintf(out, " [derived]");
-        if ((k->flags & HF_CFG_LENGTH) && cfg->run.scale != 1.0) {
+        if ((k->flags & HF_CFG_LENGTH) && cfg->run.scale != 1.0 && k->type == HF_CFG_REAL) {
             char eff[40];
             hf_cfg_format_real(hf_config_length(cfg, *(const double *)((const char *)cfg +
                                                                         k->offset)),

@@ -62,7 +62,7 @@ void hf_theory_params_from_config(const hf_config *cfg, hf_theory_params *p)
     p->rho_b = cfg->theory.bulk_density;
     p->voidage = cfg->theory.voidage;
     p->eta = cfg->gas.viscosity;
-    p->g = cfg->run.gravity;
+    p->g = hf_config_gravity_magnitude(cfg);
     p->alpha = cfg->theory.alpha;
     p->K = cfg->theory.carman_kozeny;
     p->beta = cfg->theory.cone_angle * M_PI / 180.0;

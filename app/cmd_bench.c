@@ -1,0 +1,188 @@
+/*
+ * `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large] [--friction MU]`
+ *
+ * Times the DEM engine on a dense packing with gravity and walls: N spheres (default 20 000;
+ * --large: 200 000) of d = 10 mm on a slightly expanded FCC lattice in a vertical cylinder on
+ * a plugged base (the hopper's walls: cylinder, base with orifice and plug), settled for
+ * --settle steps (default 2000), then timed over --steps steps (default 500). Prints
+ * particle-steps per second, per core, the time split (neighbour search, contacts, walls,
+ * integration) and bytes per particle. Never fails on timing (exit 0 unless the run fails).
+ */
+#include "commands.h"
+#include "hopperflow.h"
+
+#include "dem/dem.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double lcg(unsigned long long *state)
+{
+    *state = *state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return (double)(*state >> 11) / 9007199254740992.0;
+}
+
+static const char bench_help[] =
+    "usage: hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]\n"
+    "                            [--friction MU]\n"
+    "\n"
+    "Time the DEM on a settled dense packing (N spheres, default 20000; --large 200000) in a\n"
+    "cylinder on a plugged base, gravity on. Prints particle-steps/s (total and per core), the\n"
+    "time split and bytes per particle. Timing never makes it fail.\n";
+
+static int bench_dem(long n, long steps, long settle, int threads, double mu)
+{
+    const double d = 0.01, rho = 2500.0, g = 9.8;
+    const double m = rho * M_PI * d * d * d / 6.0;
+    /* cylinder radius for a bed about 20 d high at solid fraction ~0.7 */
+    const double height = 20.0 * d;
+    const double R = sqrt((double)n * (M_PI * d * d * d / 6.0) / (0.70 * M_PI * height));
+    hf_dem s;
+    hf_dem_init(&s, 2);
+    s.threads = threads;
+    s.g[2] = -g;
+    /* stiffness for 0.1 % overlap at the impact speed sqrt(2 g H) (auto rule) */
+    const double v = sqrt(2.0 * g * height);
+    const double kn = hf_contact_stiffness_auto(m, 1e-3 * d, v, m * g * height / d);
+    s.law = hf_contact_law_make(kn, 2.0 / 7.0 * kn, 0.5, 1.0, mu);
+    hf_wall cyl = hf_wall_cylinder(0.0, 0.0, R, -1.0, 10.0);
+    hf_wall base = hf_wall_base(0.0, 0.0, 0.0, 0.25 * R, 1);
+    cyl.law = base.law = s.law;
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_dem_add_wall(&s, &cyl, &diag);
+    hf_dem_add_wall(&s, &base, &diag);
+    s.skin = 0.1 * d;
+    s.kill_lo[2] = -0.5;
+    if (hf_particles_reserve(&s.p, (size_t)n) != HF_OK) {
+        fprintf(stderr, "error: out of memory for %ld particles\n", n);
+        return 1;
+    }
+    /* FCC lattice in contact (nearest-neighbour distance (1 - 1e-7) d, a few times the overlap the
+     * weight of a layer gives), jittered by 2e-9 d, layer by layer: 12 contacts per
+     * particle, denser than a random packing (~6), so a conservative figure */
+    const double c = sqrt(2.0) * (1.0 - 1e-7) * d;
+    static const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+    unsigned long long seed = 42;
+    const int nx = (int)(2.0 * R / c) + 2;
+    long added = 0;
+    for (int iz = 0; added < n; iz++)
+        for (int b = 0; b < 4 && added < n; b++) {
+            for (int ix = -nx; ix <= nx && added < n; ix++)
+                for (int iy = -nx; iy <= nx && added < n; iy++) {
+                    /* one z plane at a time: basis points with the same z offset */
+                    const double x[3] = {(ix + basis[b][0]) * c + 2e-9 * d * (lcg(&seed) - 0.5),
+                                         (iy + basis[b][1]) * c + 2e-9 * d * (lcg(&seed) - 0.5),
+                                         0.5 * d + (iz + basis[b][2]) * c};
+                    if (sqrt(x[0] * x[0] + x[1] * x[1]) > R - 0.5 * d)
+                        continue;
+                    hf_dem_add_particle(&s, x, NULL, NULL, d, rho, NULL);
+                    added++;
+                }
+        }
+    const double tc = hf_dem_contact_time_min(&s);
+    s.dt = tc / 50.0;
+    printf("bench dem: %ld particles (d = %g m) in a cylinder R = %.3g m on a plugged base, "
+           "k_n = %.3g N/m, dt = %.3g s (t_c/50), mu = %g, skin 0.1 d, %d thread%s\n",
+           (long)s.p.n, d, R, kn, s.dt, mu, threads, threads == 1 ? "" : "s");
+    fflush(stdout);
+    double t0 = wall_now();
+    if (hf_dem_run(&s, settle, &diag) != HF_OK) {
+        fputs(diag.text ? diag.text : "error: settling failed\n", stderr);
+        return 1;
+    }
+    const double t_settle = wall_now() - t0;
+    memset(&s.t, 0, sizeof s.t);
+    const long builds0 = s.nl.builds;
+    const double ke = hf_dem_kinetic_energy(&s);
+    t0 = wall_now();
+    if (hf_dem_run(&s, steps, &diag) != HF_OK) {
+        fputs(diag.text ? diag.text : "error: run failed\n", stderr);
+        return 1;
+    }
+    const double wall = wall_now() - t0;
+    size_t touching = 0;
+    for (size_t q = 0; q < s.nl.n_pairs; q++)
+        touching += s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0;
+    const double ps = (double)s.p.n * (double)steps / wall;
+    const double tot = s.t.neigh + s.t.pair + s.t.wall + s.t.integrate;
+    printf("settled for %ld steps in %.2f s (kinetic energy then %.3g J, %.3g J/particle)\n",
+           settle, t_settle, ke, ke / (double)s.p.n);
+    printf("timed %ld steps in %.3f s: %.3g particle-steps/s, %.3g per core\n", steps, wall, ps,
+           ps / threads);
+    printf("time split: neighbour search %.1f %%, contacts %.1f %%, walls %.1f %%, integration "
+           "%.1f %% (%ld list builds)\n",
+           100 * s.t.neigh / tot, 100 * s.t.pair / tot, 100 * s.t.wall / tot,
+           100 * s.t.integrate / tot, s.nl.builds - builds0);
+    printf("pairs in the list: %.2f per particle, touching: %.2f per particle; largest overlap "
+           "%.3g d\n",
+           (double)s.nl.n_pairs / (double)s.p.n, (double)touching / (double)s.p.n,
+           s.max_overlap);
+    printf("memory: %.0f bytes per particle (particles, list, history, buffers)\n",
+           hf_dem_bytes_per_particle(&s));
+    hf_dem_free(&s);
+    hf_diag_free(&diag);
+    return 0;
+}
+
+int hf_cmd_bench(int argc, char **argv)
+{
+    long n = 20000, steps = 500, settle = 2000;
+    int threads = 1, which = 0;
+    double mu = 0.3;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        char *end = NULL;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            fputs(bench_help, stdout);
+            return 0;
+        } else if (!strcmp(a, "dem")) {
+            which = 1;
+        } else if (!strcmp(a, "--friction") && i + 1 < argc) {
+            mu = strtod(argv[++i], &end);
+            if (*end || !(mu >= 0.0)) {
+                fprintf(stderr, "error: --friction needs a number >= 0, got '%s'\n", argv[i]);
+                return 2;
+            }
+        } else if (!strcmp(a, "--large")) {
+            n = 200000;
+        } else if ((!strcmp(a, "--n") || !strcmp(a, "--steps") || !strcmp(a, "--settle") ||
+                    !strcmp(a, "--threads")) &&
+                   i + 1 < argc) {
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || v < (strcmp(a, "--settle") ? 1 : 0)) {
+                fprintf(stderr, "error: %s needs a positive integer, got '%s'\n", a, argv[i]);
+                return 2;
+            }
+            if (!strcmp(a, "--n"))
+                n = v;
+            else if (!strcmp(a, "--steps"))
+                steps = v;
+            else if (!strcmp(a, "--settle"))
+                settle = v;
+            else
+                threads = (int)v;
+        } else {
+            fprintf(stderr, "error: unknown argument '%s' for bench\n%s", a, bench_help);
+            return 2;
+        }
+    }
+    if (!which) {
+        fprintf(stderr, "error: bench needs a target (dem)\n%s", bench_help);
+        return 2;
+    }
+    return bench_dem(n, steps, settle, threads, mu);
+}

@@ -1,0 +1,137 @@
+/*
+ * The box case: [box] lo, hi, walls; [particles] file and contact law; [walls]; [run].
+ *
+ * Solid faces are planes (the wall law: k_n, k_t of the particles, the wall's friction and
+ * restitution). Particles whose centre crosses an open face are removed and counted; a
+ * particle found more than one diameter beyond a solid face (it went through) is removed and
+ * counted the same way, so none is lost silently.
+ *
+ * Stiffness "auto" (paper: largest overlap about 0.1 % of d): delta_max = max_overlap d_min,
+ *   velocity scale v = max(largest initial speed, sqrt(2 |g| H)), H the box extent along g,
+ *   load scale F = m_max |g| H / d_min (the weight of a column filling the box),
+ *   k_n = max(m_max v^2 / delta_max^2, F / delta_max)  (hf_contact_stiffness_auto).
+ * dt "auto" = dt_fraction * t_c, t_c the shortest contact time (smallest particle, pair
+ * m* = m/2 or wall m* = m); a warning when dt > t_c / 10.
+ */
+#include "cases/box.h"
+
+#include "io/csv.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *const face_names[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
+
+hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_diag *diag)
+{
+    memset(info, 0, sizeof *info);
+    hf_dem_init(s, 6);
+    if (!cfg->particles.file[0]) {
+        hf_diag_error(diag, "particles.file is not set: the box case reads its particles from a "
+                            "CSV file (header x,y,z,vx,vy,vz,wx,wy,wz,diameter,density)");
+        return HF_EINVAL;
+    }
+    hf_status st = hf_csv_read_particles(cfg->particles.file, s, diag);
+    if (st != HF_OK)
+        return st;
+    hf_particles *p = &s->p;
+    info->n_in = (long)p->n;
+    if (p->n == 0) {
+        hf_diag_error(diag, "%s: no particles", cfg->particles.file);
+        return HF_EINVAL;
+    }
+    const double *lo = cfg->box.lo, *hi = cfg->box.hi;
+    double mmax = 0.0, dmin = INFINITY, dmax = 0.0, vmax = 0.0;
+    long outside = 0;
+    for (size_t i = 0; i < p->n; i++) {
+        const double d = 2.0 * p->radius[i];
+        mmax = p->mass[i] > mmax ? p->mass[i] : mmax;
+        dmin = d < dmin ? d : dmin;
+        dmax = d > dmax ? d : dmax;
+        const double v = sqrt(hf_contact_dot3(p->v + 3 * i, p->v + 3 * i));
+        vmax = v > vmax ? v : vmax;
+        for (int k = 0; k < 3; k++)
+            outside += p->x[3 * i + k] < lo[k] || p->x[3 * i + k] > hi[k];
+    }
+    if (outside)
+        hf_diag_warning(diag, "%s: %ld particle coordinates lie outside the box; those particles "
+                              "are removed at the first step",
+                        cfg->particles.file, outside);
+
+    /* stiffness */
+    for (int k = 0; k < 3; k++)
+        s->g[k] = cfg->run.gravity[k];
+    const double g = hf_config_gravity_magnitude(cfg);
+    double H = 0.0;
+    if (g > 0.0)
+        for (int k = 0; k < 3; k++)
+            H += fabs(s->g[k]) / g * (hi[k] - lo[k]);
+    info->v_scale = fmax(vmax, sqrt(2.0 * g * H));
+    info->load_scale = mmax * g * H / dmin;
+    if (cfg->particles.stiffness > 0.0) {
+        info->kn = cfg->particles.stiffness;
+    } else {
+        info->kn_auto = 1;
+        if (!(info->v_scale > 0.0) && !(info->load_scale > 0.0)) {
+            hf_diag_error(diag, "particles.stiffness = auto needs a velocity or load scale, but "
+                                "the particles are at rest and gravity is zero: give "
+                                "particles.stiffness in N/m");
+            return HF_EINVAL;
+        }
+        info->kn = hf_contact_stiffness_auto(mmax, cfg->particles.max_overlap * dmin,
+                                             info->v_scale, info->load_scale);
+    }
+    info->kt = isnan(cfg->particles.tangential_stiffness) ? 2.0 / 7.0 * info->kn
+                                                          : cfg->particles.tangential_stiffness;
+    s->law = hf_contact_law_make(info->kn, info->kt, cfg->particles.restitution,
+                                 cfg->particles.tangential_damping, cfg->particles.friction);
+    const hf_contact_law wlaw =
+        hf_contact_law_make(info->kn, info->kt, cfg->walls.restitution,
+                            cfg->particles.tangential_damping, cfg->walls.friction);
+
+    /* walls and the removal box */
+    for (int k = 0; k < 3; k++) {
+        for (int side = 0; side < 2; side++) {
+            const int solid = (cfg->box.walls & HF_FACE_BIT(k, side)) != 0;
+            const double at = side ? hi[k] : lo[k];
+            if (solid) {
+                double pt[3] = {0, 0, 0}, n[3] = {0, 0, 0};
+                pt[k] = at;
+                n[k] = side ? -1.0 : 1.0;
+                hf_wall w = hf_wall_plane(face_names[2 * k + side], pt, n);
+                w.law = wlaw;
+                st = hf_dem_add_wall(s, &w, diag);
+                if (st != HF_OK)
+                    return st;
+            }
+            const double beyond = solid ? dmax : 0.0;
+            if (side)
+                s->kill_hi[k] = at + beyond;
+            else
+                s->kill_lo[k] = at - beyond;
+        }
+    }
+
+    /* time step */
+    info->tc = hf_dem_contact_time_min(s);
+    if (cfg->run.dt > 0.0) {
+        info->dt = cfg->run.dt;
+        if (info->dt > info->tc / 10.0)
+            hf_diag_warning(diag, "run.dt = %g s exceeds a tenth of the shortest contact time "
+                                  "t_c = %g s: contacts are resolved by fewer than 10 steps",
+                            info->dt, info->tc);
+    } else {
+        info->dt_auto = 1;
+        info->dt = cfg->run.dt_fraction * info->tc;
+        if (cfg->run.dt_fraction > 0.1)
+            hf_diag_warning(diag, "run.dt_fraction = %g gives dt = %g s > t_c/10 (t_c = %g s)",
+                            cfg->run.dt_fraction, info->dt, info->tc);
+    }
+    s->dt = info->dt;
+    info->skin = cfg->run.skin * dmax;
+    s->skin = info->skin;
+    info->steps = (long)ceil(cfg->run.duration / info->dt - 1e-9);
+    if (info->steps < 1)
+        info->steps = 1;
+    return HF_OK;
+}

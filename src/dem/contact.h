@@ -1,0 +1,204 @@
+/*
+ * Contact law of the particle dynamics, paper Sec. III A, Eqs. (29)-(31).
+ *
+ * Shared geometry first, then the normal and the tangential sub-models, as stateless
+ * functions of their arguments (the tests call them directly; the force loops inline them).
+ *
+ *   Normal (Eq. 29):   F_n = -(k_n delta + C_n v_n) n   on particle i, n from i towards j,
+ *                      delta the overlap, v_n = (v_i - v_j).n > 0 while approaching.
+ *                      C_n = 2 zeta sqrt(k_n m*), zeta = -ln e / sqrt(pi^2 + ln^2 e), so that a
+ *                      contact that ends when the overlap returns to zero rebounds with exactly
+ *                      e (linear damped oscillator), and lasts t_c = pi / sqrt(k_n/m* - (C_n/2m*)^2).
+ *                      Choice: the force is NOT clipped at zero; the small attraction near the
+ *                      end of a damped contact is kept, which is what makes the rebound equal e
+ *                      (clipping would raise it; Schwager & Poeschel 2007).
+ *   Tangential (Eqs. 30-31), incremental spring with a history per contact:
+ *                      h <- R h            (rotate the stored spring force into the current
+ *                                           tangent plane, keeping its magnitude)
+ *                      h <- h - k_t v_t dt (v_t relative tangential surface velocity, mid step)
+ *                      F_t = h - C_t v_t,  C_t = (tangential_damping) C_n
+ *                      |F_t| > mu |F_n|:  F_t <- mu |F_n| F_t/|F_t| (as a vector) and
+ *                                         h <- F_t + C_t v_t (spring consistent with the limit).
+ *                      Departure: Eq. (30) as printed adds C_t v_t to the stored force every
+ *                      step, so damping would accumulate into the spring; here the damping is
+ *                      a separate, non-accumulated term (as in Cundall & Strack and LAMMPS).
+ *   Torque (Eq. 34):   T_i = r_i n x F_t,  T_j = r_j n x F_t (lever = radius, not r - delta/2).
+ *
+ * The damping terms use velocities predicted at the force time, v(t+dt) ~ v(t+dt/2) + a(t) dt/2,
+ * so that the dissipation is second order in dt; the spring increment uses the mid-step
+ * velocity (the displacement over the step).
+ */
+#ifndef HF_DEM_CONTACT_H
+#define HF_DEM_CONTACT_H
+
+#include <math.h>
+
+/* Doubles of history per contact: tangential spring force on i (3), normal force of the
+ * previous step (1). */
+#define HF_CONTACT_HIST 4
+
+typedef struct hf_contact_law {
+    double kn;      /* normal stiffness k_n, N/m */
+    double kt;      /* tangential stiffness k_t, N/m (default 2/7 k_n) */
+    double zeta;    /* normal damping ratio from e, C_n = 2 zeta sqrt(k_n m*) */
+    double ct_frac; /* C_t / C_n, default 1 */
+    double mu;      /* Coulomb friction coefficient */
+} hf_contact_law;
+
+typedef struct hf_contact_geom {
+    double n[3];    /* unit normal from i towards j (towards the wall) */
+    double delta;   /* overlap, m (> 0 in contact) */
+    double vn;      /* (v_i - v_j).n at the force time, m/s, > 0 approaching */
+    double vt[3];   /* tangential relative surface velocity at the force time, m/s */
+    double vth[3];  /* the same from mid-step velocities (spring increment), m/s */
+} hf_contact_geom;
+
+/* zeta(e) for 0 < e <= 1: -ln e / sqrt(pi^2 + ln^2 e); 0 for e >= 1. */
+double hf_contact_damping_ratio(double e);
+/* Fill a law from stiffness, restitution and friction (k_t = kt_ratio k_n). */
+hf_contact_law hf_contact_law_make(double kn, double kt, double e, double ct_frac, double mu);
+/* Duration of an isolated linear contact, pi / (omega_0 sqrt(1 - zeta^2)), s. */
+double hf_contact_time(double kn, double meff, double zeta);
+/* Maximum overlap of an isolated head-on linear contact with approach speed v0, m. */
+double hf_contact_max_overlap(double kn, double meff, double zeta, double v0);
+/* Stiffness that keeps the largest overlap at delta_max, given a velocity scale v (impacts,
+ * k = m v^2 / delta^2, m* = m of a wall impact) and a static load F (k = F / delta), whichever is larger. */
+double hf_contact_stiffness_auto(double mass, double delta_max, double v, double load);
+
+static inline double hf_contact_dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* Geometry of a contact with normal n and overlap delta between sphere i (radius ri) and j
+ * (radius rj; a wall has rj = 0 and zero velocities). v*, w*: velocities at the force time;
+ * vh*, wh*: mid-step velocities. */
+static inline void hf_contact_geometry(const double n[3], double delta, double ri, double rj,
+                                       const double vi[3], const double wi[3], const double vj[3],
+                                       const double wj[3], const double vhi[3],
+                                       const double whi[3], const double vhj[3],
+                                       const double whj[3], hf_contact_geom *g)
+{
+    double u[3], uh[3], s[3], sh[3];
+    for (int k = 0; k < 3; k++) {
+        g->n[k] = n[k];
+        s[k] = ri * wi[k] + rj * wj[k];
+        sh[k] = ri * whi[k] + rj * whj[k];
+    }
+    u[0] = vi[0] - vj[0] + s[1] * n[2] - s[2] * n[1];
+    u[1] = vi[1] - vj[1] + s[2] * n[0] - s[0] * n[2];
+    u[2] = vi[2] - vj[2] + s[0] * n[1] - s[1] * n[0];
+    uh[0] = vhi[0] - vhj[0] + sh[1] * n[2] - sh[2] * n[1];
+    uh[1] = vhi[1] - vhj[1] + sh[2] * n[0] - sh[0] * n[2];
+    uh[2] = vhi[2] - vhj[2] + sh[0] * n[1] - sh[1] * n[0];
+    g->delta = delta;
+    g->vn = hf_contact_dot3(u, n);
+    const double vnh = hf_contact_dot3(uh, n);
+    for (int k = 0; k < 3; k++) {
+        g->vt[k] = u[k] - g->vn * n[k];
+        g->vth[k] = uh[k] - vnh * n[k];
+    }
+}
+
+/* Weight of the damping force at a step: the fraction of the window [t - dt/2, t + dt/2] that
+ * the velocity Verlet kick of the force at t stands for during which the pair overlaps,
+ * estimated from delta(t') = delta + v_n (t' - t): clamp(1/2 + delta / (|v_n| dt), 0, 1).
+ * The dashpot force jumps from 0 to C_n v_n when a contact starts (and back at its end); this
+ * weight makes the dissipated impulse second order in dt instead of first. */
+static inline double hf_contact_damping_weight(double delta, double vn, double dt)
+{
+    const double a = fabs(vn) * dt;
+    if (delta >= 0.5 * a)
+        return 1.0;
+    const double w = 0.5 + delta / a;
+    return w > 0.0 ? w : 0.0;
+}
+
+/* Normal force magnitude along -n on i, Eq. (29): k_n max(delta, 0) + w C_n u, with the
+ * damping weight w above (may be negative at the end of a damped contact: see the choice
+ * above). u is the normal relative velocity at the force time: the prediction g->vn holds this
+ * pair's force of the previous step (fn_old) in its half kick, which is replaced by the
+ * pair's new force, taken implicitly:
+ *   u = (vn + dt fn_old/(2 m*) - dt k_n delta/(2 m*)) / (1 + dt w C_n/(2 m*)).
+ * So a contact that starts or ends within the step does not see a lagging damping velocity
+ * (that lag is a first-order error in e). *cn receives w C_n. */
+static inline double hf_contact_normal(const hf_contact_law *law, const hf_contact_geom *g,
+                                       double meff, double dt, double fn_old, double *cn)
+{
+    const double c = 2.0 * law->zeta * sqrt(law->kn * meff) *
+                     hf_contact_damping_weight(g->delta, g->vn, dt);
+    const double spring = law->kn * (g->delta > 0.0 ? g->delta : 0.0);
+    const double h = 0.5 * dt / meff;
+    const double u = (g->vn + h * (fn_old - spring)) / (1.0 + h * c);
+    *cn = c;
+    return spring + c * u;
+}
+
+/* Tangential force on i, Eqs. (30)-(31); updates the history h (stored spring force on i).
+ * Returns 1 when the contact slides (Coulomb limit reached). */
+static inline int hf_contact_tangential(const hf_contact_law *law, const hf_contact_geom *g,
+                                        double fn, double cn, double dt, double h[3],
+                                        double ft[3])
+{
+    const double *n = g->n;
+    const double hn = hf_contact_dot3(h, n);
+    if (hn != 0.0) {
+        const double old2 = hf_contact_dot3(h, h);
+        for (int k = 0; k < 3; k++)
+            h[k] -= hn * n[k];
+        const double new2 = hf_contact_dot3(h, h);
+        if (new2 > 0.0) {
+            const double s = sqrt(old2 / new2);
+            for (int k = 0; k < 3; k++)
+                h[k] *= s;
+        }
+    }
+    const double ct = law->ct_frac * cn;
+    for (int k = 0; k < 3; k++) {
+        h[k] -= law->kt * dt * g->vth[k];
+        ft[k] = h[k] - ct * g->vt[k];
+    }
+    const double fmax = law->mu * fabs(fn);
+    const double ft2 = hf_contact_dot3(ft, ft);
+    if (ft2 > fmax * fmax) {
+        const double s = fmax / sqrt(ft2);
+        for (int k = 0; k < 3; k++) {
+            ft[k] *= s;
+            h[k] = ft[k] + ct * g->vt[k];
+        }
+        return 1;
+    }
+    return 0;
+}
+
+/* Torque r n x F_t (for i with r = r_i, for j with r = r_j). */
+static inline void hf_contact_torque(const double n[3], double r, const double ft[3], double t[3])
+{
+    t[0] = r * (n[1] * ft[2] - n[2] * ft[1]);
+    t[1] = r * (n[2] * ft[0] - n[0] * ft[2]);
+    t[2] = r * (n[0] * ft[1] - n[1] * ft[0]);
+}
+
+/* The whole law for one contact: total force on i (normal + tangential) and the torque on i.
+ * delta may be slightly negative (the pair touches within half a step): then only the weighted
+ * dashpot acts. Returns the signed normal force magnitude. */
+static inline double hf_contact_force(const hf_contact_law *law, const hf_contact_geom *g,
+                                      double meff, double dt, double h[HF_CONTACT_HIST], double ri,
+                                      double f[3], double ft[3], double ti[3])
+{
+    double cn;
+    const double fn = hf_contact_normal(law, g, meff, dt, h[3], &cn);
+    h[3] = fn;
+    if (g->delta > 0.0) {
+        hf_contact_tangential(law, g, fn, cn, dt, h, ft);
+    } else { /* within half a step of touching: damping impulse only, no spring history */
+        h[0] = h[1] = h[2] = 0.0;
+        ft[0] = ft[1] = ft[2] = 0.0;
+    }
+    for (int k = 0; k < 3; k++)
+        f[k] = -fn * g->n[k] + ft[k];
+    hf_contact_torque(g->n, ri, ft, ti);
+    return fn;
+}
+
+#endif

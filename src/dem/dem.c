@@ -1,0 +1,361 @@
+/*
+ * The DEM step loop: velocity Verlet for translation and rotation (Eqs. 32 and 34),
+ * removal through open faces, non-finite detection.
+ *
+ *   v(t+dt/2) = v(t) + a(t) dt/2,          a = F/m + g        (Eq. 32, F_g through the hook)
+ *   x(t+dt)   = x(t) + v(t+dt/2) dt
+ *   F(t+dt)   from x(t+dt), with the damping velocity predicted as v(t+dt/2) + a(t) dt/2
+ *   v(t+dt)   = v(t+dt/2) + a(t+dt) dt/2
+ * and the same for omega with alpha = T / I, I = (2/5) m r^2 (Eq. 34; spheres, so the
+ * principal frame needs no orientation). The scheme is second order and, without damping,
+ * symplectic, so an elastic gas keeps its energy to O(dt^2) without drift.
+ */
+#include "dem/dem.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void hf_dem_init(hf_dem *s, int n_wall_slots)
+{
+    memset(s, 0, sizeof *s);
+    hf_particles_init(&s->p, (size_t)(n_wall_slots > 0 ? n_wall_slots : 0));
+    hf_neigh_init(&s->nl);
+    s->g[2] = -9.8;
+    for (int k = 0; k < 3; k++) {
+        s->kill_lo[k] = -INFINITY;
+        s->kill_hi[k] = INFINITY;
+    }
+}
+
+void hf_dem_free(hf_dem *s)
+{
+    hf_particles_free(&s->p);
+    hf_neigh_free(&s->nl);
+    free(s->fbuf);
+    s->fbuf = NULL;
+    s->fbuf_cap = 0;
+}
+
+hf_status hf_dem_add_wall(hf_dem *s, const hf_wall *w, hf_diag *diag)
+{
+    if ((size_t)s->n_walls >= s->p.n_wall_hist) {
+        hf_diag_error(diag, "too many walls: %d history slots were reserved",
+                      (int)s->p.n_wall_hist);
+        return HF_EINVAL;
+    }
+    s->walls[s->n_walls++] = *w;
+    return HF_OK;
+}
+
+hf_status hf_dem_add_particle(hf_dem *s, const double x[3], const double v[3],
+                              const double w[3], double diameter, double density, int64_t *id)
+{
+    s->ready = 0;
+    return hf_particles_add(&s->p, x, v, w, diameter, density, id);
+}
+
+void hf_dem_set_plug(hf_dem *s, int closed)
+{
+    for (int i = 0; i < s->n_walls; i++)
+        if (s->walls[i].type == HF_WALL_BASE)
+            s->walls[i].plug = closed;
+}
+
+int hf_dem_threads(const hf_dem *s)
+{
+#ifdef _OPENMP
+    if (s->p.n < HF_DEM_OMP_MIN)
+        return 1;
+    return s->threads > 0 ? s->threads : omp_get_max_threads();
+#else
+    (void)s;
+    return 1;
+#endif
+}
+
+long hf_dem_find(const hf_dem *s, int64_t id)
+{
+    for (size_t i = 0; i < s->p.n; i++)
+        if (s->p.id[i] == id)
+            return (long)i;
+    return -1;
+}
+
+hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag)
+{
+    if (s->ready)
+        return HF_OK;
+    if (!(s->dt > 0.0) || !(s->skin > 0.0) || !(s->law.kn > 0.0)) {
+        hf_diag_error(diag, "DEM: time step, skin and stiffness must be positive (dt = %g s, "
+                            "skin = %g m, k_n = %g N/m)",
+                      s->dt, s->skin, s->law.kn);
+        return HF_EINVAL;
+    }
+    double t0 = now();
+    hf_status st = hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s), NULL);
+    s->t.neigh += now() - t0;
+    if (st != HF_OK) {
+        hf_diag_error(diag, "DEM: out of memory building the neighbour list");
+        return st;
+    }
+    hf_particles *p = &s->p;
+    if (p->n) {
+        memcpy(p->vp, p->v, 3 * p->n * sizeof(double));
+        memcpy(p->wp, p->omega, 3 * p->n * sizeof(double));
+    }
+    double v2max = 0.0;
+    for (size_t i = 0; i < p->n; i++) {
+        const double v2 = hf_contact_dot3(p->v + 3 * i, p->v + 3 * i);
+        v2max = v2 > v2max ? v2 : v2max;
+    }
+    s->vmax = sqrt(v2max);
+    st = hf_dem_forces(s);
+    if (st != HF_OK)
+        return st;
+    s->ready = 1;
+    return HF_OK;
+}
+
+static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag)
+{
+    const hf_particles *p = &s->p;
+    for (size_t i = 0; i < p->n; i++) {
+        int bad = 0;
+        for (int k = 0; k < 3; k++)
+            bad |= !isfinite(p->x[3 * i + k]) || !isfinite(p->v[3 * i + k]) ||
+                   !isfinite(p->omega[3 * i + k]);
+        if (bad) {
+            hf_diag_error(diag,
+                          "particle id %lld has a non-finite position or velocity at step %ld "
+                          "(t = %g s); hint: the time step may be too large (dt = %g s, "
+                          "shortest contact time %g s) or the stiffness too high (k_n = %g N/m)",
+                          (long long)p->id[i], step, s->time + s->dt * (double)(step - s->step),
+                          s->dt,
+                          hf_dem_contact_time_min(s), s->law.kn);
+            return HF_ENONFINITE;
+        }
+    }
+    hf_diag_error(diag, "non-finite state at step %ld", step);
+    return HF_ENONFINITE;
+}
+
+/* First half kick and drift of particles i0..i1-1; counts coordinates outside the kill box
+ * and the largest squared predicted speed. */
+static void kick_drift(hf_dem *s, size_t i0, size_t i1, long *out, double *v2max)
+{
+    hf_particles *p = &s->p;
+    const double dt = s->dt, hdt = 0.5 * dt;
+    const double gx = s->g[0], gy = s->g[1], gz = s->g[2];
+    long o = 0;
+    double vm = 0.0;
+    for (size_t i = i0; i < i1; i++) {
+        const double im = p->inv_mass[i], iI = p->inv_inertia[i];
+        const double a[3] = {p->f[3 * i] * im + gx, p->f[3 * i + 1] * im + gy,
+                             p->f[3 * i + 2] * im + gz};
+        for (int k = 0; k < 3; k++) {
+            const size_t c = 3 * i + (size_t)k;
+            const double vh = p->v[c] + hdt * a[k];
+            p->v[c] = vh;
+            p->vp[c] = vh + hdt * a[k];
+            p->x[c] += dt * vh;
+            const double al = p->torque[c] * iI;
+            const double wh = p->omega[c] + hdt * al;
+            p->omega[c] = wh;
+            p->wp[c] = wh + hdt * al;
+            o += p->x[c] < s->kill_lo[k] || p->x[c] > s->kill_hi[k];
+        }
+        const double v2 = hf_contact_dot3(p->vp + 3 * i, p->vp + 3 * i);
+        vm = v2 > vm ? v2 : vm;
+    }
+    *out = o;
+    *v2max = vm;
+}
+
+/* Second half kick of particles i0..i1-1; returns a sum that is finite iff the state is. */
+static double kick(hf_dem *s, size_t i0, size_t i1)
+{
+    hf_particles *p = &s->p;
+    const double hdt = 0.5 * s->dt;
+    const double gx = s->g[0], gy = s->g[1], gz = s->g[2];
+    double sum = 0.0;
+    for (size_t i = i0; i < i1; i++) {
+        const double im = p->inv_mass[i], iI = p->inv_inertia[i];
+        const double a[3] = {p->f[3 * i] * im + gx, p->f[3 * i + 1] * im + gy,
+                             p->f[3 * i + 2] * im + gz};
+        for (int k = 0; k < 3; k++) {
+            const size_t c = 3 * i + (size_t)k;
+            p->v[c] += hdt * a[k];
+            p->omega[c] += hdt * p->torque[c] * iI;
+            sum += p->x[c] + p->v[c] + p->omega[c];
+        }
+    }
+    return sum;
+}
+
+hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
+{
+    hf_status st = hf_dem_prepare(s, diag);
+    if (st != HF_OK)
+        return st;
+    hf_particles *p = &s->p;
+    unsigned char *keep = NULL;
+    size_t keep_cap = 0;
+    const double dt = s->dt;
+    for (long step = 0; step < nsteps; step++) {
+        const int nthr = hf_dem_threads(s);
+        double t0 = now();
+        const size_t n = p->n;
+        long out = 0;
+        double v2max = 0.0;
+        if (nthr == 1) {
+            kick_drift(s, 0, n, &out, &v2max);
+        } else {
+#pragma omp parallel num_threads(nthr) reduction(+ : out) reduction(max : v2max)
+            {
+#ifdef _OPENMP
+                const int t = omp_get_thread_num();
+#else
+                const int t = 0;
+#endif
+                long o;
+                double vm;
+                kick_drift(s, n * (size_t)t / (size_t)nthr, n * (size_t)(t + 1) / (size_t)nthr,
+                           &o, &vm);
+                out += o;
+                v2max = vm > v2max ? vm : v2max;
+            }
+        }
+        if (out) {
+            if (keep_cap < n) {
+                unsigned char *t = realloc(keep, n);
+                if (!t) {
+                    free(keep);
+                    return HF_ENOMEM;
+                }
+                keep = t;
+                keep_cap = n;
+            }
+            for (size_t i = 0; i < n; i++) {
+                keep[i] = 1;
+                for (int k = 0; k < 3 && keep[i]; k++) {
+                    if (p->x[3 * i + k] < s->kill_lo[k]) {
+                        keep[i] = 0;
+                        s->removed_face[2 * k]++;
+                    } else if (p->x[3 * i + k] > s->kill_hi[k]) {
+                        keep[i] = 0;
+                        s->removed_face[2 * k + 1]++;
+                    }
+                }
+                /* a non-finite particle is not "removed": it is reported below */
+                if (!keep[i] && !(isfinite(p->x[3 * i]) && isfinite(p->x[3 * i + 1]) &&
+                                  isfinite(p->x[3 * i + 2])))
+                    keep[i] = 1;
+                s->removed += !keep[i];
+            }
+        }
+        s->vmax = sqrt(v2max);
+        if (!isfinite(v2max)) {
+            free(keep);
+            return report_nonfinite(s, s->step + 1, diag);
+        }
+        double t1 = now();
+        s->t.integrate += t1 - t0;
+        if (out || hf_neigh_needs_build(&s->nl, p, s->skin, dt * s->vmax)) {
+            st = hf_neigh_build(&s->nl, p, s->skin, nthr, out ? keep : NULL);
+            if (st == HF_ENONFINITE) {
+                free(keep);
+                return report_nonfinite(s, s->step + 1, diag);
+            }
+            if (st != HF_OK) {
+                free(keep);
+                hf_diag_error(diag, "DEM: out of memory building the neighbour list");
+                return st;
+            }
+        }
+        double t2 = now();
+        s->t.neigh += t2 - t1;
+        st = hf_dem_forces(s);
+        if (st != HF_OK) {
+            free(keep);
+            hf_diag_error(diag, "DEM: out of memory for the force buffers");
+            return st;
+        }
+        double t3 = now();
+        const size_t n2 = p->n;
+        double sum = 0.0;
+        if (nthr == 1) {
+            sum = kick(s, 0, n2);
+        } else {
+#pragma omp parallel num_threads(nthr) reduction(+ : sum)
+            {
+#ifdef _OPENMP
+                const int t = omp_get_thread_num();
+#else
+                const int t = 0;
+#endif
+                sum += kick(s, n2 * (size_t)t / (size_t)nthr, n2 * (size_t)(t + 1) / (size_t)nthr);
+            }
+        }
+        s->step++;
+        s->time += dt;
+        s->t.integrate += now() - t3;
+        if (!isfinite(sum)) {
+            free(keep);
+            return report_nonfinite(s, s->step, diag);
+        }
+    }
+    free(keep);
+    return HF_OK;
+}
+
+double hf_dem_contact_time_min(const hf_dem *s)
+{
+    double mmin = INFINITY;
+    for (size_t i = 0; i < s->p.n; i++)
+        mmin = s->p.mass[i] < mmin ? s->p.mass[i] : mmin;
+    if (!isfinite(mmin))
+        return NAN;
+    double tc = hf_contact_time(s->law.kn, 0.5 * mmin, s->law.zeta);
+    for (int w = 0; w < s->n_walls; w++) {
+        double t = hf_contact_time(s->walls[w].law.kn, mmin, s->walls[w].law.zeta);
+        tc = t < tc ? t : tc;
+    }
+    return tc;
+}
+
+double hf_dem_kinetic_energy(const hf_dem *s)
+{
+    const hf_particles *p = &s->p;
+    double e = 0.0;
+    for (size_t i = 0; i < p->n; i++) {
+        const double *v = p->v + 3 * i, *w = p->omega + 3 * i;
+        e += 0.5 * p->mass[i] * hf_contact_dot3(v, v) + 0.5 / p->inv_inertia[i] * hf_contact_dot3(w, w);
+    }
+    return e;
+}
+
+double hf_dem_bytes_per_particle(const hf_dem *s)
+{
+    const size_t n = s->p.n ? s->p.n : 1;
+    double b = (double)hf_particles_bytes_per_particle(&s->p) * (double)s->p.cap / (double)n;
+    const hf_neigh *nl = &s->nl;
+    b += (double)(nl->cap_pairs * (sizeof(uint32_t) + HF_CONTACT_HIST * sizeof(double))) /
+         (double)n;
+    b += (double)(nl->cap_n * (3 * sizeof(size_t) + 4 * sizeof(double))) / (double)n;
+    b += (double)(nl->n_cells_cap * sizeof(size_t)) / (double)n;
+    b += (double)(nl->cap_kept * sizeof(hf_neigh_kept)) / (double)n;
+    b += (double)(s->fbuf_cap * sizeof(double)) / (double)n;
+    return b;
+}

@@ -1,0 +1,138 @@
+/*
+ * Internal: the DEM engine (src/dem/dem.c, neighbor.c, forces.c).
+ *
+ * One hf_dem object holds the particles, the walls, the contact law, the neighbour list with
+ * its contact history, the per-thread force buffers, counters and timers. Data flow of a step
+ * (velocity Verlet, forces.c / dem.c):
+ *   half kick + drift -> removal through open faces -> neighbour list if needed (neighbor.c)
+ *   -> pair forces, wall forces, external hook (forces.c) -> half kick -> finiteness check.
+ */
+#ifndef HF_DEM_DEM_H
+#define HF_DEM_DEM_H
+
+#include "dem/contact.h"
+#include "dem/particles.h"
+#include "dem/walls.h"
+#include "hopperflow.h"
+
+#include <stdint.h>
+
+#define HF_DEM_MAX_WALLS 16
+
+/* Per-particle external force and torque: called every step after the contact forces, it adds
+ * into f and torque (3 per particle, indexed like p). NULL: none. Filled by the gas coupling. */
+typedef void (*hf_dem_external_fn)(void *user, const hf_particles *p, double *f, double *torque);
+
+typedef struct hf_dem_hooks {
+    hf_dem_external_fn force;  /* drag, pressure gradient (Eqs. 32-33); NULL: none */
+    hf_dem_external_fn torque; /* rotational drag (Eqs. 34, 38); NULL: none */
+    void *user;                /* passed to both */
+} hf_dem_hooks;
+
+/* Verlet neighbour list (half list: each pair once, j > i in the cell-sorted order) with the
+ * tangential contact history next to each pair. */
+typedef struct hf_neigh_kept {
+    uint64_t key; /* lower id << 32 | higher id */
+    double h[4];  /* tangential spring force on the lower-id particle, N; previous F_n */
+} hf_neigh_kept;
+
+typedef struct hf_neigh {
+    size_t *start;      /* pairs of particle i: start[i] .. start[i+1]-1 (n+1) */
+    uint32_t *j;        /* partner index */
+    double *hist;       /* history per pair (HF_CONTACT_HIST): spring force on i, N; F_n */
+    size_t n_pairs;     /* pairs in the list */
+    size_t cap_pairs;   /* pairs allocated */
+    size_t cap_n;       /* particles allocated in start */
+    /* cell grid of the last build */
+    double cell;        /* cell edge, m */
+    double lo[3];       /* grid origin, m */
+    int nc[3];          /* cells per axis */
+    size_t n_cells_cap; /* allocated cells */
+    size_t *cell_start; /* n_cells + 1 */
+    size_t *cell_of;    /* cell of each particle (n) */
+    size_t *perm;       /* permutation scratch (n) */
+    double *tmp;        /* scratch, 4n doubles */
+    /* saved histories, keyed by (lower id, higher id) */
+    struct hf_neigh_kept *kept; /* sorted by key: spring force on the lower-id particle */
+    size_t n_kept, cap_kept;
+    size_t n_built;     /* particles at the last build */
+    long builds;        /* number of builds */
+} hf_neigh;
+
+typedef struct hf_dem_timers {
+    double neigh;     /* neighbour search, re-sort, history carry-over, s */
+    double pair;      /* particle-particle contacts, s */
+    double wall;      /* particle-wall contacts, s */
+    double integrate; /* velocity Verlet, removal, checks, s */
+} hf_dem_timers;
+
+typedef struct hf_dem {
+    hf_particles p;          /* the particles */
+    hf_contact_law law;      /* particle-particle law */
+    hf_wall walls[HF_DEM_MAX_WALLS]; /* the walls (their own laws) */
+    int n_walls;             /* walls in use */
+    double g[3];             /* gravity, m/s^2 */
+    double dt;               /* time step, s */
+    double skin;             /* Verlet skin, m */
+    double kill_lo[3];       /* particles whose centre leaves [kill_lo, kill_hi] are removed, m */
+    double kill_hi[3];
+    int threads;             /* OpenMP threads; 0: the OpenMP default */
+    hf_dem_hooks hooks;      /* external force/torque */
+    hf_neigh nl;             /* neighbour list and contact history */
+    double *fbuf;            /* per-thread force+torque buffers, 6n per thread */
+    size_t fbuf_cap;         /* doubles allocated in fbuf */
+    int ready;               /* list built and forces of the current state computed */
+    long step;               /* steps taken */
+    double time;             /* simulated time, s */
+    long removed;            /* particles removed through the faces of the kill box */
+    long removed_face[6];    /* of which through xlo xhi ylo yhi zlo zhi */
+    double vmax;             /* largest particle speed at the force time, m/s */
+    double max_overlap;      /* largest overlap / smaller diameter seen (pairs and walls) */
+    long rim_contacts;       /* particle-steps in contact with an orifice rim */
+    hf_dem_timers t;         /* wall-clock time split */
+} hf_dem;
+
+/* Initialise with no particles and no walls; n_wall_slots: walls that will be added. */
+void hf_dem_init(hf_dem *s, int n_wall_slots);
+void hf_dem_free(hf_dem *s);
+hf_status hf_dem_add_wall(hf_dem *s, const hf_wall *w, hf_diag *diag);
+hf_status hf_dem_add_particle(hf_dem *s, const double x[3], const double v[3],
+                              const double w[3], double diameter, double density, int64_t *id);
+/* Remove or re-insert the plug of every base wall (takes effect at the next step). */
+void hf_dem_set_plug(hf_dem *s, int closed);
+/* Advance nsteps steps. HF_ENONFINITE (diag names particle id, step, hint) on a blow-up. */
+hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag);
+/* Compute the forces of the current state (builds the list if needed). */
+hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag);
+/* Smallest contact time over particle pairs (m* = m_min/2) and wall contacts, s. */
+double hf_dem_contact_time_min(const hf_dem *s);
+/* Threads a step uses: 1 below HF_DEM_OMP_MIN particles (fork/join would cost more than the
+ * work), else s->threads or the OpenMP default. */
+#define HF_DEM_OMP_MIN 2048
+int hf_dem_threads(const hf_dem *s);
+/* Kinetic energy (translation + rotation), J. */
+double hf_dem_kinetic_energy(const hf_dem *s);
+/* Bytes per particle held by the engine (particles, list, history, buffers). */
+double hf_dem_bytes_per_particle(const hf_dem *s);
+/* Index of the particle with global id, or -1. */
+long hf_dem_find(const hf_dem *s, int64_t id);
+
+/* neighbor.c */
+void hf_neigh_init(hf_neigh *nl);
+void hf_neigh_free(hf_neigh *nl);
+/* Re-sort the particles by cell, rebuild the list with cutoff r_i + r_j + skin, and carry the
+ * contact history of touching pairs over by global id. keep (may be NULL): particles with
+ * keep[i] == 0 are removed first (after their histories are saved). */
+hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
+                         const unsigned char *keep);
+/* Largest displacement since the last build exceeds (skin - margin)/2? (margin: the distance
+ * inside which the force loop must see a pair, dt vmax.) */
+int hf_neigh_needs_build(const hf_neigh *nl, const hf_particles *p, double skin, double margin);
+/* History of the pair of global ids (a, b) as the spring force on a; 0 if none. */
+int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,
+                     double h[3]);
+
+/* forces.c: contact forces of the current positions into p->f, p->torque. */
+hf_status hf_dem_forces(hf_dem *s);
+
+#endif

@@ -1,0 +1,228 @@
+/*
+ * Contact forces of one step: particle pairs from the half Verlet list, then the walls, then
+ * the external hooks (gas coupling, Eqs. 32-34).
+ *
+ * Parallelism without atomics and bitwise deterministic for a given thread count: the pair
+ * loop is split statically over particles i; each thread adds the force and torque of a pair
+ * to both particles in its own buffer, and the buffers are summed afterwards per particle in
+ * thread order. The wall loop writes only the particle's own force. The history of a pair is
+ * touched only by the thread that owns its i.
+ */
+#include "dem/dem.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller). */
+static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
+                       double *restrict tt, double *maxov)
+{
+    hf_particles *p = &s->p;
+    const hf_contact_law law = s->law;
+    const double dt = s->dt;
+    const double *restrict x = p->x, *restrict v = p->vp, *restrict w = p->wp;
+    const double *restrict vh = p->v, *restrict wh = p->omega;
+    const double *restrict rad = p->radius, *restrict im = p->inv_mass;
+    const size_t *restrict start = s->nl.start;
+    const uint32_t *restrict jl = s->nl.j;
+    double *restrict hist = s->nl.hist;
+    const double margin = dt * s->vmax; /* |v_n| dt / 2 <= dt vmax for a pair */
+    double ov = 0.0;
+    for (size_t i = i0; i < i1; i++) {
+        const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
+        double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
+        for (size_t q = start[i]; q < start[i + 1]; q++) {
+            const size_t j = jl[q];
+            const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
+            const double rj = rad[j], rs = ri + rj, d2 = dx * dx + dy * dy + dz * dz;
+            double *h = hist + HF_CONTACT_HIST * q;
+            const double rsm = rs + margin;
+            if (d2 >= rsm * rsm || d2 == 0.0) {
+                h[0] = h[1] = h[2] = h[3] = 0.0;
+                continue;
+            }
+            const double d = sqrt(d2), inv = 1.0 / d;
+            const double nrm[3] = {dx * inv, dy * inv, dz * inv};
+            const double delta = rs - d;
+            const double rmin = ri < rj ? ri : rj;
+            if (delta > 2.0 * rmin * ov)
+                ov = delta / (2.0 * rmin);
+            hf_contact_geom g;
+            hf_contact_geometry(nrm, delta, ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j,
+                                vh + 3 * i, wh + 3 * i, vh + 3 * j, wh + 3 * j, &g);
+            const double meff = 1.0 / (im[i] + im[j]);
+            double f[3], fts[3], tq[3];
+            hf_contact_force(&law, &g, meff, dt, h, ri, f, fts, tq);
+            double tj[3]; /* r_j n x F_t, the torque on j */
+            hf_contact_torque(nrm, rj, fts, tj);
+            for (int k = 0; k < 3; k++) {
+                fi[k] += f[k];
+                ti[k] += tq[k];
+                ft[3 * j + k] -= f[k];
+                tt[3 * j + k] += tj[k];
+            }
+        }
+        for (int k = 0; k < 3; k++) {
+            ft[3 * i + k] += fi[k];
+            tt[3 * i + k] += ti[k];
+        }
+    }
+    *maxov = ov;
+}
+
+static void pair_forces(hf_dem *s, int nt, double *maxov)
+{
+    hf_particles *p = &s->p;
+    const size_t n = p->n;
+    if (nt == 1) {
+        memset(p->f, 0, 3 * n * sizeof(double));
+        memset(p->torque, 0, 3 * n * sizeof(double));
+        pair_range(s, 0, n, p->f, p->torque, maxov);
+        return;
+    }
+    double *fbuf = s->fbuf;
+    double ov = 0.0;
+#pragma omp parallel num_threads(nt) reduction(max : ov)
+    {
+#ifdef _OPENMP
+        const int t = omp_get_thread_num();
+#else
+        const int t = 0;
+#endif
+        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
+        memset(ft, 0, 6 * n * sizeof(double));
+        /* the same static split as the reduction below would not matter; this one is fixed
+         * for a given n and nt, which is what determinism needs */
+        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        double o = 0.0;
+        pair_range(s, i0, i1, ft, tt, &o);
+        ov = o > ov ? o : ov;
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (size_t i = 0; i < 3 * n; i++) {
+            double sf = 0.0, st = 0.0;
+            for (int b = 0; b < nt; b++) {
+                sf += fbuf[(size_t)b * 6 * n + i];
+                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
+            }
+            p->f[i] = sf;
+            p->torque[i] = st;
+        }
+    }
+    *maxov = ov;
+}
+
+static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim)
+{
+    hf_particles *p = &s->p;
+    const int nw = s->n_walls;
+    const size_t nwh = p->n_wall_hist;
+    const double dt = s->dt;
+    const double margin = 0.5 * dt * s->vmax;
+    static const double zero[3] = {0, 0, 0};
+    double ov = 0.0;
+    long nrim = 0;
+    for (size_t i = i0; i < i1; i++) {
+        const double *xi = p->x + 3 * i, ri = p->radius[i];
+        for (int wi = 0; wi < nw; wi++) {
+            const hf_wall *wall = &s->walls[wi];
+            double nrm[3], delta;
+            int edge;
+            double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
+            if (!hf_wall_contact(wall, xi, ri, margin, nrm, &delta, &edge)) {
+                h[0] = h[1] = h[2] = h[3] = 0.0;
+                continue;
+            }
+            nrim += edge && delta > 0.0;
+            if (delta > 2.0 * ri * ov)
+                ov = delta / (2.0 * ri);
+            hf_contact_geom g;
+            hf_contact_geometry(nrm, delta, ri, 0.0, p->vp + 3 * i, p->wp + 3 * i, zero, zero,
+                                p->v + 3 * i, p->omega + 3 * i, zero, zero, &g);
+            double f[3], fts[3], tq[3];
+            hf_contact_force(&wall->law, &g, p->mass[i], dt, h, ri, f, fts, tq);
+            for (int k = 0; k < 3; k++) {
+                p->f[3 * i + k] += f[k];
+                p->torque[3 * i + k] += tq[k];
+            }
+        }
+    }
+    *maxov = ov;
+    *rim = nrim;
+}
+
+static void wall_forces(hf_dem *s, int nt, double *maxov, long *rim)
+{
+    const size_t n = s->p.n;
+    *maxov = 0.0;
+    *rim = 0;
+    if (s->n_walls == 0)
+        return;
+    if (nt == 1) {
+        wall_range(s, 0, n, maxov, rim);
+        return;
+    }
+    double ov = 0.0;
+    long nrim = 0;
+#pragma omp parallel num_threads(nt) reduction(max : ov) reduction(+ : nrim)
+    {
+#ifdef _OPENMP
+        const int t = omp_get_thread_num();
+#else
+        const int t = 0;
+#endif
+        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        double o;
+        long r;
+        wall_range(s, i0, i1, &o, &r);
+        ov = o > ov ? o : ov;
+        nrim += r;
+    }
+    *maxov = ov;
+    *rim = nrim;
+}
+
+hf_status hf_dem_forces(hf_dem *s)
+{
+    const int nt = hf_dem_threads(s);
+    const size_t n = s->p.n;
+    if (nt > 1 && s->fbuf_cap < (size_t)nt * 6 * n) {
+        size_t c = (size_t)nt * 6 * (n + n / 4 + 16);
+        double *b = realloc(s->fbuf, c * sizeof *b);
+        if (!b)
+            return HF_ENOMEM;
+        s->fbuf = b;
+        s->fbuf_cap = c;
+    }
+    double t0 = now(), ov = 0.0, ovw = 0.0;
+    long rim = 0;
+    pair_forces(s, nt, &ov);
+    double t1 = now();
+    wall_forces(s, nt, &ovw, &rim);
+    if (s->hooks.force)
+        s->hooks.force(s->hooks.user, &s->p, s->p.f, s->p.torque);
+    if (s->hooks.torque)
+        s->hooks.torque(s->hooks.user, &s->p, s->p.f, s->p.torque);
+    double t2 = now();
+    s->t.pair += t1 - t0;
+    s->t.wall += t2 - t1;
+    if (ov > s->max_overlap)
+        s->max_overlap = ov;
+    if (ovw > s->max_overlap)
+        s->max_overlap = ovw;
+    s->rim_contacts += rim;
+    return HF_OK;
+}

@@ -1,0 +1,326 @@
+/*
+ * Neighbour search: cell lists + Verlet lists with a skin, contact history across rebuilds.
+ *
+ * At a build the particles are re-sorted by cell (counting sort, stable, so deterministic),
+ * the half list holds every pair (i, j > i) with |x_i - x_j| < r_i + r_j + skin, and it stays
+ * valid until some particle has moved more than (skin - margin)/2: two particles then have
+ * closed at most skin - margin of the gap, so every pair within r_i + r_j + margin (the
+ * distance at which the force loop starts the damping window, margin = dt vmax) is listed. The tangential history of each touching pair is saved before the build keyed
+ * by (lower global id, higher global id), oriented as the force on the lower id, and found
+ * again by binary search after it, so a rebuild or re-sort never changes a contact.
+ */
+#include "dem/dem.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void hf_neigh_init(hf_neigh *nl) { memset(nl, 0, sizeof *nl); }
+
+void hf_neigh_free(hf_neigh *nl)
+{
+    free(nl->start);
+    free(nl->j);
+    free(nl->hist);
+    free(nl->cell_start);
+    free(nl->cell_of);
+    free(nl->perm);
+    free(nl->tmp);
+    free(nl->kept);
+    hf_neigh_init(nl);
+}
+
+static int cmp_kept(const void *a, const void *b)
+{
+    const uint64_t ka = ((const hf_neigh_kept *)a)->key, kb = ((const hf_neigh_kept *)b)->key;
+    return ka < kb ? -1 : ka > kb;
+}
+
+static inline uint64_t pair_key(int64_t a, int64_t b)
+{
+    return a < b ? ((uint64_t)a << 32) | (uint64_t)b : ((uint64_t)b << 32) | (uint64_t)a;
+}
+
+static const hf_neigh_kept *find_kept(const hf_neigh *nl, uint64_t key)
+{
+    size_t lo = 0, hi = nl->n_kept;
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (nl->kept[mid].key < key)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo < nl->n_kept && nl->kept[lo].key == key ? &nl->kept[lo] : NULL;
+}
+
+/* Save the non-zero histories of the current list, keyed by global ids. */
+static hf_status save_history(hf_neigh *nl, const hf_particles *p)
+{
+    nl->n_kept = 0;
+    if (!nl->start)
+        return HF_OK;
+    size_t cnt = 0;
+    for (size_t q = 0; q < nl->n_pairs; q++) {
+        const double *h = nl->hist + HF_CONTACT_HIST * q;
+        cnt += (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0 || h[3] != 0.0);
+    }
+    if (cnt > nl->cap_kept) {
+        hf_neigh_kept *t = realloc(nl->kept, cnt * sizeof *t);
+        if (!t)
+            return HF_ENOMEM;
+        nl->kept = t;
+        nl->cap_kept = cnt;
+    }
+    for (size_t i = 0; i < nl->n_built && i < p->n; i++) {
+        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+            const double *h = nl->hist + HF_CONTACT_HIST * q;
+            if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
+                continue;
+            const int64_t a = p->id[i], b = p->id[nl->j[q]];
+            hf_neigh_kept *k = &nl->kept[nl->n_kept++];
+            k->key = pair_key(a, b);
+            const double sgn = a < b ? 1.0 : -1.0;
+            for (int c = 0; c < 3; c++)
+                k->h[c] = sgn * h[c];
+            k->h[3] = h[3]; /* a scalar: no orientation */
+        }
+    }
+    if (nl->n_kept > 1)
+        qsort(nl->kept, nl->n_kept, sizeof *nl->kept, cmp_kept);
+    return HF_OK;
+}
+
+static int grow(void **a, size_t *cap, size_t want, size_t elem)
+{
+    if (want <= *cap)
+        return 1;
+    size_t c = want + want / 4 + 16;
+    void *t = realloc(*a, c * elem);
+    if (!t)
+        return 0;
+    *a = t;
+    *cap = c;
+    return 1;
+}
+
+hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
+                         const unsigned char *keep)
+{
+    hf_status st = save_history(nl, p);
+    if (st != HF_OK)
+        return st;
+    if (keep)
+        hf_particles_compact(p, keep);
+    const size_t n = p->n;
+    const int nthr = threads > 1 ? threads : 1;
+    nl->n_built = n;
+    nl->n_pairs = 0;
+    nl->builds++;
+    if (n > nl->cap_n || !nl->start) {
+        size_t c = n + n / 4 + 16;
+        size_t *a = realloc(nl->start, (c + 1) * sizeof *a);
+        if (!a)
+            return HF_ENOMEM;
+        nl->start = a;
+        size_t *b = realloc(nl->cell_of, c * sizeof *b);
+        if (!b)
+            return HF_ENOMEM;
+        nl->cell_of = b;
+        size_t *d = realloc(nl->perm, c * sizeof *d);
+        if (!d)
+            return HF_ENOMEM;
+        nl->perm = d;
+        double *t = realloc(nl->tmp, 4 * c * sizeof *t);
+        if (!t)
+            return HF_ENOMEM;
+        nl->tmp = t;
+        nl->cap_n = c;
+    }
+    nl->start[0] = 0;
+    if (n == 0)
+        return HF_OK;
+
+    /* grid over the bounding box */
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    double rmax = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        for (int k = 0; k < 3; k++) {
+            const double xk = p->x[3 * i + k];
+            lo[k] = xk < lo[k] ? xk : lo[k];
+            hi[k] = xk > hi[k] ? xk : hi[k];
+        }
+        rmax = p->radius[i] > rmax ? p->radius[i] : rmax;
+    }
+    for (int k = 0; k < 3; k++)
+        if (!isfinite(lo[k]) || !isfinite(hi[k]))
+            return HF_ENONFINITE; /* the caller reports which particle */
+    double cell = 2.0 * rmax + skin;
+    double nc[3];
+    for (;;) {
+        double total = 1.0;
+        for (int k = 0; k < 3; k++) {
+            nc[k] = floor((hi[k] - lo[k]) / cell) + 1.0;
+            total *= nc[k];
+        }
+        if (total <= 2.0 * (double)n + 1000.0)
+            break;
+        cell *= 1.25; /* sparse system: fewer, larger cells */
+    }
+    const size_t ncell = (size_t)(nc[0] * nc[1] * nc[2]);
+    if (!grow((void **)&nl->cell_start, &nl->n_cells_cap, ncell + 1, sizeof(size_t)))
+        return HF_ENOMEM;
+    nl->cell = cell;
+    for (int k = 0; k < 3; k++) {
+        nl->lo[k] = lo[k];
+        nl->nc[k] = (int)nc[k];
+    }
+    const int nx = nl->nc[0], ny = nl->nc[1], nz = nl->nc[2];
+
+    /* counting sort by cell (stable) and re-sort of the particles */
+    size_t *cs = nl->cell_start;
+    memset(cs, 0, (ncell + 1) * sizeof *cs);
+    for (size_t i = 0; i < n; i++) {
+        int c[3];
+        for (int k = 0; k < 3; k++) {
+            c[k] = (int)((p->x[3 * i + k] - lo[k]) / cell);
+            if (c[k] >= nl->nc[k])
+                c[k] = nl->nc[k] - 1;
+        }
+        const size_t id = ((size_t)c[2] * (size_t)ny + (size_t)c[1]) * (size_t)nx + (size_t)c[0];
+        nl->cell_of[i] = id;
+        cs[id + 1]++;
+    }
+    for (size_t c = 0; c < ncell; c++)
+        cs[c + 1] += cs[c];
+    for (size_t i = 0; i < n; i++)
+        nl->perm[cs[nl->cell_of[i]]++] = i;
+    /* cs[c] now holds the end of cell c; shift back to starts */
+    for (size_t c = ncell; c > 0; c--)
+        cs[c] = cs[c - 1];
+    cs[0] = 0;
+    hf_particles_permute(p, nl->perm, nl->tmp);
+    for (size_t k = 0; k < n; k++)
+        nl->cell_of[k] = 0;
+    for (size_t c = 0; c < ncell; c++)
+        for (size_t k = cs[c]; k < cs[c + 1]; k++)
+            nl->cell_of[k] = c;
+    memcpy(p->x0, p->x, 3 * n * sizeof(double));
+
+    /* two passes over the 27 neighbouring cells: count, then fill */
+    size_t *cnt = nl->start + 1;
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) {
+            for (size_t i = 0; i < n; i++)
+                nl->start[i + 1] += nl->start[i];
+            nl->n_pairs = nl->start[n];
+            size_t capj = nl->cap_pairs, caph = nl->cap_pairs;
+            if (!grow((void **)&nl->j, &capj, nl->n_pairs, sizeof(uint32_t)) ||
+                !grow((void **)&nl->hist, &caph, nl->n_pairs, HF_CONTACT_HIST * sizeof(double)))
+                return HF_ENOMEM;
+            nl->cap_pairs = capj < caph ? capj : caph;
+        }
+        const double *x = p->x, *rad = p->radius;
+        const size_t *cstart = cs;
+        uint32_t *jl = nl->j;
+        const size_t *st0 = nl->start;
+        const int np = pass;
+#pragma omp parallel for schedule(static) num_threads(nthr) if (nthr > 1)
+        for (size_t i = 0; i < n; i++) {
+            const size_t c = nl->cell_of[i];
+            const int cx = (int)(c % (size_t)nx), cy = (int)((c / (size_t)nx) % (size_t)ny),
+                      cz = (int)(c / ((size_t)nx * (size_t)ny));
+            size_t m = 0, w = np ? st0[i] : 0;
+            const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
+            for (int dz = -1; dz <= 1; dz++) {
+                const int z = cz + dz;
+                if (z < 0 || z >= nz)
+                    continue;
+                for (int dy = -1; dy <= 1; dy++) {
+                    const int y = cy + dy;
+                    if (y < 0 || y >= ny)
+                        continue;
+                    for (int dx = -1; dx <= 1; dx++) {
+                        const int xx = cx + dx;
+                        if (xx < 0 || xx >= nx)
+                            continue;
+                        const size_t cc = ((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx +
+                                          (size_t)xx;
+                        size_t k0 = cstart[cc], k1 = cstart[cc + 1];
+                        if (k1 <= i + 1)
+                            continue;
+                        if (k0 <= i)
+                            k0 = i + 1;
+                        for (size_t k = k0; k < k1; k++) {
+                            const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi,
+                                         ez = x[3 * k + 2] - zi;
+                            const double rc = ri + rad[k] + skin;
+                            if (ex * ex + ey * ey + ez * ez < rc * rc) {
+                                if (np)
+                                    jl[w++] = (uint32_t)k;
+                                else
+                                    m++;
+                            }
+                        }
+                    }
+                }
+            }
+            if (!np)
+                cnt[i] = m;
+        }
+    }
+    /* carry the history over */
+    for (size_t i = 0; i < n; i++) {
+        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+            double *h = nl->hist + HF_CONTACT_HIST * q;
+            const hf_neigh_kept *k =
+                nl->n_kept ? find_kept(nl, pair_key(p->id[i], p->id[nl->j[q]])) : NULL;
+            if (k) {
+                const double sgn = p->id[i] < p->id[nl->j[q]] ? 1.0 : -1.0;
+                for (int c = 0; c < 3; c++)
+                    h[c] = sgn * k->h[c];
+                h[3] = k->h[3];
+            } else {
+                h[0] = h[1] = h[2] = h[3] = 0.0;
+            }
+        }
+    }
+    return HF_OK;
+}
+
+int hf_neigh_needs_build(const hf_neigh *nl, const hf_particles *p, double skin, double margin)
+{
+    if (!nl->start || nl->n_built != p->n)
+        return 1;
+    const double half = 0.5 * (skin - margin);
+    if (half <= 0.0)
+        return 1;
+    const double lim = half * half;
+    for (size_t i = 0; i < p->n; i++) {
+        const double dx = p->x[3 * i] - p->x0[3 * i], dy = p->x[3 * i + 1] - p->x0[3 * i + 1],
+                     dz = p->x[3 * i + 2] - p->x0[3 * i + 2];
+        if (dx * dx + dy * dy + dz * dz > lim)
+            return 1;
+    }
+    return 0;
+}
+
+int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,
+                     double h[3])
+{
+    for (size_t i = 0; i < p->n; i++) {
+        if (p->id[i] != a && p->id[i] != b)
+            continue;
+        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+            const int64_t other = p->id[nl->j[q]];
+            if (other != (p->id[i] == a ? b : a))
+                continue;
+            const double sgn = p->id[i] == a ? 1.0 : -1.0;
+            for (int c = 0; c < 3; c++)
+                h[c] = sgn * nl->hist[HF_CONTACT_HIST * q + c];
+            return 1;
+        }
+    }
+    h[0] = h[1] = h[2] = 0.0;
+    return 0;
+}

@@ -1,0 +1,162 @@
+/* Particle CSV files; see csv.h. */
+#include "io/csv.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const columns[11] = {"x",  "y",  "z",  "vx",       "vy",     "vz",
+                                        "wx", "wy", "wz", "diameter", "density"};
+
+static void trim(char *s)
+{
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == '\n' || s[n - 1] == '\r' || s[n - 1] == ' ' || s[n - 1] == '\t'))
+        s[--n] = '\0';
+    size_t k = strspn(s, " \t");
+    if (k)
+        memmove(s, s + k, n - k + 1);
+}
+
+hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot open the particle file (%s)", path, strerror(errno));
+        return HF_EIO;
+    }
+    char line[4096];
+    int lineno = 0, col_of[11], ncols = 0, have_header = 0;
+    hf_status st = HF_OK;
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        trim(line);
+        if (!line[0] || line[0] == '#')
+            continue;
+        char *save = NULL, *tok;
+        if (!have_header) {
+            for (int c = 0; c < 11; c++)
+                col_of[c] = -1;
+            for (tok = strtok_r(line, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+                trim(tok);
+                for (int c = 0; c < 11; c++)
+                    if (!strcmp(tok, columns[c]))
+                        col_of[c] = ncols;
+                ncols++;
+            }
+            for (int c = 0; c < 11; c++)
+                if (col_of[c] < 0) {
+                    hf_diag_error(diag,
+                                  "%s:%d: the header lacks column '%s' (expected "
+                                  "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density)",
+                                  path, lineno, columns[c]);
+                    st = HF_EINVAL;
+                }
+            if (st != HF_OK)
+                break;
+            have_header = 1;
+            continue;
+        }
+        double val[64];
+        int n = 0, bad = 0;
+        for (tok = strtok_r(line, ",", &save); tok && n < 64; tok = strtok_r(NULL, ",", &save)) {
+            trim(tok);
+            char *end;
+            val[n] = strtod(tok, &end);
+            if (end == tok || *end || !isfinite(val[n])) {
+                hf_diag_error(diag, "%s:%d: column %d = '%s' is not a finite number", path,
+                              lineno, n + 1, tok);
+                bad = 1;
+            }
+            n++;
+        }
+        if (!bad && n != ncols) {
+            hf_diag_error(diag, "%s:%d: %d values for %d columns", path, lineno, n, ncols);
+            bad = 1;
+        }
+        if (bad) {
+            st = HF_EINVAL;
+            if (diag->n_errors > 20)
+                break;
+            continue;
+        }
+        double v[11];
+        for (int c = 0; c < 11; c++)
+            v[c] = val[col_of[c]];
+        if (!(v[9] > 0.0) || !(v[10] > 0.0)) {
+            hf_diag_error(diag, "%s:%d: diameter = %g m and density = %g kg/m^3 must be positive",
+                          path, lineno, v[9], v[10]);
+            st = HF_EINVAL;
+            continue;
+        }
+        if (hf_dem_add_particle(s, v, v + 3, v + 6, v[9], v[10], NULL) != HF_OK) {
+            hf_diag_error(diag, "%s:%d: out of memory", path, lineno);
+            st = HF_ENOMEM;
+            break;
+        }
+    }
+    if (ferror(f)) {
+        hf_diag_error(diag, "%s: read error", path);
+        st = HF_EIO;
+    }
+    fclose(f);
+    if (st == HF_OK && !have_header) {
+        hf_diag_error(diag, "%s: empty particle file (no header)", path);
+        st = HF_EINVAL;
+    }
+    return st;
+}
+
+static int cmp_id(const void *a, const void *b)
+{
+    const int64_t x = ((const int64_t *)a)[0], y = ((const int64_t *)b)[0];
+    return x < y ? -1 : x > y;
+}
+
+hf_status hf_csv_write_particles(const char *path, const hf_particles *p, int full,
+                                 hf_diag *diag)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write (%s)", path, strerror(errno));
+        return HF_EIO;
+    }
+    /* (id, index) pairs sorted by id */
+    int64_t *order = malloc(2 * (p->n ? p->n : 1) * sizeof *order);
+    if (!order) {
+        fclose(f);
+        hf_diag_error(diag, "%s: out of memory", path);
+        return HF_ENOMEM;
+    }
+    for (size_t i = 0; i < p->n; i++) {
+        order[2 * i] = p->id[i];
+        order[2 * i + 1] = (int64_t)i;
+    }
+    if (p->n > 1)
+        qsort(order, p->n, 2 * sizeof *order, cmp_id);
+    fprintf(f, "id,x,y,z,vx,vy,vz,wx,wy,wz%s\n", full ? ",diameter,density" : "");
+    for (size_t r = 0; r < p->n; r++) {
+        const size_t i = (size_t)order[2 * r + 1];
+        fprintf(f, "%lld", (long long)p->id[i]);
+        for (int k = 0; k < 3; k++)
+            fprintf(f, ",%.17g", p->x[3 * i + k]);
+        for (int k = 0; k < 3; k++)
+            fprintf(f, ",%.17g", p->v[3 * i + k]);
+        for (int k = 0; k < 3; k++)
+            fprintf(f, ",%.17g", p->omega[3 * i + k]);
+        if (full) {
+            const double d = 2.0 * p->radius[i];
+            fprintf(f, ",%.17g,%.17g", d, p->mass[i] / (M_PI * d * d * d / 6.0));
+        }
+        fputc('\n', f);
+    }
+    free(order);
+    int bad = ferror(f);
+    if (fclose(f) != 0 || bad) {
+        hf_diag_error(diag, "%s: write error", path);
+        return HF_EIO;
+    }
+    return HF_OK;
+}

@@ -1,0 +1,17 @@
+/* Internal: particle CSV files (src/io/csv.c). */
+#ifndef HF_IO_CSV_H
+#define HF_IO_CSV_H
+
+#include "dem/dem.h"
+#include "hopperflow.h"
+
+/* Read particles from a CSV with header x,y,z,vx,vy,vz,wx,wy,wz,diameter,density (columns in
+ * any order, all required; blank lines and lines starting with '#' skipped) and add them to s.
+ * Errors name file:line and the column. */
+hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag);
+/* Write id,x,y,z,vx,vy,vz,wx,wy,wz (and diameter,density when full) one row per particle,
+ * sorted by id, numbers with 17 significant digits. */
+hf_status hf_csv_write_particles(const char *path, const hf_particles *p, int full,
+                                 hf_diag *diag);
+
+#endif

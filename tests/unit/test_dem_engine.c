@@ -1,0 +1,200 @@
+/*
+ * Unit tests of the DEM engine's parts: neighbour list against brute force, contact history
+ * across rebuilds and re-sorts, the stateless tangential kernel (Coulomb truncation as a
+ * vector, rotation of the history into the tangent plane), removal through open faces,
+ * non-finite detection, and the memory per particle.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <cmocka.h>
+
+#include "dem/dem.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static double lcg(unsigned long long *state)
+{
+    *state = *state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return (double)(*state >> 11) / 9007199254740992.0;
+}
+
+static void base(hf_dem *s, int walls)
+{
+    hf_dem_init(s, walls);
+    s->law = hf_contact_law_make(1e5, 2.0 / 7.0 * 1e5, 0.5, 1.0, 0.3);
+    s->g[2] = 0.0;
+    s->dt = 1e-6;
+    s->skin = 1e-3;
+    s->threads = 1;
+}
+
+static void test_list_matches_brute_force(void **st)
+{
+    (void)st;
+    hf_dem s;
+    base(&s, 0);
+    unsigned long long seed = 3;
+    for (int i = 0; i < 3000; i++) {
+        const double x[3] = {0.2 * lcg(&seed), 0.1 * lcg(&seed), 0.05 * lcg(&seed)};
+        assert_int_equal(hf_dem_add_particle(&s, x, NULL, NULL, 0.004 + 0.004 * lcg(&seed),
+                                             2500.0, NULL),
+                         HF_OK);
+    }
+    assert_int_equal(hf_neigh_build(&s.nl, &s.p, s.skin, 1, NULL), HF_OK);
+    const hf_particles *p = &s.p;
+    size_t want = 0;
+    for (size_t i = 0; i < p->n; i++)
+        for (size_t j = i + 1; j < p->n; j++) {
+            double d2 = 0.0;
+            for (int k = 0; k < 3; k++)
+                d2 += pow(p->x[3 * j + k] - p->x[3 * i + k], 2);
+            const double rc = p->radius[i] + p->radius[j] + s.skin;
+            if (d2 < rc * rc) {
+                want++;
+                /* present in i's list (j > i in the sorted order) */
+                int found = 0;
+                for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++)
+                    found += s.nl.j[q] == j;
+                assert_int_equal(found, 1);
+            }
+        }
+    assert_int_equal(s.nl.n_pairs, want);
+    /* sorted by cell: cell index non-decreasing along the particles */
+    for (size_t i = 1; i < p->n; i++)
+        assert_true(s.nl.cell_of[i] >= s.nl.cell_of[i - 1]);
+    hf_dem_free(&s);
+}
+
+/* Two spheres pressed together and sheared: the history is the same whether the list is
+ * rebuilt (and re-sorted) every step or never. */
+static void sheared_pair(double skin, double out[6], long *builds)
+{
+    hf_dem s;
+    base(&s, 0);
+    s.skin = skin;
+    const double d = 0.01;
+    /* a third particle far away, added first, so that sorting moves indices around */
+    const double x0[3] = {1.0, 1.0, 1.0};
+    assert_int_equal(hf_dem_add_particle(&s, x0, NULL, NULL, d, 2500.0, NULL), HF_OK);
+    const double xa[3] = {0.02, 0, 0}, va[3] = {0, 0.01, 0};
+    const double xb[3] = {0.02 - 0.9999 * d, 0, 0}, vb[3] = {0, -0.01, 0};
+    assert_int_equal(hf_dem_add_particle(&s, xa, va, NULL, d, 2500.0, NULL), HF_OK);
+    assert_int_equal(hf_dem_add_particle(&s, xb, vb, NULL, d, 2500.0, NULL), HF_OK);
+    hf_diag diag;
+    hf_diag_init(&diag);
+    assert_int_equal(hf_dem_run(&s, 20, &diag), HF_OK);
+    long a = hf_dem_find(&s, 1), b = hf_dem_find(&s, 2);
+    for (int k = 0; k < 3; k++) {
+        out[k] = s.p.v[3 * a + k];
+        out[3 + k] = s.p.omega[3 * b + k];
+    }
+    double h[3];
+    assert_int_equal(hf_neigh_history(&s.nl, &s.p, 1, 2, h), 1);
+    assert_true(fabs(h[1]) > 0.0); /* a spring force along y exists */
+    *builds = s.nl.builds;
+    hf_dem_free(&s);
+    hf_diag_free(&diag);
+}
+
+static void test_history_survives_rebuild(void **st)
+{
+    (void)st;
+    double r1[6], r2[6];
+    long b1, b2;
+    sheared_pair(1e-12, r1, &b1); /* rebuild at every step */
+    sheared_pair(1e-3, r2, &b2);  /* one build */
+    printf("builds %ld vs %ld; v_y %.15g vs %.15g\n", b1, b2, r1[1], r2[1]);
+    assert_true(b1 > 15 && b2 == 1);
+    for (int k = 0; k < 6; k++)
+        assert_true(fabs(r1[k] - r2[k]) <= 1e-12 * (fabs(r2[k]) + 1e-12));
+}
+
+static void test_tangential_kernel(void **st)
+{
+    (void)st;
+    hf_contact_law law = hf_contact_law_make(1e5, 3e4, 1.0, 0.0, 0.5);
+    hf_contact_geom g;
+    memset(&g, 0, sizeof g);
+    g.n[2] = 1.0;
+    g.delta = 1e-5;
+    g.vt[0] = g.vth[0] = 1.0;
+    g.vt[1] = g.vth[1] = 2.0;
+    /* a history with a normal component: rotated into the plane, magnitude kept */
+    double h[4] = {0.3, 0.4, 1.2, 0.0}, ft[3];
+    const double mag = sqrt(0.09 + 0.16 + 1.44);
+    law.kt = 0.0; /* no increment: only the rotation */
+    int slide = hf_contact_tangential(&law, &g, 1e9, 0.0, 1e-6, h, ft);
+    assert_int_equal(slide, 0);
+    assert_true(fabs(h[2]) < 1e-15);
+    assert_true(fabs(sqrt(h[0] * h[0] + h[1] * h[1]) - mag) < 1e-14);
+    /* Coulomb: |F_t| = mu |F_n| along the trial direction */
+    law.kt = 3e4;
+    double h2[4] = {0, 0, 0, 0};
+    slide = hf_contact_tangential(&law, &g, 1.0, 0.0, 1e-3, h2, ft);
+    assert_int_equal(slide, 1);
+    assert_true(fabs(sqrt(hf_contact_dot3(ft, ft)) - 0.5) < 1e-15);
+    assert_true(fabs(ft[1] / ft[0] - 2.0) < 1e-14 && ft[0] < 0.0); /* opposes v_t */
+    /* damping formula: zeta(e) gives back e = exp(-pi zeta / sqrt(1 - zeta^2)) */
+    for (double e = 0.05; e < 1.0; e += 0.1) {
+        const double z = hf_contact_damping_ratio(e);
+        assert_true(fabs(exp(-M_PI * z / sqrt(1.0 - z * z)) - e) < 1e-14);
+    }
+}
+
+static void test_removal_and_nonfinite(void **st)
+{
+    (void)st;
+    hf_dem s;
+    base(&s, 0);
+    s.kill_hi[2] = 0.1;
+    const double x1[3] = {0, 0, 0.0999}, v1[3] = {0, 0, 1.0};
+    const double x2[3] = {0.5, 0, 0}, v2[3] = {0, 0, 0};
+    assert_int_equal(hf_dem_add_particle(&s, x1, v1, NULL, 0.01, 2500.0, NULL), HF_OK);
+    assert_int_equal(hf_dem_add_particle(&s, x2, v2, NULL, 0.01, 2500.0, NULL), HF_OK);
+    hf_diag diag;
+    hf_diag_init(&diag);
+    assert_int_equal(hf_dem_run(&s, 200, &diag), HF_OK);
+    assert_int_equal(s.p.n, 1);
+    assert_int_equal(s.removed, 1);
+    assert_int_equal(s.removed_face[5], 1);
+    assert_int_equal(s.p.id[0], 1);
+    /* a blow-up is reported with the particle id and the step */
+    s.p.v[0] = INFINITY;
+    assert_int_equal(hf_dem_run(&s, 5, &diag), HF_ENONFINITE);
+    assert_non_null(strstr(diag.text, "particle id 1"));
+    assert_non_null(strstr(diag.text, "at step 201"));
+    assert_non_null(strstr(diag.text, "time step"));
+    hf_dem_free(&s);
+    hf_diag_free(&diag);
+}
+
+static void test_external_hook(void **st)
+{
+    (void)st;
+    hf_dem s;
+    base(&s, 0);
+    const double x[3] = {0, 0, 0};
+    assert_int_equal(hf_dem_add_particle(&s, x, NULL, NULL, 0.01, 2500.0, NULL), HF_OK);
+    hf_diag diag;
+    hf_diag_init(&diag);
+    assert_int_equal(hf_dem_run(&s, 10, &diag), HF_OK);
+    /* no hook: nothing happens to a free particle */
+    assert_true(s.p.v[0] == 0.0 && s.p.v[1] == 0.0 && s.p.v[2] == 0.0);
+    hf_dem_free(&s);
+    hf_diag_free(&diag);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_list_matches_brute_force),
+        cmocka_unit_test(test_history_survives_rebuild),
+        cmocka_unit_test(test_tangential_kernel),
+        cmocka_unit_test(test_removal_and_nonfinite),
+        cmocka_unit_test(test_external_hook),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,16 @@
+# Validation tests: analytic and published cases for the DEM (label "validation").
+file(GLOB HF_VALIDATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+foreach(src ${HF_VALIDATION_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  if(name STREQUAL "test_box_case")
+    # the box case through the command itself (app/cmd_run.c), independent of the dispatcher
+    add_executable(${name} ${src} ${PROJECT_SOURCE_DIR}/app/cmd_run.c)
+  else()
+    add_executable(${name} ${src})
+  endif()
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/app)
+  target_link_libraries(${name} PRIVATE hopperflow_lib PkgConfig::CMOCKA)
+  target_compile_definitions(${name} PRIVATE HF_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS validation TIMEOUT 120)
+endforeach()
