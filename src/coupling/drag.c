@@ -1,0 +1,184 @@
+/*
+ * The drag law of one particle (stateless). Implements, with NOTES items 5-7:
+ *
+ *   Re  = rho_g d eps |u - v| / eta          (superficial slip; NOTES item 6)
+ *   C_d = 24/Re + 3/sqrt(Re) + 0.42          (Holzer-Sommerfeld sphere; Eq. 37 as corrected
+ *                                             in NOTES item 7; the paper prints 27/Re + 0.42)
+ *   chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2)                         (Eq. 36)
+ *   F_d = (1/2) C_d rho_g (pi d^2/4) eps^(2 - chi) |u - v| (u - v)        (Eqs. 35, 42)
+ *
+ * with u, v the interstitial gas and particle velocities. Eq. (35) as printed has eps^-chi
+ * and |u_r|^2 u_r; with u_r read as the superficial slip eps (u - v) and the magnitude-times-
+ * vector form it is the same force as Eq. (42), which is the form used on both sides.
+ *
+ * Written as F = c s with s = u - v and, P(Re) = Re C_d = 24 + 3 sqrt(Re) + 0.42 Re,
+ *   c = (pi d eta eps / 8) eps^(-chi) P(Re)        (finite as Re -> 0: 3 pi eta d eps^(1-chi))
+ *   q dc/dq = (pi d eta eps / 8) eps^(-chi) [Re P'(Re) - P ln(eps) Re chi'(Re)],  q = |s|.
+ *
+ * Also: the fixed-bed pressure gradient of this model (PGF form: -dp/dz = n F / eps, NOTES
+ * item 6), Ergun's law for comparison, the terminal velocity of a sphere (GSL Brent), the
+ * exponential drag update over a time interval (the stiff-drag integration) and the check
+ * of the step against the relaxation time.
+ */
+#include "coupling/coupling.h"
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_roots.h>
+
+#include <math.h>
+
+double hf_drag_cd(double re)
+{
+    if (!(re > 0.0)) return INFINITY;
+    return 24.0 / re + 3.0 / sqrt(re) + 0.42;
+}
+
+double hf_drag_re_cd(double re, hf_cd_model model)
+{
+    if (!(re > 0.0)) re = 0.0;
+    if (model == HF_CD_STOKES) return 24.0;
+    return 24.0 + 3.0 * sqrt(re) + 0.42 * re;
+}
+
+/* Re P'(Re) */
+static double re_dre_cd(double re, hf_cd_model model)
+{
+    if (!(re > 0.0) || model == HF_CD_STOKES) return 0.0;
+    return 1.5 * sqrt(re) + 0.42 * re;
+}
+
+double hf_drag_chi(double re)
+{
+    if (!(re > 0.0)) return 3.7;
+    double a = 1.5 - log10(re);
+    return 3.7 - 0.65 * exp(-0.5 * a * a);
+}
+
+double hf_drag_re_dchi(double re)
+{
+    if (!(re > 0.0)) return 0.0;
+    double a = 1.5 - log10(re);
+    return -0.65 * exp(-0.5 * a * a) * a / M_LN10;
+}
+
+double hf_drag_reynolds(double rho, double eta, double d, double eps, double slip)
+{
+    return rho * d * eps * fabs(slip) / eta;
+}
+
+double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_cd_model model,
+                     double *dcq)
+{
+    double re = hf_drag_reynolds(rho, eta, d, eps, q);
+    double chi = hf_drag_chi(re);
+    double pre = 0.125 * M_PI * d * eta * eps * pow(eps, -chi);
+    double P = hf_drag_re_cd(re, model);
+    if (dcq) {
+        double le = eps < 1.0 ? log(eps) : 0.0;
+        *dcq = pre * (re_dre_cd(re, model) - P * le * hf_drag_re_dchi(re));
+    }
+    return pre * P;
+}
+
+double hf_drag_force(double rho, double eta, double d, double eps, const double s[3],
+                     hf_cd_model model, double F[3])
+{
+    double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+    double c = hf_drag_coeff(rho, eta, d, eps, q, model, NULL);
+    for (int k = 0; k < 3; k++) F[k] = c * s[k];
+    return c;
+}
+
+double hf_drag_jacobian(double rho, double eta, double d, double eps, const double s[3],
+                        hf_cd_model model, double J[9])
+{
+    double q2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2], q = sqrt(q2);
+    double dcq = 0.0;
+    double c = hf_drag_coeff(rho, eta, d, eps, q, model, &dcq);
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++)
+            J[3 * a + b] = (a == b ? c : 0.0) + (q2 > 0.0 ? dcq * s[a] * s[b] / q2 : 0.0);
+    return c + (dcq > 0.0 ? dcq : 0.0);
+}
+
+double hf_drag_fixed_bed_dpdz(double rho, double eta, double d, double eps, double U,
+                              hf_cd_model model)
+{
+    double n = 6.0 * (1.0 - eps) / (M_PI * d * d * d);
+    double s = U / eps; /* interstitial slip of particles at rest */
+    double c = hf_drag_coeff(rho, eta, d, eps, fabs(s), model, NULL);
+    return n * c * s / eps;
+}
+
+double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U)
+{
+    double e3 = eps * eps * eps;
+    return 150.0 * eta * (1.0 - eps) * (1.0 - eps) * U / (e3 * d * d) +
+           1.75 * rho * (1.0 - eps) * U * fabs(U) / (e3 * d);
+}
+
+typedef struct tv_ctx {
+    double rho, eta, d, eps, W;
+    hf_cd_model model;
+} tv_ctx;
+
+static double tv_residual(double v, void *vp)
+{
+    const tv_ctx *t = vp;
+    return hf_drag_coeff(t->rho, t->eta, t->d, t->eps, v, t->model, NULL) * v - t->W;
+}
+
+hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
+                                    double g, hf_cd_model model, double *vt)
+{
+    if (!(rho >= 0.0) || !(eta > 0.0) || !(d > 0.0) || !(eps > 0.0) || !(eps <= 1.0) ||
+        !(rho_p > rho) || !(g > 0.0) || !vt)
+        return HF_EDOM;
+    tv_ctx t = {rho, eta, d, eps, (rho_p - rho) * M_PI * d * d * d / 6.0 * g, model};
+    /* bracket: f(0) = -W < 0; start from the Stokes-limit estimate and double */
+    double hi = t.W / hf_drag_coeff(rho, eta, d, eps, 0.0, model, NULL);
+    int guard = 0;
+    while (tv_residual(hi, &t) < 0.0) {
+        hi *= 2.0;
+        if (++guard > 200) return HF_ECONVERGE;
+    }
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    gsl_root_fsolver *s = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
+    if (!s) {
+        gsl_set_error_handler(old);
+        return HF_ENOMEM;
+    }
+    gsl_function F = {tv_residual, &t};
+    hf_status st = HF_ECONVERGE;
+    if (gsl_root_fsolver_set(s, &F, 0.0, hi) == GSL_SUCCESS) {
+        for (int it = 0; it < 200; it++) {
+            if (gsl_root_fsolver_iterate(s) != GSL_SUCCESS) break;
+            double lo = gsl_root_fsolver_x_lower(s), up = gsl_root_fsolver_x_upper(s);
+            if (gsl_root_test_interval(lo, up, 0.0, 1e-13) == GSL_SUCCESS) {
+                *vt = gsl_root_fsolver_root(s);
+                st = HF_OK;
+                break;
+            }
+        }
+    }
+    gsl_root_fsolver_free(s);
+    gsl_set_error_handler(old);
+    return st;
+}
+
+double hf_drag_exp_update(double m, double lambda, const double F0[3], const double F_other[3],
+                          double T, double F_eq[3])
+{
+    double a = (m > 0.0 && T > 0.0 && lambda > 0.0) ? lambda * T / m : 0.0;
+    /* phi = (1 - e^-a)/a = 1 - a/2 + a^2/6 - ...; expm1 keeps it accurate near 0 */
+    double phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+    for (int k = 0; k < 3; k++) F_eq[k] = phi * F0[k] + (phi - 1.0) * F_other[k];
+    return phi;
+}
+
+hf_drag_regime hf_drag_step_regime(double dt, double tau, double resolve, double equil)
+{
+    if (!(tau < INFINITY) || dt <= resolve * tau) return HF_DRAG_RESOLVED;
+    if (dt >= equil * tau) return HF_DRAG_EQUILIBRIUM;
+    return HF_DRAG_NEITHER;
+}

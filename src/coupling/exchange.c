@@ -1,0 +1,654 @@
+/*
+ * The particle-gas exchange (paper Eqs. 32-34, 38, 42; NOTES items 5-6).
+ *
+ * On particle i (diameter d, volume V, mass m, velocity v, spin omega_p), with the gas fields
+ * interpolated trilinearly to its centre (hf_gas_interp_*: interstitial u, grad p, curl u) and
+ * the voidage eps_i interpolated with the transpose of the voidage kernel:
+ *   F_g,i = F_d,i - V grad p                                           (Eq. 33)
+ *   F_d,i = (1/2) C_d rho_g (pi d^2/4) eps^(2-chi) |u - v| (u - v)     (Eqs. 35-37, 42)
+ *   T_d,i = pi eta d^3 (omega_g/2 - omega_p),  omega_g = curl u         (Eq. 38)
+ * On the gas, at vertex v with control volume V_v (h^3, halved per box face it lies on):
+ *   f_g,v = sum_i w_iv F_d,i / V_v                                     (Eq. 42)
+ * with w_iv the same trilinear weights that interpolated u to particle i (the paper maps by
+ * collocation; the transpose of the interpolation makes sum_v f_g,v V_v = sum_i F_d,i exactly,
+ * so the gas loses exactly the momentum the particles gain). The gas solver takes
+ * f_g = beta u' + f_explicit and puts -f_g into the gas momentum; beta_v = sum_i w_iv phi_i
+ * c_i / (eps_i V_v) is the lumped derivative of f_g,v with respect to u'_v (u = u'/eps), and
+ * f_explicit = f_g - beta u' at the current u'. The -V grad p part has no separate reaction:
+ * in the PGF form it is the particles' share of the mixture pressure gradient, the gas's
+ * share being the -eps grad p already in Eq. (40) (docs/coupling.md).
+ *
+ * Time integration (departure: the paper does not say). The DEM is velocity Verlet: a force
+ * computed at t_n acts from t_(n-1/2) to t_(n+1/2), and at that moment p->v holds the
+ * half-step velocity v_(n-1/2) (except at the DEM's first, "prepare" evaluation, where it is
+ * v_0 and the force acts over [t_0, t_(1/2)]). With exponential = 1 the drag is integrated
+ * exactly over that interval for frozen gas and other forces (hf_drag_exp_update): the
+ * half-step velocities relax as exp(-dt/tau_p) whatever dt/tau_p, and the DEM is handed the
+ * equivalent constant force. The same for the spin with tau_r = I / (pi eta d^3).
+ *
+ * Departures from the paper, besides the exponential update: the force on the gas is spread
+ * with the trilinear weights (transpose of the interpolation) instead of collocation, so the
+ * exchange is exact and smooth; the gas receives the time average of the drag impulses the
+ * particles received since its last step; the rotational drag has no reaction on the gas (as
+ * in Eq. 42, which holds the drag only). The gas fields are read from a per-vertex cache of
+ * the hf_gas_interp_* probes (equal to round-off, much cheaper per particle).
+ */
+#include "coupling/coupling_internal.h"
+#include "io/checkpoint.h"
+
+#include <math.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+#include <stdlib.h>
+#include <string.h>
+
+struct hf_coupling {
+    hf_cfd_grid grid;        /* copy (own solid mask) */
+    hf_coupling_params par;
+    double *phi;             /* fluid fraction per cell, or NULL */
+    unsigned char *excl;     /* excluded cells for the voidage, or NULL */
+    double *eps, *vs;        /* last voidage, solid volume */
+    const hf_gas *gas;
+    double *imp;             /* drag impulse per vertex, N s (3 nv) */
+    double *bsum;            /* sum w phi c / eps times T per vertex, kg (nv) */
+    double *uvert;           /* scratch: u' at the vertices (3 nv) */
+    double t_acc;            /* time accumulated in imp, s */
+    double *ucache, *gcache; /* interstitial u, grad p at the vertices (3 nv each) */
+    long cache_steps;        /* gas steps and time the cache was taken at */
+    double cache_time;
+    int cache_ok;
+    double *scr;             /* per-particle scratch for the parallel force loop */
+    size_t scap;
+    int started_f, started_t;
+    hf_coupling_stats stats;
+};
+
+void hf_coupling_params_default(hf_coupling_params *par)
+{
+    memset(par, 0, sizeof *par);
+    par->rho = 1.2;
+    par->eta = 1.8e-5;
+    par->gravity[2] = -9.81;
+    par->dt = 0.0;
+    par->eps_min = 0.2;
+    par->kernel = HF_KERNEL_CIC;
+    par->cd_model = HF_CD_HOLZER;
+    par->exponential = 1;
+    par->pressure_gradient = 1;
+    par->rotational = 1;
+    par->fold_solid = 1;
+    par->regime_resolve = 0.2;
+    par->regime_equil = 5.0;
+    par->threads = 0;
+}
+
+void hf_coupling_reset_stats(hf_coupling *c)
+{
+    hf_voidage_stats v = c->stats.voidage;
+    memset(&c->stats, 0, sizeof c->stats);
+    c->stats.voidage = v;
+    c->stats.tau_min = INFINITY;
+    c->stats.tau_max = 0.0;
+}
+
+void hf_coupling_free(hf_coupling *c)
+{
+    if (!c) return;
+    free(c->grid.solid);
+    free(c->phi);
+    free(c->excl);
+    free(c->eps);
+    free(c->vs);
+    free(c->imp);
+    free(c->bsum);
+    free(c->uvert);
+    free(c->ucache);
+    free(c->gcache);
+    free(c->scr);
+    free(c);
+}
+
+hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
+                           const hf_coupling_params *par, const double *phi)
+{
+    if (!out || !grid) return HF_EINVAL;
+    *out = NULL;
+    hf_coupling_params pd;
+    if (!par) {
+        hf_coupling_params_default(&pd);
+        par = &pd;
+    }
+    if (!(par->rho >= 0.0) || !(par->eta > 0.0) || !(par->eps_min > 0.0) ||
+        !(par->eps_min < 1.0) || !(par->dt >= 0.0) || (par->exponential && !(par->dt > 0.0)) ||
+        (par->kernel != HF_KERNEL_CIC && par->kernel != HF_KERNEL_NGP) ||
+        (par->cd_model != HF_CD_HOLZER && par->cd_model != HF_CD_STOKES) ||
+        grid->n_cells == 0 || !(grid->h > 0.0))
+        return HF_EINVAL;
+    if (phi)
+        for (size_t i = 0; i < grid->n_cells; i++)
+            if (!(phi[i] >= 0.0 && phi[i] <= 1.0)) return HF_EINVAL;
+    hf_coupling *c = calloc(1, sizeof *c);
+    if (!c) return HF_ENOMEM;
+    c->grid = *grid;
+    c->grid.solid = NULL;
+    c->par = *par;
+    const size_t nc = grid->n_cells, nv = grid->n_vertices;
+    int ok = (c->grid.solid = calloc(nc, 1)) != NULL;
+    ok &= (c->eps = malloc(nc * sizeof(double))) != NULL;
+    ok &= (c->vs = calloc(nc, sizeof(double))) != NULL;
+    ok &= (c->imp = calloc(3 * nv, sizeof(double))) != NULL;
+    ok &= (c->bsum = calloc(nv, sizeof(double))) != NULL;
+    ok &= (c->uvert = calloc(3 * nv, sizeof(double))) != NULL;
+    ok &= (c->ucache = calloc(3 * nv, sizeof(double))) != NULL;
+    ok &= (c->gcache = calloc(3 * nv, sizeof(double))) != NULL;
+    if (ok && phi) ok &= (c->phi = malloc(nc * sizeof(double))) != NULL;
+    if (ok && par->fold_solid) ok &= (c->excl = calloc(nc, 1)) != NULL;
+    if (!ok) {
+        hf_coupling_free(c);
+        return HF_ENOMEM;
+    }
+    if (grid->solid) memcpy(c->grid.solid, grid->solid, nc);
+    if (phi) memcpy(c->phi, phi, nc * sizeof(double));
+    size_t n_ex = 0;
+    if (c->excl) {
+        for (size_t i = 0; i < nc; i++) {
+            c->excl[i] = c->grid.solid[i] || (phi && !(phi[i] > 0.0));
+            n_ex += c->excl[i];
+        }
+        if (!n_ex) {
+            free(c->excl);
+            c->excl = NULL;
+        }
+    }
+    for (size_t i = 0; i < nc; i++) c->eps[i] = 1.0;
+    hf_coupling_reset_stats(c);
+    c->stats.voidage.eps_min_seen = 1.0;
+    *out = c;
+    return HF_OK;
+}
+
+void hf_coupling_restart(hf_coupling *c) { c->started_f = c->started_t = 0; }
+void hf_coupling_resume(hf_coupling *c) { c->started_f = c->started_t = 1; }
+const hf_coupling_stats *hf_coupling_get_stats(const hf_coupling *c) { return &c->stats; }
+const double *hf_coupling_eps(const hf_coupling *c) { return c->eps; }
+
+hf_status hf_coupling_voidage(hf_coupling *c, const hf_particles *p, double *eps)
+{
+    hf_voidage_solid_volume(&c->grid, c->par.kernel, p, c->excl, c->vs, &c->stats.voidage);
+    hf_voidage_from_volume(&c->grid, c->vs, c->phi, c->par.eps_min, c->eps, &c->stats.voidage);
+    for (size_t i = 0; i < c->grid.n_cells; i++)
+        if (!isfinite(c->eps[i])) return HF_ENONFINITE;
+    if (eps) memcpy(eps, c->eps, c->grid.n_cells * sizeof(double));
+    return HF_OK;
+}
+
+hf_status hf_coupling_update_gas_voidage(hf_coupling *c, hf_gas *gas, const hf_particles *p)
+{
+    hf_status st = hf_coupling_voidage(c, p, NULL);
+    if (st != HF_OK) return st;
+    st = hf_gas_set_voidage(gas, c->eps, NULL);
+    /* the probes' u'/eps changed with eps: refresh the cache if this is the attached gas */
+    if (st == HF_OK && c->gas == gas) st = hf_coupling_sync_gas(c);
+    return st;
+}
+
+double hf_coupling_eps_at(const hf_coupling *c, const double x[3])
+{
+    size_t cell[8];
+    double w[8];
+    int nq = hf_voidage_weights(&c->grid, c->par.kernel, x, cell, w);
+    if (!nq) return 1.0;
+    hf_voidage_fold(&c->grid, c->excl, x, cell, w, &nq);
+    double e = 0.0;
+    for (int q = 0; q < nq; q++) e += w[q] * c->eps[cell[q]];
+    return e;
+}
+
+double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k)
+{
+    const hf_cfd_grid *g = &c->grid;
+    double V = g->h * g->h * g->h;
+    int ijk[3] = {i, j, k};
+    for (int d = 0; d < 3; d++)
+        if (ijk[d] == 0 || ijk[d] == g->n[d]) V *= 0.5;
+    return V;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* Gas fields at the vertices, cached once per gas state: the interstitial velocity and the
+ * pressure gradient from hf_gas_interp_velocity / hf_gas_interp_grad_p at the vertex positions
+ * (where the trilinear interpolants equal their vertex values), so that the per-particle
+ * interpolation below is the same trilinear field as the probes' to round-off, and the
+ * vorticity is the curl of that trilinear velocity over the containing cell, as in
+ * hf_gas_interp_vorticity (the test compares all three). */
+
+hf_status hf_coupling_sync_gas(hf_coupling *c)
+{
+    if (!c->gas) return HF_EINVAL;
+    const hf_cfd_grid *g = &c->grid;
+    for (int k = 0; k <= g->n[2]; k++)
+        for (int j = 0; j <= g->n[1]; j++)
+            for (int i = 0; i <= g->n[0]; i++) {
+                const int ijk[3] = {i, j, k};
+                double x[3];
+                for (int d = 0; d < 3; d++)
+                    x[d] = ijk[d] == g->n[d] ? g->hi[d] : g->lo[d] + ijk[d] * g->h;
+                const size_t v = hf_cfd_vertex_index(g, i, j, k);
+                if (hf_gas_interp_velocity(c->gas, x, c->ucache + 3 * v) != HF_OK ||
+                    hf_gas_interp_grad_p(c->gas, x, c->gcache + 3 * v) != HF_OK)
+                    return HF_EDOM;
+            }
+    c->cache_steps = hf_gas_get_stats(c->gas)->steps;
+    c->cache_time = hf_gas_time(c->gas);
+    c->cache_ok = 1;
+    return HF_OK;
+}
+
+static int cache_current(hf_coupling *c)
+{
+    if (!c->cache_ok || hf_gas_get_stats(c->gas)->steps != c->cache_steps ||
+        hf_gas_time(c->gas) != c->cache_time)
+        return hf_coupling_sync_gas(c) == HF_OK;
+    return 1;
+}
+
+void hf_coupling_attach_gas(hf_coupling *c, const hf_gas *gas)
+{
+    c->gas = gas;
+    c->cache_ok = 0;
+    if (gas) hf_coupling_sync_gas(c);
+}
+
+/* Trilinear vertex weights of a point, as hf_gas_interp_velocity uses them (cell clamped
+ * into the grid), the local coordinates t and the containing cell. 0 outside the box. */
+static int vertex_weights(const hf_cfd_grid *g, const double x[3], size_t v[8], double w[8],
+                          double t[3])
+{
+    int c[3];
+    for (int d = 0; d < 3; d++) {
+        if (!(x[d] >= g->lo[d] && x[d] <= g->hi[d])) return 0;
+        double f = (x[d] - g->lo[d]) / g->h;
+        int i = (int)floor(f);
+        if (i < 0) i = 0;
+        if (i > g->n[d] - 1) i = g->n[d] - 1;
+        c[d] = i;
+        t[d] = f - i;
+    }
+    int q = 0;
+    for (int z = 0; z < 2; z++)
+        for (int y = 0; y < 2; y++)
+            for (int xx = 0; xx < 2; xx++) {
+                v[q] = hf_cfd_vertex_index(g, c[0] + xx, c[1] + y, c[2] + z);
+                w[q] = (xx ? t[0] : 1 - t[0]) * (y ? t[1] : 1 - t[1]) * (z ? t[2] : 1 - t[2]);
+                q++;
+            }
+    return 8;
+}
+
+/* Gas at a point from the cache: interstitial u, grad p, curl u (any may be NULL). */
+static int gas_at(const hf_coupling *c, const double x[3], size_t v[8], double w[8], double u[3],
+                  double gp[3], double om[3])
+{
+    double t[3];
+    if (!vertex_weights(&c->grid, x, v, w, t)) return 0;
+    if (u) u[0] = u[1] = u[2] = 0.0;
+    if (gp) gp[0] = gp[1] = gp[2] = 0.0;
+    double D[3][3] = {{0}};
+    for (int q = 0; q < 8; q++) {
+        const double *U = c->ucache + 3 * v[q], *G = c->gcache + 3 * v[q];
+        for (int k = 0; k < 3; k++) {
+            if (u) u[k] += w[q] * U[k];
+            if (gp) gp[k] += w[q] * G[k];
+        }
+        if (om) {
+            const int s[3] = {q & 1, (q >> 1) & 1, (q >> 2) & 1};
+            for (int d = 0; d < 3; d++) {
+                double wt = (s[d] ? 1.0 : -1.0) / c->grid.h;
+                for (int e = 0; e < 3; e++)
+                    if (e != d) wt *= s[e] ? t[e] : 1 - t[e];
+                for (int k = 0; k < 3; k++) D[d][k] += wt * U[k];
+            }
+        }
+    }
+    if (om) {
+        om[0] = D[1][2] - D[2][1];
+        om[1] = D[2][0] - D[0][2];
+        om[2] = D[0][1] - D[1][0];
+    }
+    return 1;
+}
+
+hf_status hf_coupling_gas_at(hf_coupling *c, const double x[3], double u[3], double gp[3],
+                             double om[3])
+{
+    if (!c->gas || !cache_current(c)) return HF_EINVAL;
+    size_t v[8];
+    double w[8];
+    return gas_at(c, x, v, w, u, gp, om) ? HF_OK : HF_EDOM;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* One particle. Results in r[RES_*]; no side effects, so it can run in parallel. */
+enum { RES_F = 0, RES_PG = 3, RES_B = 6, RES_TAU = 7, RES_IN = 8, RES_N = 9 };
+
+static void particle_force(const hf_coupling *c, const hf_particles *p, size_t i,
+                           const double *fo, double T, double r[RES_N])
+{
+    const hf_coupling_params *par = &c->par;
+    const double *x = p->x + 3 * i;
+    for (int k = 0; k < RES_N; k++) r[k] = 0.0;
+    size_t vv[8];
+    double w[8], u[3], gp[3];
+    if (!gas_at(c, x, vv, w, u, gp, NULL)) {
+        r[RES_TAU] = INFINITY;
+        return;
+    }
+    r[RES_IN] = 1.0;
+    if (!par->pressure_gradient) gp[0] = gp[1] = gp[2] = 0.0;
+    const double d = 2.0 * p->radius[i], m = p->mass[i];
+    const double V = M_PI * d * d * d / 6.0;
+    const double e = hf_coupling_eps_at(c, x);
+    /* velocity of the drag: the half-step (or initial) value for the exponential update,
+     * the DEM's predicted value at the force time for the explicit one */
+    const double *vr = par->exponential ? p->v + 3 * i : p->vp + 3 * i;
+    const double s[3] = {u[0] - vr[0], u[1] - vr[1], u[2] - vr[2]};
+    const double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+    double dcq = 0.0;
+    const double cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->cd_model, &dcq);
+    const double lam = cc + (dcq > 0.0 ? dcq : 0.0); /* largest Jacobian eigenvalue */
+    const double F0[3] = {cc * s[0], cc * s[1], cc * s[2]};
+    r[RES_TAU] = lam > 0.0 ? m / lam : INFINITY;
+    double phi = 1.0;
+    if (par->exponential) {
+        double Fo[3];
+        for (int k = 0; k < 3; k++)
+            Fo[k] = (fo ? fo[k] : 0.0) + m * par->gravity[k] - V * gp[k];
+        phi = hf_drag_exp_update(m, lam, F0, Fo, T, r + RES_F);
+    } else {
+        for (int k = 0; k < 3; k++) r[RES_F + k] = F0[k];
+    }
+    for (int k = 0; k < 3; k++) r[RES_PG + k] = -V * gp[k];
+    r[RES_B] = phi * cc / e;
+}
+
+static void count_regime(hf_coupling *c, double tau)
+{
+    if (!(c->par.dt > 0.0)) return;
+    hf_drag_regime r = hf_drag_step_regime(c->par.dt, tau, c->par.regime_resolve,
+                                           c->par.regime_equil);
+    c->stats.resolved += r == HF_DRAG_RESOLVED;
+    c->stats.equilibrium += r == HF_DRAG_EQUILIBRIUM;
+    c->stats.neither += r == HF_DRAG_NEITHER;
+    if (tau < c->stats.tau_min) c->stats.tau_min = tau;
+    if (tau > c->stats.tau_max) c->stats.tau_max = tau;
+}
+
+/* Serial part: impulse and beta onto the vertices, regime counts. */
+static void scatter(hf_coupling *c, const double x[3], const double r[RES_N], double wT)
+{
+    c->stats.particles++;
+    if (r[RES_IN] == 0.0) {
+        c->stats.outside++;
+        return;
+    }
+    count_regime(c, r[RES_TAU]);
+    size_t vv[8];
+    double w[8], t[3];
+    vertex_weights(&c->grid, x, vv, w, t);
+    const double b = r[RES_B] * wT;
+    for (int q = 0; q < 8; q++) {
+        for (int k = 0; k < 3; k++) c->imp[3 * vv[q] + k] += w[q] * r[RES_F + k] * wT;
+        c->bsum[vv[q]] += w[q] * b;
+    }
+}
+
+/* Rotational drag of particle i (equivalent torque over T when exponential); to: the other
+ * torques (NULL: none). Returns tau_r (INFINITY outside the box). */
+static double particle_torque(const hf_coupling *c, const hf_particles *p, size_t i,
+                              const double *to, double T, double Tq[3])
+{
+    const hf_coupling_params *par = &c->par;
+    const double zero[3] = {0.0, 0.0, 0.0};
+    for (int k = 0; k < 3; k++) Tq[k] = 0.0;
+    size_t vv[8];
+    double w[8], wg[3];
+    if (!gas_at(c, p->x + 3 * i, vv, w, NULL, NULL, wg)) return INFINITY;
+    const double d = 2.0 * p->radius[i];
+    const double kr = M_PI * par->eta * d * d * d;
+    const double *wr = par->exponential ? p->omega + 3 * i : p->wp + 3 * i;
+    double T0[3];
+    for (int k = 0; k < 3; k++) T0[k] = kr * (0.5 * wg[k] - wr[k]);
+    const double I = p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0;
+    if (par->exponential)
+        hf_drag_exp_update(I, kr, T0, to ? to : zero, T, Tq);
+    else
+        for (int k = 0; k < 3; k++) Tq[k] = T0[k];
+    return I / kr;
+}
+
+/* Interval a force evaluation acts over and its weight in the time average for the gas
+ * (without a DEM step, explicit mode: unit weight). */
+static void intervals(const hf_coupling *c, int first, double *T, double *wT)
+{
+    *T = (first ? 0.5 : 1.0) * c->par.dt;
+    *wT = c->par.dt > 0.0 ? *T : 1.0;
+}
+
+static int n_threads(const hf_coupling *c, size_t n)
+{
+#ifdef _OPENMP
+    if (n < 2048) return 1;
+    return c->par.threads > 0 ? c->par.threads : omp_get_max_threads();
+#else
+    (void)c;
+    (void)n;
+    return 1;
+#endif
+}
+
+/* Scratch of RES_N doubles per particle; NULL when it cannot grow (then run serially). */
+static double *scratch(hf_coupling *c, size_t n)
+{
+    if (c->scap < n) {
+        double *t = realloc(c->scr, n * RES_N * sizeof(double));
+        if (!t) return NULL;
+        c->scr = t;
+        c->scap = n;
+    }
+    return c->scr;
+}
+
+/* Forces of all particles: fo the other forces (3 per particle or NULL); add: 1 to add drag
+ * and -V grad p into out (3 per particle), 0 to store drag into f_drag and -V grad p into
+ * f_pg (either NULL). */
+static void all_forces(hf_coupling *c, const hf_particles *p, const double *fo, int first,
+                       double *f_drag, double *f_pg, double *add)
+{
+    double T, wT;
+    intervals(c, first, &T, &wT);
+    c->stats.calls++;
+    const size_t n = p->n;
+    const int nt = n_threads(c, n);
+    double *sc = nt > 1 ? scratch(c, n) : NULL;
+    if (sc) {
+        (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static)
+#endif
+        for (size_t i = 0; i < n; i++) {
+            double *r = sc + RES_N * i;
+            particle_force(c, p, i, fo ? fo + 3 * i : NULL, T, r);
+            for (int k = 0; k < 3; k++) {
+                if (add) add[3 * i + k] += r[RES_F + k] + r[RES_PG + k];
+                if (f_drag) f_drag[3 * i + k] = r[RES_F + k];
+                if (f_pg) f_pg[3 * i + k] = r[RES_PG + k];
+            }
+        }
+        for (size_t i = 0; i < n; i++) scatter(c, p->x + 3 * i, sc + RES_N * i, wT);
+    } else {
+        for (size_t i = 0; i < n; i++) {
+            double r[RES_N];
+            particle_force(c, p, i, fo ? fo + 3 * i : NULL, T, r);
+            for (int k = 0; k < 3; k++) {
+                if (add) add[3 * i + k] += r[RES_F + k] + r[RES_PG + k];
+                if (f_drag) f_drag[3 * i + k] = r[RES_F + k];
+                if (f_pg) f_pg[3 * i + k] = r[RES_PG + k];
+            }
+            scatter(c, p->x + 3 * i, r, wT);
+        }
+    }
+    c->t_acc += wT;
+}
+
+/* Torques of all particles: to the other torques (or NULL); add: add into out, else store. */
+static void all_torques(hf_coupling *c, const hf_particles *p, const double *to, int first,
+                        double *out, int add)
+{
+    double T, wT;
+    intervals(c, first, &T, &wT);
+    const long n = (long)p->n;
+    const int nt = n_threads(c, p->n);
+    const double dt = c->par.dt, res = c->par.regime_resolve, eq = c->par.regime_equil;
+    long neither = 0;
+    (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : neither) if (nt > 1)
+#endif
+    for (long i = 0; i < n; i++) {
+        double Tq[3];
+        double tr = particle_torque(c, p, (size_t)i, to ? to + 3 * i : NULL, T, Tq);
+        if (dt > 0.0 && hf_drag_step_regime(dt, tr, res, eq) == HF_DRAG_NEITHER) neither++;
+        for (int k = 0; k < 3; k++) out[3 * i + k] = (add ? out[3 * i + k] : 0.0) + Tq[k];
+    }
+    c->stats.rot_neither += neither;
+}
+
+hf_status hf_coupling_particle_forces(hf_coupling *c, const hf_particles *p,
+                                      const double *f_other, const double *t_other, int first,
+                                      double *f_drag, double *f_pg, double *torque)
+{
+    if (!c->gas || !cache_current(c)) return HF_EINVAL;
+    all_forces(c, p, f_other, first, f_drag, f_pg, NULL);
+    if (torque) {
+        if (c->par.rotational) all_torques(c, p, t_other, first, torque, 0);
+        else memset(torque, 0, 3 * p->n * sizeof(double));
+    }
+    return HF_OK;
+}
+
+void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double *torque)
+{
+    (void)torque;
+    hf_coupling *c = user;
+    const int first = !c->started_f;
+    c->started_f = 1;
+    if (!c->gas || !cache_current(c)) return;
+    /* f holds the contact forces on entry: the other forces of the exponential update; each
+     * particle reads its own entry before adding to it */
+    all_forces(c, p, f, first, NULL, NULL, f);
+}
+
+void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, double *torque)
+{
+    (void)f;
+    hf_coupling *c = user;
+    const int first = !c->started_t;
+    c->started_t = 1;
+    if (!c->gas || !c->par.rotational || !cache_current(c)) return;
+    all_torques(c, p, torque, first, torque, 1);
+}
+
+int hf_coupling_step_warning(const hf_coupling *c)
+{
+    return c->stats.neither > 0 || c->stats.rot_neither > 0;
+}
+
+hf_status hf_coupling_gas_forces(hf_coupling *c, double *f_explicit, double *beta)
+{
+    const hf_cfd_grid *g = &c->grid;
+    const size_t nv = g->n_vertices;
+    const double T = c->t_acc;
+    if (c->gas && T > 0.0) hf_gas_copy_velocity(c->gas, c->uvert);
+    else memset(c->uvert, 0, 3 * nv * sizeof(double));
+    for (int k = 0; k <= g->n[2]; k++)
+        for (int j = 0; j <= g->n[1]; j++)
+            for (int i = 0; i <= g->n[0]; i++) {
+                const size_t v = hf_cfd_vertex_index(g, i, j, k);
+                const double Vv = hf_coupling_vertex_volume(c, i, j, k);
+                const double s = T > 0.0 ? 1.0 / (T * Vv) : 0.0;
+                const double b = c->bsum[v] * s;
+                if (beta) beta[v] = b;
+                if (f_explicit)
+                    for (int q = 0; q < 3; q++)
+                        f_explicit[3 * v + q] =
+                            c->imp[3 * v + q] * s - (beta ? b * c->uvert[3 * v + q] : 0.0);
+            }
+    memset(c->imp, 0, 3 * nv * sizeof(double));
+    memset(c->bsum, 0, nv * sizeof(double));
+    c->t_acc = 0.0;
+    for (size_t q = 0; q < (f_explicit ? 3 * nv : 0); q++)
+        if (!isfinite(f_explicit[q])) return HF_ENONFINITE;
+    return HF_OK;
+}
+
+hf_status hf_coupling_update_gas_forces(hf_coupling *c, hf_gas *gas)
+{
+    const size_t nv = c->grid.n_vertices;
+    double *f = malloc(3 * nv * sizeof(double)), *b = malloc(nv * sizeof(double));
+    if (!f || !b) {
+        free(f);
+        free(b);
+        return HF_ENOMEM;
+    }
+    hf_status st = hf_coupling_gas_forces(c, f, b);
+    if (st == HF_OK) st = hf_gas_set_forces(gas, f, b);
+    free(f);
+    free(b);
+    return st;
+}
+
+hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck)
+{
+    const size_t nc = c->grid.n_cells, nv = c->grid.n_vertices;
+    const double sc[4] = {c->t_acc, (double)c->started_f, (double)c->started_t, (double)nv};
+    hf_status st = hf_ckpt_put(ck, "cpl.scalars", sc, sizeof sc);
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.eps", c->eps, nc * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.imp", c->imp, 3 * nv * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.bsum", c->bsum, nv * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.stats", &c->stats, sizeof c->stats);
+    return st;
+}
+
+hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *diag)
+{
+    const size_t nc = c->grid.n_cells, nv = c->grid.n_vertices;
+    double sc[4];
+    double *eps = malloc(nc * sizeof(double)), *imp = malloc(3 * nv * sizeof(double));
+    double *bsum = malloc(nv * sizeof(double));
+    hf_coupling_stats stats;
+    hf_status st = (eps && imp && bsum) ? HF_OK : HF_ENOMEM;
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.scalars", sc, sizeof sc, diag);
+    if (st == HF_OK && sc[3] != (double)nv) {
+        hf_diag_error(diag, "coupling checkpoint: %g gas vertices saved, %zu here", sc[3], nv);
+        st = HF_ECORRUPT;
+    }
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.eps", eps, nc * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.imp", imp, 3 * nv * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.bsum", bsum, nv * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.stats", &stats, sizeof stats, diag);
+    if (st == HF_OK) {
+        memcpy(c->eps, eps, nc * sizeof(double));
+        memcpy(c->imp, imp, 3 * nv * sizeof(double));
+        memcpy(c->bsum, bsum, nv * sizeof(double));
+        c->stats = stats;
+        c->t_acc = sc[0];
+        c->started_f = sc[1] != 0.0;
+        c->started_t = sc[2] != 0.0;
+        c->cache_ok = 0;
+    }
+    free(eps);
+    free(imp);
+    free(bsum);
+    return st;
+}
