@@ -135,4 +135,45 @@ int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64
 /* forces.c: contact forces of the current positions into p->f, p->torque. */
 hf_status hf_dem_forces(hf_dem *s);
 
+/* dem_io.c: checkpoint of the complete engine state and settled-bed files. ------------------
+ *
+ * hf_dem_save adds records "dem.*" to an open checkpoint image (src/io/checkpoint.h): the
+ * particle arrays, the neighbour list as it is (pairs, per-pair histories, cell grid, kept
+ * table), the wall histories, counters, step, time, ready flag and the plug state, so that
+ * run N+M == run N, save, free, load into a fresh object, run M, bit for bit (same thread
+ * count). The configuration (dt, skin, g, kill box, law, walls and their laws) is saved too
+ * but NOT restored: hf_dem_load wants s set up by the caller exactly as for the saved run
+ * (hf_dem_init, walls, law, dt, skin, g, kill box: what the case builds from its config) and
+ * refuses (HF_ECORRUPT, one diag line per difference) when any of it differs, so an edited
+ * configuration never silently continues another run. Restored over s: particles (replacing
+ * any), list, counters, step, time, plug state. Kept from s: threads, hooks (re-attach them,
+ * and restore the gas state, before running on), timers. A failed load leaves s unchanged. */
+struct hf_ckpt;
+hf_status hf_dem_save(const hf_dem *s, struct hf_ckpt *c);
+hf_status hf_dem_load(hf_dem *s, const struct hf_ckpt *c, hf_diag *diag);
+
+/* A settled bed (bed.chk): particle positions, velocities, angular velocities, radii, masses,
+ * ids, and the geometry it was made at. Lengths in m, at the scale `scale` (run.scale). */
+typedef struct hf_bed_meta {
+    double scale;             /* run.scale the bed was made at */
+    double outlet_diameter;   /* D0 at that scale, m */
+    double diameter;          /* hopper diameter D, m */
+    double fill_height;       /* fill height H, m */
+    double particle_diameter; /* nominal particle diameter d, m */
+    long n;                   /* particles in the bed (set by write and read) */
+} hf_bed_meta;
+
+/* Write the particles of s with meta (meta->n is ignored: the file holds s->p.n), atomically. */
+hf_status hf_dem_write_bed(const hf_dem *s, const char *path, const hf_bed_meta *meta,
+                           hf_diag *diag);
+/* Read a bed into s, which must hold no particles (its walls may be set): the particles keep
+ * their ids, masses and inertias exactly; forces, histories and the list start afresh
+ * (s->ready = 0). meta (may be NULL) receives the file's geometry. */
+hf_status hf_dem_read_bed(hf_dem *s, const char *path, hf_bed_meta *meta, hf_diag *diag);
+/* Rescale the particles of s by the length factor f about the origin (where the hopper's axis
+ * and base are), Froude-similar: x, r by f; v by sqrt(f); omega by 1/sqrt(f); m by f^3 (same
+ * density); I by f^5. meta (may be NULL): its lengths by f, scale by f. Contact histories and
+ * the list are dropped (s->ready = 0). The walls, stiffness and dt are the caller's. */
+void hf_dem_rescale_bed(hf_dem *s, hf_bed_meta *meta, double f);
+
 #endif
