@@ -1,15 +1,20 @@
 /*
- * `hopperflow run CASE.ini [--set section.key=value]... [--threads N] --out DIR`
+ * `hopperflow run [CASE.ini] [--set section.key=value]... [--scale S] [--threads N] [--out DIR]`
  *
- * Runs a case ([case] type; the box case for now) and writes DIR/final.csv (id,x,y,z,vx,vy,vz,
- * wx,wy,wz, one row per particle left, sorted by id) and DIR/summary.json. On a non-finite
- * state it writes DIR/checkpoint.csv (the last state, readable as a particle file) and stops.
+ * Runs the case of CASE.ini ([case] type), or with no CASE.ini the embedded default hopper
+ * case (examples/default.ini).
+ *   box:    writes DIR/final.csv (id,x,y,z,vx,vy,vz,wx,wy,wz, one row per particle left,
+ *           sorted by id) and DIR/summary.json. On a non-finite state it writes
+ *           DIR/checkpoint.csv (the last state, readable as a particle file) and stops.
+ *   hopper: fills, discharges and measures (src/cases/hopper.c); writes summary.json,
+ *           timeseries.csv, profile.csv, slice.csv, VTK files and PNG pictures into DIR.
  * Exit status: 0 success, 1 failure while running, 2 bad input.
  */
 #include "commands.h"
 #include "hopperflow.h"
 
 #include "cases/box.h"
+#include "cases/hopper.h"
 #include "io/csv.h"
 #include "io/json.h"
 
@@ -21,12 +26,23 @@
 #include <time.h>
 
 static const char run_help[] =
-    "usage: hopperflow run CASE.ini [--set section.key=value]... [--threads N] --out DIR\n"
+    "usage: hopperflow run [CASE.ini] [--set section.key=value]... [--scale S] [--threads N]\n"
+    "                      [--out DIR]\n"
     "\n"
-    "Run the case of CASE.ini ([case] type = box: particles from [particles] file in the box\n"
-    "[box] lo, hi with solid faces [box] walls; see `hopperflow config` for every key) for\n"
-    "[run] duration and write DIR/final.csv and DIR/summary.json. Relative paths in CASE.ini\n"
-    "are relative to CASE.ini. --threads sets the OpenMP threads (default: OMP_NUM_THREADS).\n"
+    "Run the case of CASE.ini, or with no CASE.ini the default hopper case (examples/default.ini:\n"
+    "D0 = 10 d, D = 25 d, H = 25 d, about 14 000 particles, a few minutes on two cores).\n"
+    "  [case] type = hopper  fill a flat-based cylindrical hopper, open the orifice, measure the\n"
+    "                        flow rate through a plane below it with its standard error, the\n"
+    "                        bulk density in the free-fall hemisphere and the outlet profile;\n"
+    "                        writes summary.json, timeseries.csv, profile.csv, slice.csv,\n"
+    "                        hopper.pvd + vtk/ (ParaView) and discharge.png, profile.png,\n"
+    "                        slice.png\n"
+    "  [case] type = box     particles from [particles] file in the box [box] lo, hi with solid\n"
+    "                        faces [box] walls, for [run] duration; writes final.csv and\n"
+    "                        summary.json\n"
+    "See `hopperflow config` for every key. Relative paths in CASE.ini are relative to it.\n"
+    "  --out DIR      run folder (default out/NAME, NAME the case file's name or 'default')\n"
+    "  --threads N    OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
     "Exit status: 0 success, 1 failure while running, 2 bad input.\n";
 
 static double wall_now(void)
@@ -101,91 +117,19 @@ static int write_summary(const char *path, const hf_config *cfg, const hf_box_in
     return fclose(f) ? -1 : 0;
 }
 
-int hf_cmd_run(int argc, char **argv)
+static int run_box(const hf_config *cfg, const char *out, int threads)
 {
-    const char *case_file = NULL, *out = NULL;
-    const char *sets[256];
-    int n_sets = 0, threads = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            fputs(run_help, stdout);
-            return 0;
-        } else if (!strcmp(a, "--set") || !strcmp(a, "-s")) {
-            if (i + 1 >= argc || n_sets >= 256) {
-                fprintf(stderr, "error: %s needs an argument section.key=value\n", a);
-                return 2;
-            }
-            sets[n_sets++] = argv[++i];
-        } else if (!strncmp(a, "--set=", 6)) {
-            if (n_sets >= 256)
-                return 2;
-            sets[n_sets++] = a + 6;
-        } else if (!strcmp(a, "--out") || !strcmp(a, "-o")) {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "error: %s needs a directory\n", a);
-                return 2;
-            }
-            out = argv[++i];
-        } else if (!strncmp(a, "--out=", 6)) {
-            out = a + 6;
-        } else if (!strcmp(a, "--threads")) {
-            char *end;
-            if (i + 1 >= argc || (threads = (int)strtol(argv[i + 1], &end, 10)) < 1 || *end) {
-                fprintf(stderr, "error: --threads needs a positive integer\n");
-                return 2;
-            }
-            i++;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "error: unknown option '%s' for run\n%s", a, run_help);
-            return 2;
-        } else if (!case_file) {
-            case_file = a;
-        } else {
-            fprintf(stderr, "error: run takes one CASE.ini (got '%s' and '%s')\n", case_file, a);
-            return 2;
-        }
-    }
-    if (!case_file || !out) {
-        fprintf(stderr, "error: run needs CASE.ini and --out DIR\n%s", run_help);
-        return 2;
-    }
-
-    hf_config cfg;
     hf_diag diag;
     hf_diag_init(&diag);
-    hf_config_init(&cfg);
-    int bad = hf_config_load_file(&cfg, case_file, &diag) != HF_OK;
-    for (int k = 0; k < n_sets; k++)
-        bad |= hf_config_set(&cfg, sets[k], "--set", &diag) != HF_OK;
-    if (!bad)
-        bad = hf_config_validate(&cfg, &diag) != HF_OK;
-    flush_diag(&diag);
-    if (bad)
-        return 2;
-    if (cfg.case_.type != HF_CASE_BOX) {
-        fprintf(stderr,
-                "error: %s: case.type = hopper cannot be run yet (the hopper case is a later "
-                "issue); use case.type = box\n",
-                case_file);
-        return 2;
-    }
-
     hf_dem s;
     hf_box_info info;
-    hf_status st = hf_box_setup(&cfg, &s, &info, &diag);
+    hf_status st = hf_box_setup(cfg, &s, &info, &diag);
     flush_diag(&diag);
     if (st != HF_OK) {
         hf_dem_free(&s);
         return st == HF_EINVAL || st == HF_EIO ? 2 : 1;
     }
     s.threads = threads;
-    if (make_dirs(out)) {
-        fprintf(stderr, "error: %s: cannot create the output directory (%s)\n", out,
-                strerror(errno));
-        hf_dem_free(&s);
-        return 2;
-    }
     char path[4200];
     fprintf(stderr,
             "run: %ld particles, k_n = %g N/m%s, dt = %g s%s (t_c = %g s), %ld steps\n",
@@ -205,7 +149,7 @@ int hf_cmd_run(int argc, char **argv)
     if (rc == 0 && hf_csv_write_particles(path, &s.p, 0, &diag) != HF_OK)
         rc = 1;
     snprintf(path, sizeof path, "%s/summary.json", out);
-    if (write_summary(path, &cfg, &info, &s, wall_s, rc ? "failed" : "ok")) {
+    if (write_summary(path, cfg, &info, &s, wall_s, rc ? "failed" : "ok")) {
         hf_diag_error(&diag, "%s: cannot write", path);
         rc = 1;
     }
@@ -216,4 +160,180 @@ int hf_cmd_run(int argc, char **argv)
                 s.step, wall_s, (long)s.p.n, s.removed, s.max_overlap);
     hf_dem_free(&s);
     return rc;
+}
+
+/* Draw the PNG pictures with tools/plot_hopper.py when Debian's matplotlib is there. */
+static void draw_pictures(const char *out)
+{
+    char cmd[8400];
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1 && /usr/bin/python3 "
+             "'%s/plot_hopper.py' '%s' >/dev/null",
+             HF_TOOLS_DIR, out);
+    if (system(cmd) != 0)
+        fprintf(stderr, "run: no pictures: tools/plot_hopper.py needs /usr/bin/python3 with "
+                        "matplotlib (scripts/install-deps installs python3-matplotlib)\n");
+}
+
+static int run_hopper(const hf_config *cfg, const char *out, int threads)
+{
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_hopper *h = calloc(1, sizeof *h);
+    if (!h)
+        return 1;
+    hf_status st = hf_hopper_setup(cfg, h, &diag);
+    flush_diag(&diag);
+    if (st != HF_OK) {
+        hf_hopper_free(h);
+        free(h);
+        return st == HF_EINVAL ? 2 : 1;
+    }
+    h->dem.threads = threads;
+    snprintf(h->out, sizeof h->out, "%s", out);
+    char vtkdir[3100];
+    snprintf(vtkdir, sizeof vtkdir, "%s/vtk", out);
+    if (cfg->output.vtk && make_dirs(vtkdir)) {
+        fprintf(stderr, "error: %s: cannot create (%s)\n", vtkdir, strerror(errno));
+        hf_hopper_free(h);
+        free(h);
+        return 2;
+    }
+    const hf_hopper_geom *g = &h->geo;
+    fprintf(stderr,
+            "run: hopper D0 = %g m, D = %g m, H = %g m, d = %g m; k_n = %.4g N/m%s, dt = %.4g s "
+            "(t_c/%.0f), sampling every %.3g s\n",
+            g->D0, g->D, g->H, g->d, h->kn, h->kn_auto ? " (auto)" : "", h->dem.dt,
+            h->tc / h->dem.dt, h->sample_dt);
+    hf_cli_progress_state pst = {0.0};
+    hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
+    st = hf_hopper_fill(h, &ctl, &diag);
+    if (st == HF_OK) {
+        fprintf(stderr, "\nrun: filled: %ld particles, bed solid fraction %.4f, %.3g s simulated\n",
+                h->n_initial, h->bed_solid_fraction, h->fill_sim_time);
+        st = hf_hopper_discharge(h, &ctl, &diag);
+    }
+    int rc = 0;
+    if (st == HF_EINTERRUPTED) {
+        hf_diag_warning(&diag, "interrupted: the results so far are in %s (resuming an "
+                               "interrupted hopper run is not available yet)", out);
+    } else if (st != HF_OK) {
+        rc = 1;
+    }
+    if (h->ns > 0 && hf_hopper_write_results(h, &diag) != HF_OK)
+        rc = 1;
+    flush_diag(&diag);
+    if (h->ns > 0 && cfg->output.plots)
+        draw_pictures(out);
+    if (rc == 0 && h->ns > 0) {
+        const double rho_b = h->phi_hemi * g->rho_p;
+        const double norm = hf_theory_beverloo(1.0, rho_b, g->g, g->DB);
+        fprintf(stderr, "\n");
+        if (h->have_steady) {
+            const double Q = h->steady.mean, dQ = h->steady.stderr_;
+            printf("flow rate        Q = %.5g +- %.2g kg/s (%.1f %%), steady from %.3g s to %.3g s\n",
+                   Q, dQ, 100.0 * dQ / Q, h->t[h->steady.start - 1], h->t[h->steady.end - 1]);
+            printf("bulk density     rho_b = %.5g kg/m^3 in the free-fall hemisphere (solid "
+                   "fraction %.4f)\n",
+                   rho_b, h->phi_hemi);
+            printf("Beverloo C       C = Q / (rho_b sqrt(g) D_B^(5/2)) = %.4f +- %.4f (pi/5 = %.4f)\n",
+                   Q / norm, dQ / norm, M_PI / 5.0);
+            printf("theory           Eq. (14) with the measured rho_b: Q = %.5g kg/s\n",
+                   hf_theory_beverloo(M_PI / 5.0, rho_b, g->g, g->DB));
+        } else {
+            printf("flow rate        no steady window found (%zu samples): %s\n", h->ns,
+                   h->stop_reason);
+        }
+        printf("particles        %ld initial, %ld discharged, %zu remaining; largest overlap "
+               "%.3g %% of d\n",
+               h->n_initial, h->dem.removed_face[4], h->dem.p.n, 100.0 * h->discharge_max_overlap);
+        printf("stopped          %s after %.3g s of discharge; %.0f s of wall time\n",
+               h->stop_reason, h->t[h->ns - 1], h->wall_seconds);
+        printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,
+               cfg->output.vtk ? ", hopper.pvd (ParaView)" : "",
+               cfg->output.plots ? ", discharge.png, profile.png, slice.png" : "");
+    }
+    hf_hopper_free(h);
+    free(h);
+    return rc;
+}
+
+extern const char hf_default_case_ini[];
+
+int hf_cmd_run(int argc, char **argv)
+{
+    hf_cli_config cc = {0};
+    const char *out = NULL;
+    int threads = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            fputs(run_help, stdout);
+            return 0;
+        } else if (!strcmp(a, "--out") || !strcmp(a, "-o")) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "error: %s needs a directory\n", a);
+                return 2;
+            }
+            out = argv[++i];
+        } else if (!strncmp(a, "--out=", 6)) {
+            out = a + 6;
+        } else if (!strcmp(a, "--threads")) {
+            char *end;
+            if (i + 1 >= argc || (threads = (int)strtol(argv[i + 1], &end, 10)) < 1 || *end) {
+                fprintf(stderr, "error: --threads needs a positive integer\n");
+                return 2;
+            }
+            i++;
+        } else {
+            const char *had = cc.file;
+            int r = hf_cli_common_option(&cc, argc, argv, &i);
+            if (r < 0)
+                return 2;
+            if (r == 0) {
+                if (a[0] == '-' && a[1])
+                    fprintf(stderr, "error: unknown option '%s' for run\n%s", a, run_help);
+                else
+                    fprintf(stderr, "error: run takes one CASE.ini (got '%s' and '%s')\n", had,
+                            a);
+                return 2;
+            }
+        }
+    }
+
+    hf_config cfg;
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_config_init(&cfg);
+    int bad = cc.file ? hf_config_load_file(&cfg, cc.file, &diag) != HF_OK
+                      : hf_config_load_text(&cfg, "examples/default.ini (built in)",
+                                            hf_default_case_ini, &diag) != HF_OK;
+    for (int k = 0; k < cc.n_sets; k++)
+        bad |= hf_config_set(&cfg, cc.sets[k], "--set", &diag) != HF_OK;
+    if (cc.scale) {
+        char buf[300];
+        snprintf(buf, sizeof buf, "run.scale=%s", cc.scale);
+        bad |= hf_config_set(&cfg, buf, "--scale", &diag) != HF_OK;
+    }
+    if (!bad)
+        bad = hf_config_validate(&cfg, &diag) != HF_OK;
+    flush_diag(&diag);
+    if (bad)
+        return 2;
+
+    char def_out[300];
+    if (!out) {
+        const char *base = cc.file ? strrchr(cc.file, '/') : NULL;
+        base = cc.file ? (base ? base + 1 : cc.file) : "default";
+        size_t len = strcspn(base, ".");
+        snprintf(def_out, sizeof def_out, "out/%.*s", (int)len, base);
+        out = def_out;
+    }
+    if (make_dirs(out)) {
+        fprintf(stderr, "error: %s: cannot create the output directory (%s)\n", out,
+                strerror(errno));
+        return 2;
+    }
+    return cfg.case_.type == HF_CASE_BOX ? run_box(&cfg, out, threads)
+                                         : run_hopper(&cfg, out, threads);
 }

@@ -91,7 +91,29 @@ typedef struct hf_config {
         double diameter;        /* D, m, default 3.0 */
         double fill_height;     /* H, m, default 6.0 */
         double beverloo_k;      /* k in D_B = D0 - k d, default 1.5 */
+        double lid_height;      /* height of the closed lid above the base, m; 0 = auto (1.2 H) */
+        double plane_depth;     /* depth of the measurement plane below the outlet, m; 0 = auto
+                                   (D0, the paper's 1 m for D0 = 1 m) */
     } hopper;
+    struct {
+        double solid_fraction; /* expected solid fraction of the settled bed (sets N), 0.6 */
+        double settle_energy;  /* settled when kinetic energy per particle < this * m g d, 1e-4 */
+        double seed;           /* random seed of the placement (an integer), default 1 */
+        double max_time;       /* simulated time allowed for filling, s; 0 = auto */
+        double dt_fraction;    /* time step of the fill as a fraction of t_c, default 0.05 */
+    } fill;
+    struct {
+        double sample_interval; /* time between measurements, s; 0 = auto (0.02 sqrt(D0/g)) */
+        double target_error;    /* stop when the flow rate's relative error is below, 0.02 */
+        double min_bed_height;  /* stop when the bed is lower, m; 0 = auto: min(D, max(D0, H/2)) */
+        double profile_bins;    /* rings of the outlet velocity profile (an integer), 12 */
+    } measure;
+    struct {
+        int vtk;                    /* write VTK files (0 no, 1 yes), default yes */
+        double vtk_interval;        /* simulated time between VTK frames, s; 0 = auto */
+        double checkpoint_interval; /* wall seconds between checkpoints, default 300 */
+        int plots;                  /* draw the PNG pictures at the end (0 no, 1 yes), yes */
+    } output;
     struct {
         double diameter; /* d, m, default 0.0625 */
         double density;  /* rho_p, kg/m^3, default 2700 */
@@ -116,7 +138,8 @@ typedef struct hf_config {
         double scale;      /* s, multiplies every length (Table I), default 1 */
         double gravity[3]; /* gravity vector, m/s^2, default 0 0 -9.8 (one number: magnitude
                               along -z); hf_config_gravity_magnitude() gives |g| */
-        double duration;   /* simulated time, s, default 1 */
+        double duration;   /* simulated time, s; 0 = auto (hopper: until the bed falls below
+                              measure.min_bed_height or the error target is met; box: needed) */
         double dt;         /* time step, s; 0 = auto (dt_fraction of the contact time) */
         double dt_fraction; /* auto time step as a fraction of the shortest contact time, 0.02 */
         double skin;       /* Verlet skin as a fraction of the largest diameter, default 0.1 */
@@ -140,6 +163,8 @@ typedef struct hf_config {
 void hf_config_init(hf_config *cfg);
 /* Read an INI file over the current values. Errors name file:line, key, value and range. */
 hf_status hf_config_load_file(hf_config *cfg, const char *path, hf_diag *diag);
+/* Read INI text held in memory (the embedded default case); name appears in messages. */
+hf_status hf_config_load_text(hf_config *cfg, const char *name, const char *text, hf_diag *diag);
 /* Apply one "section.key=value" override (from --set). */
 hf_status hf_config_set(hf_config *cfg, const char *assignment, const char *origin, hf_diag *diag);
 /* Cross-key checks (D0 > k d, ...) and the range warnings. Call after all loads and sets. */

@@ -130,6 +130,11 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
     s->dt = info->dt;
     info->skin = cfg->run.skin * dmax;
     s->skin = info->skin;
+    if (!(cfg->run.duration > 0.0)) {
+        hf_diag_error(diag, "run.duration = auto: the box case has no natural end; give "
+                            "run.duration in seconds");
+        return HF_EINVAL;
+    }
     info->steps = (long)ceil(cfg->run.duration / info->dt - 1e-9);
     if (info->steps < 1)
         info->steps = 1;

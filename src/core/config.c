@@ -46,6 +46,40 @@ const hf_cfg_key hf_cfg_keys[] = {
      "fill height H of the packed bed", NULL},
     {"hopper", "beverloo_k", HF_CFG_REAL, F(hopper.beverloo_k), "1.5", "", NONNEG, 0,
      "k in the Beverloo diameter D_B = D0 - k d", NULL},
+    {"hopper", "lid_height", HF_CFG_REAL_AUTO, F(hopper.lid_height), "auto", "m", POS,
+     HF_CFG_LENGTH, "height of the closed lid above the base, or auto (1.2 fill_height)", NULL},
+    {"hopper", "plane_depth", HF_CFG_REAL_AUTO, F(hopper.plane_depth), "auto", "m", POS,
+     HF_CFG_LENGTH,
+     "depth below the outlet of the plane where the mass flow is measured, or auto (D0)", NULL},
+    {"fill", "solid_fraction", HF_CFG_REAL, F(fill.solid_fraction), "0.6", "", 0.2, 0.74, 0, 0,
+     0, "expected solid fraction of the settled bed, which sets the number of particles", NULL},
+    {"fill", "settle_energy", HF_CFG_REAL, F(fill.settle_energy), "1e-4", "", POS, 0,
+     "the bed is settled when the kinetic energy per particle is below this times m g d", NULL},
+    {"fill", "seed", HF_CFG_REAL, F(fill.seed), "1", "", 0.0, 4294967295.0, 1, 1, 0,
+     "seed of the random placement (an integer)", NULL},
+    {"fill", "max_time", HF_CFG_REAL_AUTO, F(fill.max_time), "auto", "s", POS, 0,
+     "simulated time allowed for filling and settling, or auto (30 sqrt(H/g))", NULL},
+    {"fill", "dt_fraction", HF_CFG_REAL, F(fill.dt_fraction), "0.05", "", 0.0, 0.2, 0, 1, 0,
+     "time step of the fill as a fraction of the contact time (the fill only makes the bed)",
+     NULL},
+    {"measure", "sample_interval", HF_CFG_REAL_AUTO, F(measure.sample_interval), "auto", "s",
+     POS, 0, "time between flow measurements, or auto (0.02 sqrt(D0/g))", NULL},
+    {"measure", "target_error", HF_CFG_REAL, F(measure.target_error), "0.02", "", OPEN01, 0,
+     "the discharge stops once the flow rate's relative standard error is below this", NULL},
+    {"measure", "min_bed_height", HF_CFG_REAL_AUTO, F(measure.min_bed_height), "auto", "m", POS,
+     HF_CFG_LENGTH,
+     "the steady window ends when the bed is lower than this, or auto: min(D, max(D0, H/2))",
+     NULL},
+    {"measure", "profile_bins", HF_CFG_REAL, F(measure.profile_bins), "12", "", 2.0, 64.0, 1, 1,
+     0, "rings of the outlet velocity profile (an integer)", NULL},
+    {"output", "vtk", HF_CFG_ENUM, F(output.vtk), "yes", "", ANY, 0,
+     "write VTK files (particles, walls, .pvd) for ParaView", "no yes"},
+    {"output", "vtk_interval", HF_CFG_REAL_AUTO, F(output.vtk_interval), "auto", "s", POS, 0,
+     "simulated time between VTK frames, or auto (10 sample intervals)", NULL},
+    {"output", "checkpoint_interval", HF_CFG_REAL, F(output.checkpoint_interval), "300", "s",
+     POS, 0, "wall-clock seconds between checkpoints", NULL},
+    {"output", "plots", HF_CFG_ENUM, F(output.plots), "yes", "", ANY, 0,
+     "draw the PNG pictures at the end (needs python3-matplotlib)", "no yes"},
     {"particles", "diameter", HF_CFG_REAL, F(particles.diameter), "0.0625", "m", POS,
      HF_CFG_LENGTH, "particle diameter d", NULL},
     {"particles", "density", HF_CFG_REAL, F(particles.density), "2700", "kg/m^3", POS, 0,
@@ -76,8 +110,9 @@ const hf_cfg_key hf_cfg_keys[] = {
      "scale factor s multiplying every length (Table I)", NULL},
     {"run", "gravity", HF_CFG_GRAVITY, F(run.gravity), "0 0 -9.8", "m/s^2", ANY, 0,
      "gravity vector gx gy gz, or one number: its magnitude g, pointing along -z", NULL},
-    {"run", "duration", HF_CFG_REAL, F(run.duration), "1", "s", POS, 0,
-     "simulated time of `hopperflow run`", NULL},
+    {"run", "duration", HF_CFG_REAL_AUTO, F(run.duration), "auto", "s", POS, 0,
+     "simulated time (hopper: of the discharge at most), or auto (hopper only)",
+     NULL},
     {"run", "dt", HF_CFG_REAL_AUTO, F(run.dt), "auto", "s", POS, 0,
      "DEM time step, or auto (dt_fraction of the shortest contact time)", NULL},
     {"run", "dt_fraction", HF_CFG_REAL, F(run.dt_fraction), "0.02", "", 0.0, 1.0, 0, 1, 0,
@@ -552,6 +587,31 @@ static int on_key(void *user, const char *section, const char *name, const char 
     return 1; /* keep going: report every error of the file at once */
 }
 
+/* Parse an open stream named `name` (for messages); relative paths resolve against base. */
+static hf_status load_stream(hf_config *cfg, FILE *f, const char *name, const char *base,
+                             hf_diag *diag)
+{
+    reader_state rs = {f, 0, 0};
+    load_state ls = {cfg, diag, &rs, name, "", 0};
+    snprintf(ls.base_dir, sizeof ls.base_dir, "%s", base);
+    int rc = ini_parse_stream(read_line, &rs, on_key, &ls);
+    if (rs.long_line) {
+        hf_diag_error(diag, "%s:%d: line longer than %d characters", name, rs.long_line,
+                      INI_MAX_LINE - 1);
+        ls.failed = 1;
+    } else if (rc > 0) {
+        hf_diag_error(diag,
+                      "%s:%d: malformed line (expected '[section]', 'key = value' or a comment)",
+                      name, rc);
+        ls.failed = 1;
+    } else if (rc < 0) {
+        hf_diag_error(diag, "%s: cannot read the configuration file", name);
+        return HF_EIO;
+    }
+    snprintf(cfg->file, sizeof cfg->file, "%s", name);
+    return ls.failed ? HF_EINVAL : HF_OK;
+}
+
 hf_status hf_config_load_file(hf_config *cfg, const char *path, hf_diag *diag)
 {
     FILE *f = fopen(path, "r");
@@ -559,29 +619,25 @@ hf_status hf_config_load_file(hf_config *cfg, const char *path, hf_diag *diag)
         hf_diag_error(diag, "%s: cannot open the configuration file", path);
         return HF_EIO;
     }
-    reader_state rs = {f, 0, 0};
-    load_state ls = {cfg, diag, &rs, path, "", 0};
+    char base[HF_CONFIG_STR] = "";
     const char *slash = strrchr(path, '/');
     if (slash)
-        snprintf(ls.base_dir, sizeof ls.base_dir, "%.*s", (int)(slash - path + (slash == path)),
-                 path);
-    int rc = ini_parse_stream(read_line, &rs, on_key, &ls);
+        snprintf(base, sizeof base, "%.*s", (int)(slash - path + (slash == path)), path);
+    hf_status st = load_stream(cfg, f, path, base, diag);
     fclose(f);
-    if (rs.long_line) {
-        hf_diag_error(diag, "%s:%d: line longer than %d characters", path, rs.long_line,
-                      INI_MAX_LINE - 1);
-        ls.failed = 1;
-    } else if (rc > 0) {
-        hf_diag_error(diag,
-                      "%s:%d: malformed line (expected '[section]', 'key = value' or a comment)",
-                      path, rc);
-        ls.failed = 1;
-    } else if (rc < 0) {
-        hf_diag_error(diag, "%s: cannot read the configuration file", path);
+    return st;
+}
+
+hf_status hf_config_load_text(hf_config *cfg, const char *name, const char *text, hf_diag *diag)
+{
+    FILE *f = fmemopen((void *)text, strlen(text), "r");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot read the embedded configuration", name);
         return HF_EIO;
     }
-    snprintf(cfg->file, sizeof cfg->file, "%s", path);
-    return ls.failed ? HF_EINVAL : HF_OK;
+    hf_status st = load_stream(cfg, f, name, "", diag);
+    fclose(f);
+    return st;
 }
 
 hf_status hf_config_set(hf_config *cfg, const char *assignment, const char *origin, hf_diag *diag)

@@ -1,0 +1,67 @@
+/* Option handling shared by the commands (declared in app/commands.h). */
+#include "commands.h"
+
+#include <stdio.h>
+#include <string.h>
+
+int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i)
+{
+    const char *a = argv[*i];
+    if (!strcmp(a, "--set") || !strcmp(a, "-s")) {
+        if (*i + 1 >= argc) {
+            fprintf(stderr, "error: %s needs an argument section.key=value\n", a);
+            return -1;
+        }
+        if (cc->n_sets >= 256) {
+            fprintf(stderr, "error: more than 256 --set options\n");
+            return -1;
+        }
+        cc->sets[cc->n_sets++] = argv[++*i];
+        return 1;
+    }
+    if (!strncmp(a, "--set=", 6)) {
+        cc->sets[cc->n_sets++] = a + 6;
+        return 1;
+    }
+    if (!strcmp(a, "--scale")) {
+        if (*i + 1 >= argc) {
+            fprintf(stderr, "error: --scale needs a number\n");
+            return -1;
+        }
+        cc->scale = argv[++*i];
+        return 1;
+    }
+    if (!strncmp(a, "--scale=", 8)) {
+        cc->scale = a + 8;
+        return 1;
+    }
+    if (a[0] != '-' && !cc->file) {
+        cc->file = a;
+        return 1;
+    }
+    return 0;
+}
+
+int hf_cli_load(const hf_cli_config *cc, hf_config *cfg)
+{
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_config_init(cfg);
+    if (cc->file)
+        hf_config_load_file(cfg, cc->file, &diag);
+    for (int i = 0; i < cc->n_sets; i++)
+        hf_config_set(cfg, cc->sets[i], "--set", &diag);
+    if (cc->scale) {
+        char buf[300];
+        snprintf(buf, sizeof buf, "run.scale=%s", cc->scale);
+        hf_config_set(cfg, buf, "--scale", &diag);
+    }
+    if (!diag.n_errors)
+        hf_config_validate(cfg, &diag);
+    if (diag.text)
+        fputs(diag.text, stderr);
+    int bad = diag.n_errors > 0;
+    hf_diag_free(&diag);
+    return bad ? 2 : 0;
+}
+

@@ -1,0 +1,728 @@
+/*
+ * The hopper discharge case (paper Sec. IV; issue 4).
+ *
+ * Geometry: a vertical cylinder of diameter D standing on a flat base z = 0 with a central
+ * orifice of diameter D0, closed by a lid at hopper.lid_height. Particles that fall below
+ * z = kill_z (two diameters under the measurement plane) are removed; they are counted as
+ * discharged, so initial = discharged + remaining holds exactly.
+ *
+ * Filling: particles are placed by random sequential addition (no overlaps) in a column above
+ * the plugged base, at a solid fraction of about 0.35, enough of them for a bed of height H at
+ * fill.solid_fraction; they fall and settle under gravity until the kinetic energy per
+ * particle is below fill.settle_energy m g d. Particles whose centre lies above H are then
+ * removed and the bed settles again: a packed bed of height H.
+ *
+ * Discharge and measurement: the plug is removed at t = 0. Every measure.sample_interval:
+ *   - the net mass through the horizontal plane z = -plane_depth (each particle is flagged by
+ *     its global id when it crosses downwards, unflagged if it comes back): the series m(t) and
+ *     the rate q_i over each interval;
+ *   - the solid fraction inside the free-fall hemisphere of radius R_B = (D0 - k d)/2 resting
+ *     on the outlet (exact volumes of the spheres cut by it, src/cases/measure.c);
+ *   - the vertical velocities of the particles in the slab |z| < d/2 of the outlet plane,
+ *     in rings of radius r;
+ *   - the bed height H n_in/n_initial (n_in: particles above the base).
+ * The steady window is found on the rate series by MSER-5 at both ends, and the flow rate is
+ * its mean with a blocking standard error (src/core/series.c). The run stops when that error
+ * is below measure.target_error (with at least 128 samples in the window), when the bed falls
+ * below measure.min_bed_height, or at run.duration.
+ *
+ * Departure from the issue text: the steady window is bounded by min_bed_height, by default
+ * min(D, max(D0, H/2)), not by D alone: for the default case H = D, and a window ending when
+ * the bed falls below D would be empty. The rate's independence of the bed height above that
+ * bound is checked in docs/validation.md.
+ */
+#include "cases/hopper.h"
+
+#include "cases/measure.h"
+#include "io/json.h"
+
+#include <errno.h>
+#include <gsl/gsl_rng.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define MIN_WINDOW_SAMPLES 128
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double auto_or(double value, double fallback) { return value > 0.0 ? value : fallback; }
+
+hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
+{
+    memset(h, 0, sizeof *h);
+    h->cfg = *cfg;
+    hf_dem_init(&h->dem, 3);
+    hf_hopper_geom *g = &h->geo;
+    g->D0 = hf_config_length(cfg, cfg->hopper.outlet_diameter);
+    g->D = hf_config_length(cfg, cfg->hopper.diameter);
+    g->H = hf_config_length(cfg, cfg->hopper.fill_height);
+    g->d = hf_config_length(cfg, cfg->particles.diameter);
+    g->DB = g->D0 - cfg->hopper.beverloo_k * g->d;
+    g->RB = 0.5 * g->DB;
+    g->lid = auto_or(hf_config_length(cfg, cfg->hopper.lid_height), 1.2 * g->H);
+    g->plane_z = -auto_or(hf_config_length(cfg, cfg->hopper.plane_depth), g->D0);
+    g->kill_z = g->plane_z - 2.0 * g->d;
+    g->min_bed = auto_or(hf_config_length(cfg, cfg->measure.min_bed_height),
+                         fmin(g->D, fmax(g->D0, 0.5 * g->H)));
+    g->rho_p = cfg->particles.density;
+    g->g = hf_config_gravity_magnitude(cfg);
+    if (!(g->g > 0.0)) {
+        hf_diag_error(diag, "run.gravity: the hopper case needs gravity (|g| > 0)");
+        return HF_EINVAL;
+    }
+    if (g->lid <= g->H + g->d) {
+        hf_diag_error(diag,
+                      "hopper.lid_height = %g m must exceed hopper.fill_height + one particle "
+                      "diameter = %g m",
+                      g->lid, g->H + g->d);
+        return HF_EINVAL;
+    }
+    if (g->D < 4.0 * g->d) {
+        hf_diag_error(diag, "hopper.diameter = %g m is below 4 particle diameters (%g m): no "
+                            "bed can form",
+                      g->D, 4.0 * g->d);
+        return HF_EINVAL;
+    }
+    for (int k = 0; k < 3; k++)
+        h->dem.g[k] = cfg->run.gravity[k];
+    if (fabs(cfg->run.gravity[0]) + fabs(cfg->run.gravity[1]) > 1e-12 * g->g)
+        hf_diag_warning(diag, "run.gravity has a horizontal part: the hopper axis is z");
+
+    /* Stiffness. Velocity scale: sqrt(g d), the scale of the relative speed of neighbours in
+     * the dense flow and at the free-fall arch (pair impacts, m* = m/2); load scale: the
+     * Janssen-saturated base pressure on one particle, rho_b g min(H, D/(4 mu K)) d^2 with
+     * K = 0.4 (capped by the hydrostatic pressure). The largest overlap actually seen is
+     * reported; docs/validation.md shows the flow rate does not depend on the choice. */
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d, m = g->rho_p * vp;
+    const double rho_b = cfg->fill.solid_fraction * g->rho_p;
+    const double mu_w = isnan(cfg->walls.friction) ? cfg->particles.friction : cfg->walls.friction;
+    const double janssen = mu_w > 0.0 ? g->D / (4.0 * mu_w * 0.4) : g->H;
+    h->v_scale = sqrt(g->g * g->d);
+    h->load_scale = rho_b * g->g * fmin(g->H, janssen) * g->d * g->d;
+    if (cfg->particles.stiffness > 0.0) {
+        /* given at scale 1: k scales as s^2 so that the overlap fraction stays the same */
+        h->kn = cfg->particles.stiffness * cfg->run.scale * cfg->run.scale;
+    } else {
+        h->kn_auto = 1;
+        h->kn = hf_contact_stiffness_auto(0.5 * m, cfg->particles.max_overlap * g->d,
+                                          h->v_scale, h->load_scale);
+    }
+    h->kt = isnan(cfg->particles.tangential_stiffness)
+                ? 2.0 / 7.0 * h->kn
+                : cfg->particles.tangential_stiffness * cfg->run.scale * cfg->run.scale;
+    const double e_w =
+        isnan(cfg->walls.restitution) ? cfg->particles.restitution : cfg->walls.restitution;
+    h->dem.law = hf_contact_law_make(h->kn, h->kt, cfg->particles.restitution,
+                                     cfg->particles.tangential_damping, cfg->particles.friction);
+    const hf_contact_law wlaw =
+        hf_contact_law_make(h->kn, h->kt, e_w, cfg->particles.tangential_damping, mu_w);
+
+    hf_wall walls[3] = {hf_wall_cylinder(0.0, 0.0, 0.5 * g->D, 0.0, g->lid),
+                        hf_wall_base(0.0, 0.0, 0.0, 0.5 * g->D0, 1), hf_wall_lid(g->lid)};
+    for (int i = 0; i < 3; i++) {
+        walls[i].law = wlaw;
+        hf_status st = hf_dem_add_wall(&h->dem, &walls[i], diag);
+        if (st != HF_OK)
+            return st;
+    }
+    const double far = g->D + 10.0 * g->d;
+    h->dem.kill_lo[0] = h->dem.kill_lo[1] = -far;
+    h->dem.kill_hi[0] = h->dem.kill_hi[1] = far;
+    h->dem.kill_lo[2] = g->kill_z;
+    h->dem.kill_hi[2] = g->lid + g->d;
+
+    /* time step from the contact time of the particle (pair m* = m/2) */
+    h->tc = hf_contact_time(h->kn, 0.5 * m, h->dem.law.zeta);
+    double dt = cfg->run.dt > 0.0 ? cfg->run.dt : cfg->run.dt_fraction * h->tc;
+    if (dt > h->tc / 10.0)
+        hf_diag_warning(diag, "dt = %g s exceeds a tenth of the contact time t_c = %g s", dt,
+                        h->tc);
+    h->dem.dt = dt;
+    h->dem.skin = cfg->run.skin * g->d;
+    h->nbins = (int)cfg->measure.profile_bins;
+    h->sample_dt = auto_or(cfg->measure.sample_interval, 0.02 * sqrt(g->D0 / g->g));
+    h->steps_per_sample = (long)ceil(h->sample_dt / dt - 1e-9);
+    if (h->steps_per_sample < 1)
+        h->steps_per_sample = 1;
+    h->sample_dt = h->steps_per_sample * dt;
+    return HF_OK;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Filling                                                                                    */
+
+static void report(const hf_run_control *ctl, const char *phase, const hf_hopper *h,
+                   double sim_time, double end_time, double fraction, double t_wall0, double q,
+                   double rel)
+{
+    if (!ctl || !ctl->progress)
+        return;
+    hf_progress_info info = {phase,   sim_time,         end_time,
+                             fraction, wall_now() - t_wall0, h->dem.step,
+                             h->dem.p.n, q,               rel};
+    ctl->progress(ctl->user, &info);
+}
+
+static int stop_requested(const hf_run_control *ctl) { return ctl && ctl->stop && *ctl->stop; }
+
+/* Random sequential addition in the column r <= D/2 - d/2, z in [d/2, ztop]. A cell grid of
+ * edge d makes each overlap test look at 27 cells. */
+static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
+{
+    const hf_hopper_geom *g = &h->geo;
+    const double rmax = 0.5 * g->D - 0.5 * g->d * 1.001;
+    const double area = M_PI * rmax * rmax, vp = M_PI / 6.0 * g->d * g->d * g->d;
+    const double phi0 = 0.35; /* random sequential addition jams near 0.38 */
+    const double zlo = 0.5 * g->d * 1.001, ztop = zlo + n * vp / (phi0 * area) + g->d;
+    if (ztop > g->lid - 0.5 * g->d) {
+        /* room above the lid is not there: place higher, the lid moves up while filling */
+        h->dem.walls[2].p[2] = ztop + g->d;
+        h->dem.walls[0].zhi = ztop + g->d;
+        h->dem.kill_hi[2] = ztop + 2.0 * g->d;
+    }
+    const int nx = (int)ceil(g->D / g->d) + 2, nz = (int)ceil((ztop - zlo) / g->d) + 2;
+    const size_t ncell = (size_t)nx * nx * nz;
+    long *head = malloc(ncell * sizeof *head), *next = malloc((size_t)n * sizeof *next);
+    double *pos = malloc(3 * (size_t)n * sizeof *pos);
+    if (!head || !next || !pos) {
+        free(head);
+        free(next);
+        free(pos);
+        return HF_ENOMEM;
+    }
+    for (size_t c = 0; c < ncell; c++)
+        head[c] = -1;
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, (unsigned long)h->cfg.fill.seed);
+    const double x0 = -0.5 * g->D - g->d, d2 = g->d * g->d;
+    long placed = 0, tries = 0;
+    const long max_tries = 200 * n + 100000;
+    while (placed < n && tries < max_tries) {
+        tries++;
+        double p[3];
+        do {
+            p[0] = (2.0 * gsl_rng_uniform(rng) - 1.0) * rmax;
+            p[1] = (2.0 * gsl_rng_uniform(rng) - 1.0) * rmax;
+        } while (p[0] * p[0] + p[1] * p[1] > rmax * rmax);
+        p[2] = zlo + gsl_rng_uniform(rng) * (ztop - zlo);
+        const int cx = (int)((p[0] - x0) / g->d), cy = (int)((p[1] - x0) / g->d);
+        const int cz = (int)((p[2] - zlo) / g->d) + 1;
+        int clash = 0;
+        for (int a = cx - 1; a <= cx + 1 && !clash; a++)
+            for (int b = cy - 1; b <= cy + 1 && !clash; b++)
+                for (int c = cz - 1; c <= cz + 1 && !clash; c++) {
+                    if (a < 0 || b < 0 || c < 0 || a >= nx || b >= nx || c >= nz)
+                        continue;
+                    for (long q = head[((size_t)c * nx + b) * nx + a]; q >= 0; q = next[q]) {
+                        const double dx = pos[3 * q] - p[0], dy = pos[3 * q + 1] - p[1],
+                                     dz = pos[3 * q + 2] - p[2];
+                        if (dx * dx + dy * dy + dz * dz < d2 * 1.0001) {
+                            clash = 1;
+                            break;
+                        }
+                    }
+                }
+        if (clash)
+            continue;
+        const size_t cell = ((size_t)cz * nx + cy) * nx + cx;
+        memcpy(pos + 3 * placed, p, sizeof p);
+        next[placed] = head[cell];
+        head[cell] = placed;
+        placed++;
+    }
+    gsl_rng_free(rng);
+    hf_status st = HF_OK;
+    if (placed < n) {
+        hf_diag_error(diag, "fill: placed only %ld of %ld particles (the column is too crowded)",
+                      placed, n);
+        st = HF_ECONVERGE;
+    }
+    const double zero[3] = {0.0, 0.0, 0.0};
+    for (long i = 0; i < placed && st == HF_OK; i++) {
+        int64_t id;
+        st = hf_dem_add_particle(&h->dem, pos + 3 * i, zero, zero, g->d, g->rho_p, &id);
+    }
+    free(head);
+    free(next);
+    free(pos);
+    h->n_placed = placed;
+    return st;
+}
+
+/* Run until the kinetic energy per particle is below the threshold (checked every chunk). */
+static hf_status settle(hf_hopper *h, double min_time, double max_time,
+                        const hf_run_control *ctl, double t_wall0, hf_diag *diag)
+{
+    const hf_hopper_geom *g = &h->geo;
+    const double m = g->rho_p * M_PI / 6.0 * g->d * g->d * g->d;
+    const double threshold = h->cfg.fill.settle_energy * m * g->g * g->d;
+    const long chunk = (long)ceil(0.01 * sqrt(g->d / g->g) / h->dem.dt) + 1;
+    const double t_start = h->dem.time;
+    while (h->dem.time - t_start < max_time) {
+        hf_status st = hf_dem_run(&h->dem, chunk, diag);
+        if (st != HF_OK)
+            return st;
+        const double ke = hf_dem_kinetic_energy(&h->dem) / (double)(h->dem.p.n ? h->dem.p.n : 1);
+        report(ctl, "fill", h, h->dem.time, t_start + max_time,
+               0.3 * fmin(1.0, threshold / fmax(ke, 1e-300)), t_wall0, NAN, NAN);
+        if (ke < threshold && h->dem.time - t_start >= min_time)
+            return HF_OK;
+        if (stop_requested(ctl))
+            return HF_EINTERRUPTED;
+    }
+    hf_diag_error(diag,
+                  "fill: the bed did not settle within fill.max_time = %g s (kinetic energy per "
+                  "particle still above %g m g d)",
+                  max_time, h->cfg.fill.settle_energy);
+    return HF_ECONVERGE;
+}
+
+hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
+{
+    const double t_wall0 = wall_now();
+    const hf_hopper_geom *g = &h->geo;
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d;
+    const double R = 0.5 * g->D;
+    /* enough for height H at the expected packing, plus 8 % to trim */
+    const long n = (long)ceil(1.08 * h->cfg.fill.solid_fraction * M_PI * R * R * g->H / vp);
+    hf_status st = place_particles(h, n, diag);
+    if (st != HF_OK)
+        return st;
+    const double max_time = auto_or(h->cfg.fill.max_time, 30.0 * sqrt(g->H / g->g));
+    /* the fill only makes the bed: a longer step, then the discharge's own */
+    const double dt = h->dem.dt;
+    h->dem.dt = h->cfg.fill.dt_fraction * h->tc;
+    /* at least the time the highest particle needs to fall to the base */
+    double ztop = 0.0;
+    for (size_t i = 0; i < h->dem.p.n; i++)
+        ztop = fmax(ztop, h->dem.p.x[3 * i + 2]);
+    st = settle(h, sqrt(2.0 * ztop / g->g), max_time, ctl, t_wall0, diag);
+    if (st != HF_OK)
+        return st;
+    /* trim: remove the particles whose centre is above H (through the removal box), settle */
+    const double khi = h->dem.kill_hi[2];
+    h->dem.kill_hi[2] = g->H;
+    st = hf_dem_run(&h->dem, 1, diag);
+    h->dem.kill_hi[2] = g->lid + g->d;
+    if (st != HF_OK)
+        return st;
+    (void)khi;
+    h->dem.walls[2].p[2] = g->lid;
+    h->dem.walls[0].zhi = g->lid;
+    if (h->dem.p.n == 0 || (double)h->dem.p.n < 0.8 * n / 1.08) {
+        hf_diag_error(diag,
+                      "fill: only %zu particles lie below H = %g m (expected about %.0f): the "
+                      "bed is much looser than fill.solid_fraction = %g",
+                      h->dem.p.n, g->H, n / 1.08, h->cfg.fill.solid_fraction);
+        return HF_ECONVERGE;
+    }
+    st = settle(h, 0.0, max_time, ctl, t_wall0, diag);
+    if (st != HF_OK)
+        return st;
+    h->dem.dt = dt;
+    h->dem.ready = 0; /* forces and predictions again with the discharge's step */
+    h->n_initial = (long)h->dem.p.n;
+    h->bed_solid_fraction = h->n_initial * vp / (M_PI * R * R * g->H);
+    h->fill_sim_time = h->dem.time;
+    h->fill_steps = h->dem.step;
+    h->fill_max_overlap = h->dem.max_overlap;
+    /* the counters of the discharge start here */
+    h->dem.removed = 0;
+    memset(h->dem.removed_face, 0, sizeof h->dem.removed_face);
+    h->dem.max_overlap = 0.0;
+    h->wall_seconds += wall_now() - t_wall0;
+    return HF_OK;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Discharge                                                                                  */
+
+static int grow_samples(hf_hopper *h)
+{
+    if (h->ns < h->cap)
+        return 1;
+    size_t cap = h->cap ? 2 * h->cap : 1024;
+    double **arrays[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed};
+    for (size_t a = 0; a < sizeof arrays / sizeof arrays[0]; a++) {
+        double *p = realloc(*arrays[a], cap * sizeof(double));
+        if (!p)
+            return 0;
+        *arrays[a] = p;
+    }
+    double **prof[] = {&h->prof_sum, &h->prof_sum2, &h->prof_n};
+    for (size_t a = 0; a < 3; a++) {
+        double *p = realloc(*prof[a], cap * (size_t)h->nbins * sizeof(double));
+        if (!p)
+            return 0;
+        *prof[a] = p;
+    }
+    h->cap = cap;
+    return 1;
+}
+
+/* One sample of every measurement at the current state. */
+static hf_status sample(hf_hopper *h)
+{
+    const hf_particles *p = &h->dem.p;
+    const hf_hopper_geom *g = &h->geo;
+    if (!grow_samples(h))
+        return HF_ENOMEM;
+    /* plane crossings, by global id; ids of removed particles keep their flag */
+    for (size_t i = 0; i < p->n; i++) {
+        const size_t id = (size_t)p->id[i];
+        const int under = p->x[3 * i + 2] < g->plane_z;
+        if (under != h->below[id]) {
+            h->below[id] = (unsigned char)under;
+            h->mass_through += under ? p->mass[i] : -p->mass[i];
+            h->n_through += under ? 1 : -1;
+        }
+    }
+    const size_t k = h->ns;
+    h->t[k] = h->dem.time - h->t_open;
+    h->m[k] = h->mass_through;
+    h->q[k] = k ? (h->m[k] - h->m[k - 1]) / (h->t[k] - h->t[k - 1]) : 0.0;
+    /* hemisphere, outlet slab, bed height */
+    const double c[3] = {0.0, 0.0, 0.0}, R0 = 0.5 * g->D0, half = 0.5 * g->d;
+    double vol = 0.0;
+    long n_in = 0;
+    double *ps = h->prof_sum + k * (size_t)h->nbins, *ps2 = h->prof_sum2 + k * (size_t)h->nbins;
+    double *pn = h->prof_n + k * (size_t)h->nbins;
+    for (int b = 0; b < h->nbins; b++)
+        ps[b] = ps2[b] = pn[b] = 0.0;
+    for (size_t i = 0; i < p->n; i++) {
+        const double *x = p->x + 3 * i, a = p->radius[i];
+        n_in += x[2] > 0.0;
+        const double r = sqrt(x[0] * x[0] + x[1] * x[1]);
+        if (x[2] > -a && x[2] < g->RB + a && r < g->RB + a)
+            vol += hf_measure_sphere_in_hemisphere(x, a, c, g->RB);
+        if (fabs(x[2]) < half && r < R0) {
+            int b = (int)(r / R0 * h->nbins);
+            b = b < h->nbins ? b : h->nbins - 1;
+            const double vz = p->v[3 * i + 2];
+            ps[b] += vz;
+            ps2[b] += vz * vz;
+            pn[b] += 1.0;
+        }
+    }
+    h->phi[k] = vol / (2.0 / 3.0 * M_PI * g->RB * g->RB * g->RB);
+    h->bed[k] = g->H * (double)n_in / (double)h->n_initial;
+    h->ns++;
+    return HF_OK;
+}
+
+void hf_hopper_analyse(hf_hopper *h)
+{
+    h->have_steady = 0;
+    /* the window must end before the bed fell below min_bed_height */
+    size_t n = h->ns;
+    while (n > 0 && h->bed[n - 1] < h->geo.min_bed)
+        n--;
+    /* the first sample is t = 0, not a rate */
+    if (n < 2 || hf_series_steady(h->q + 1, n - 1, &h->steady) != HF_OK)
+        return;
+    h->steady.start += 1;
+    h->steady.end += 1;
+    h->have_steady = h->steady.end - h->steady.start >= MIN_WINDOW_SAMPLES;
+    double mean, err;
+    if (hf_series_mean_stderr(h->phi + h->steady.start, h->steady.end - h->steady.start, &mean,
+                              &err, NULL) == HF_OK) {
+        h->phi_hemi = mean;
+        h->phi_hemi_err = err;
+    }
+}
+
+static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag);
+
+hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
+{
+    const double t_wall0 = wall_now();
+    const hf_hopper_geom *g = &h->geo;
+    const hf_particles *p = &h->dem.p;
+    h->n_ids = (size_t)p->next_id;
+    h->below = calloc(h->n_ids ? h->n_ids : 1, 1);
+    if (!h->below)
+        return HF_ENOMEM;
+    hf_dem_set_plug(&h->dem, 0);
+    h->t_open = h->dem.time;
+    const long steps0 = h->dem.step;
+    /* run.duration, or auto: three times the Beverloo estimate of the time to drain */
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d, M0 = h->n_initial * vp * g->rho_p;
+    const double q_est = hf_theory_beverloo(M_PI / 5.0, 0.6 * g->rho_p, g->g, g->DB);
+    const double t_max = auto_or(h->cfg.run.duration, 3.0 * M0 / q_est + 20.0 * h->sample_dt);
+    const double vtk_dt = auto_or(h->cfg.output.vtk_interval, 10.0 * h->sample_dt);
+    h->next_vtk = 0.0;
+    hf_status st = sample(h);
+    h->stop_reason = "run.duration reached";
+    while (st == HF_OK) {
+        if (h->cfg.output.vtk && h->t[h->ns - 1] >= h->next_vtk - 1e-12 && h->out[0]) {
+            st = write_vtk_frame(h, diag);
+            h->next_vtk += vtk_dt;
+            if (st != HF_OK)
+                break;
+        }
+        if (h->t[h->ns - 1] >= t_max - 1e-12)
+            break;
+        if (h->bed[h->ns - 1] < g->min_bed) {
+            h->stop_reason = "the bed fell below measure.min_bed_height";
+            break;
+        }
+        if (stop_requested(ctl)) {
+            st = HF_EINTERRUPTED;
+            break;
+        }
+        st = hf_dem_run(&h->dem, h->steps_per_sample, diag);
+        if (st != HF_OK)
+            break;
+        st = sample(h);
+        if (st != HF_OK)
+            break;
+        double q = NAN, rel = NAN;
+        if (h->ns % 16 == 0 && h->ns > 2 * MIN_WINDOW_SAMPLES) {
+            hf_hopper_analyse(h);
+            if (h->have_steady) {
+                q = h->steady.mean;
+                rel = h->steady.stderr_ / fabs(q);
+                if (rel <= h->cfg.measure.target_error) {
+                    h->stop_reason = "the flow rate reached measure.target_error";
+                    break;
+                }
+            }
+        }
+        if (h->ns % 16 == 0) {
+            const double frac = fmax(h->t[h->ns - 1] / t_max,
+                                     (g->H - h->bed[h->ns - 1]) / fmax(g->H - g->min_bed, 1e-30));
+            report(ctl, "discharge", h, h->t[h->ns - 1], t_max, 0.3 + 0.7 * fmin(frac, 1.0),
+                   t_wall0, q, rel);
+        }
+    }
+    hf_hopper_analyse(h);
+    h->discharge_steps = h->dem.step - steps0;
+    h->discharge_max_overlap = h->dem.max_overlap;
+    h->wall_seconds += wall_now() - t_wall0;
+    report(ctl, "discharge", h, h->t[h->ns - 1], t_max, 1.0, t_wall0,
+           h->have_steady ? h->steady.mean : NAN,
+           h->have_steady ? h->steady.stderr_ / fabs(h->steady.mean) : NAN);
+    return st;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Output                                                                                     */
+
+static hf_status write_walls(hf_hopper *h, const char *path, hf_diag *diag)
+{
+    const hf_hopper_geom *g = &h->geo;
+    hf_mesh m;
+    hf_mesh_init(&m);
+    hf_status st = hf_mesh_cylinder(&m, 0, 0, 0.5 * g->D, 0.0, g->lid, 96);
+    if (st == HF_OK)
+        st = hf_mesh_annulus(&m, 0, 0, 0.0, 0.5 * g->D0, 0.5 * g->D, 96);
+    if (st == HF_OK)
+        st = hf_mesh_annulus(&m, 0, 0, g->lid, 0.0, 0.5 * g->D, 96);
+    if (st == HF_OK)
+        st = hf_vtk_write_mesh(path, &m, diag);
+    hf_mesh_free(&m);
+    return st;
+}
+
+static hf_status add_entry(hf_hopper *h, double t, int part, const char *file)
+{
+    if (h->n_entries == h->cap_entries) {
+        size_t cap = h->cap_entries ? 2 * h->cap_entries : 64;
+        hf_pvd_entry *e = realloc(h->frames, cap * sizeof *e);
+        if (!e)
+            return HF_ENOMEM;
+        h->frames = e;
+        h->cap_entries = cap;
+    }
+    hf_pvd_entry *e = &h->frames[h->n_entries++];
+    e->time = t;
+    e->part = part;
+    snprintf(e->file, sizeof e->file, "%s", file);
+    return HF_OK;
+}
+
+static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag)
+{
+    char path[3200], name[64];
+    hf_status st;
+    if (h->n_frames == 0) {
+        snprintf(path, sizeof path, "%s/walls.vtp", h->out);
+        if ((st = write_walls(h, path, diag)) != HF_OK)
+            return st;
+    }
+    const hf_particles *p = &h->dem.p;
+    double *dia = malloc((p->n ? p->n : 1) * sizeof *dia);
+    if (!dia)
+        return HF_ENOMEM;
+    for (size_t i = 0; i < p->n; i++)
+        dia[i] = 2.0 * p->radius[i];
+    hf_vtk_array arrays[] = {{"velocity", 3, p->v, NULL},
+                             {"angular_velocity", 3, p->omega, NULL},
+                             {"id", 1, NULL, p->id},
+                             {"diameter", 1, dia, NULL}};
+    snprintf(name, sizeof name, "vtk/particles_%06ld.vtp", h->n_frames);
+    snprintf(path, sizeof path, "%s/%s", h->out, name);
+    st = hf_vtk_write_points(path, p->n, p->x, arrays, 4, diag);
+    free(dia);
+    const double t = h->dem.time - h->t_open;
+    if (st == HF_OK)
+        st = add_entry(h, t, 0, name);
+    if (st == HF_OK)
+        st = add_entry(h, t, 1, "walls.vtp");
+    h->n_frames++;
+    snprintf(path, sizeof path, "%s/hopper.pvd", h->out);
+    if (st == HF_OK)
+        st = hf_vtk_write_pvd(path, h->frames, h->n_entries, diag);
+    return st;
+}
+
+static FILE *open_out(const hf_hopper *h, const char *name, char *path, size_t n, hf_diag *diag)
+{
+    snprintf(path, n, "%s/%s", h->out, name);
+    FILE *f = fopen(path, "w");
+    if (!f)
+        hf_diag_error(diag, "%s: cannot write: %s", path, strerror(errno));
+    return f;
+}
+
+hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
+{
+    const hf_hopper_geom *g = &h->geo;
+    char path[3200];
+    FILE *f;
+    /* timeseries.csv */
+    if (!(f = open_out(h, "timeseries.csv", path, sizeof path, diag)))
+        return HF_EIO;
+    fprintf(f, "t,discharged_mass,rate,particles_in_hopper,bed_height,solid_fraction_hemisphere\n");
+    for (size_t k = 0; k < h->ns; k++)
+        fprintf(f, "%.9g,%.9g,%.9g,%.0f,%.9g,%.9g\n", h->t[k], h->m[k], h->q[k],
+                h->bed[k] / g->H * h->n_initial, h->bed[k], h->phi[k]);
+    fclose(f);
+    /* profile.csv over the steady window */
+    if (!(f = open_out(h, "profile.csv", path, sizeof path, diag)))
+        return HF_EIO;
+    fprintf(f, "r,r_over_RB,vz_mean,vz_stderr,samples,vz_eq13\n");
+    const size_t k0 = h->have_steady ? h->steady.start : 0, k1 = h->have_steady ? h->steady.end : h->ns;
+    for (int b = 0; b < h->nbins; b++) {
+        double s = 0, s2 = 0, n = 0;
+        for (size_t k = k0; k < k1; k++) {
+            s += h->prof_sum[k * (size_t)h->nbins + b];
+            s2 += h->prof_sum2[k * (size_t)h->nbins + b];
+            n += h->prof_n[k * (size_t)h->nbins + b];
+        }
+        const double r = (b + 0.5) / h->nbins * 0.5 * g->D0;
+        const double mean = n > 0 ? s / n : NAN;
+        const double var = n > 1 ? (s2 - n * mean * mean) / (n - 1) : NAN;
+        const double rr = r < g->RB ? g->RB * g->RB - r * r : 0.0;
+        fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.0f,%.9g\n", r, r / g->RB, mean,
+                n > 1 ? sqrt(fmax(var, 0.0) / n) : NAN, n, -sqrt(2.0 * g->g) * sqrt(sqrt(rr)));
+    }
+    fclose(f);
+    /* slice.csv: |y| < d at the last instant */
+    if (!(f = open_out(h, "slice.csv", path, sizeof path, diag)))
+        return HF_EIO;
+    fprintf(f, "x,z,speed,diameter\n");
+    const hf_particles *p = &h->dem.p;
+    for (size_t i = 0; i < p->n; i++)
+        if (fabs(p->x[3 * i + 1]) < g->d) {
+            const double *v = p->v + 3 * i;
+            fprintf(f, "%.7g,%.7g,%.7g,%.7g\n", p->x[3 * i], p->x[3 * i + 2],
+                    sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), 2.0 * p->radius[i]);
+        }
+    fclose(f);
+
+    /* summary.json */
+    if (!(f = open_out(h, "summary.json", path, sizeof path, diag)))
+        return HF_EIO;
+    const double Q = h->have_steady ? h->steady.mean : NAN;
+    const double Qerr = h->have_steady ? h->steady.stderr_ : NAN;
+    const double rho_b = h->phi_hemi * g->rho_p;
+    const double norm = hf_theory_beverloo(1.0, rho_b, g->g, g->DB);
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d;
+    const long remaining = (long)p->n;
+    const long discharged = h->dem.removed_face[4]; /* through the bottom of the removal box */
+    const long other = h->dem.removed - discharged;
+    hf_json j;
+    hf_json_init(&j, f);
+    hf_json_begin_object(&j, NULL);
+    hf_json_string(&j, "case", "hopper");
+    hf_json_string(&j, "version", HF_VERSION);
+    hf_json_string(&j, "stop_reason", h->stop_reason ? h->stop_reason : "");
+    hf_json_number(&j, "flow_rate", Q);
+    hf_json_number(&j, "flow_rate_stderr", Qerr);
+    hf_json_number(&j, "flow_rate_rel_err", Q == Q ? Qerr / Q : NAN);
+    hf_json_number(&j, "steady_start", h->have_steady ? h->t[h->steady.start - 1] : NAN);
+    hf_json_number(&j, "steady_end", h->have_steady ? h->t[h->steady.end - 1] : NAN);
+    hf_json_int(&j, "steady_samples", h->have_steady ? (long long)(h->steady.end - h->steady.start) : 0);
+    hf_json_number(&j, "sample_interval", h->sample_dt);
+    hf_json_number(&j, "solid_fraction_hemisphere", h->phi_hemi);
+    hf_json_number(&j, "solid_fraction_hemisphere_stderr", h->phi_hemi_err);
+    hf_json_number(&j, "bulk_density_hemisphere", rho_b);
+    hf_json_number(&j, "beverloo_C", Q / norm);
+    hf_json_number(&j, "beverloo_C_stderr", Qerr / norm);
+    hf_json_number(&j, "Q_beverloo", hf_theory_beverloo(M_PI / 5.0, rho_b, g->g, g->DB));
+    hf_json_number(&j, "bed_solid_fraction", h->bed_solid_fraction);
+    hf_json_int(&j, "particles_initial", h->n_initial);
+    hf_json_int(&j, "particles_discharged", discharged);
+    hf_json_int(&j, "particles_remaining", remaining);
+    hf_json_int(&j, "particles_removed_elsewhere", other);
+    hf_json_int(&j, "particles_through_plane", h->n_through);
+    hf_json_number(&j, "mass_initial", h->n_initial * vp * g->rho_p);
+    hf_json_number(&j, "max_overlap_fraction", h->discharge_max_overlap);
+    hf_json_number(&j, "max_overlap_fraction_fill", h->fill_max_overlap);
+    hf_json_int(&j, "steps", h->fill_steps + h->discharge_steps);
+    hf_json_int(&j, "steps_fill", h->fill_steps);
+    hf_json_int(&j, "steps_discharge", h->discharge_steps);
+    hf_json_number(&j, "dt", h->dem.dt);
+    hf_json_number(&j, "contact_time", h->tc);
+    hf_json_number(&j, "stiffness", h->kn);
+    hf_json_bool(&j, "stiffness_auto", h->kn_auto);
+    hf_json_number(&j, "fill_time", h->fill_sim_time);
+    hf_json_number(&j, "discharge_time", h->ns ? h->t[h->ns - 1] : 0.0);
+    hf_json_number(&j, "wall_seconds", h->wall_seconds);
+    const double psteps = (double)h->dem.step * (double)h->n_initial;
+    hf_json_number(&j, "particle_steps_per_second",
+                   h->wall_seconds > 0 ? psteps / h->wall_seconds : NAN);
+    hf_json_number(&j, "scale", h->cfg.run.scale);
+    hf_json_number(&j, "outlet_diameter", g->D0);
+    hf_json_number(&j, "hopper_diameter", g->D);
+    hf_json_number(&j, "fill_height", g->H);
+    hf_json_number(&j, "lid_height", g->lid);
+    hf_json_number(&j, "particle_diameter", g->d);
+    hf_json_number(&j, "particle_density", g->rho_p);
+    hf_json_number(&j, "beverloo_diameter", g->DB);
+    hf_json_number(&j, "plane_depth", -g->plane_z);
+    hf_json_number(&j, "min_bed_height", g->min_bed);
+    hf_json_number(&j, "gravity", g->g);
+    hf_json_number(&j, "restitution", h->cfg.particles.restitution);
+    hf_json_number(&j, "friction", h->cfg.particles.friction);
+    hf_json_number(&j, "slice_time", h->ns ? h->t[h->ns - 1] : 0.0);
+    hf_json_int(&j, "vtk_frames", h->n_frames);
+    hf_json_end_object(&j);
+    fclose(f);
+    return HF_OK;
+}
+
+void hf_hopper_free(hf_hopper *h)
+{
+    hf_dem_free(&h->dem);
+    free(h->below);
+    free(h->t);
+    free(h->m);
+    free(h->q);
+    free(h->phi);
+    free(h->bed);
+    free(h->prof_sum);
+    free(h->prof_sum2);
+    free(h->prof_n);
+    free(h->frames);
+    memset(h, 0, sizeof *h);
+}

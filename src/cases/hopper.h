@@ -1,0 +1,83 @@
+/* Internal: the hopper discharge case (src/cases/hopper.c). */
+#ifndef HF_CASES_HOPPER_H
+#define HF_CASES_HOPPER_H
+
+#include "dem/dem.h"
+#include "hopperflow.h"
+#include "io/vtk.h"
+
+/* Effective geometry (lengths times run.scale), m. The base is the plane z = 0 with the
+ * orifice centred on the z axis; the cylinder wall rises to the lid. */
+typedef struct hf_hopper_geom {
+    double D0, D, H, d;  /* outlet, hopper, fill height, particle diameter */
+    double DB, RB;       /* Beverloo diameter D0 - k d and hemisphere radius */
+    double lid;          /* lid height */
+    double plane_z;      /* measurement plane (negative: below the outlet) */
+    double kill_z;       /* particles below are removed (counted as discharged) */
+    double min_bed;      /* the run ends when the bed is lower */
+    double rho_p, g;     /* particle density, |g| */
+} hf_hopper_geom;
+
+typedef struct hf_hopper {
+    hf_config cfg;      /* the validated configuration */
+    hf_hopper_geom geo; /* effective geometry */
+    hf_dem dem;         /* the particles and walls */
+    double kn, kt, tc;  /* stiffnesses (N/m) and shortest contact time (s) */
+    int kn_auto;        /* stiffness from particles.max_overlap */
+    double v_scale, load_scale; /* scales of the auto stiffness, m/s and N */
+
+    /* filling */
+    long n_placed;          /* particles placed before settling */
+    long n_initial;         /* particles in the settled bed of height H */
+    double fill_sim_time;   /* simulated time of the fill, s */
+    double fill_max_overlap; /* largest overlap / d during the fill */
+    double bed_solid_fraction; /* n_initial V_p / (pi R^2 H) */
+    long fill_steps;        /* steps of the fill */
+
+    /* discharge */
+    double t_open;          /* DEM time at which the plug was removed, s */
+    double sample_dt;       /* time between samples, s */
+    long steps_per_sample;  /* DEM steps between samples */
+    unsigned char *below;   /* per global id: 1 once below the plane */
+    size_t n_ids;           /* ids covered by below */
+    double mass_through;    /* net mass through the plane so far, kg */
+    long n_through;         /* net number of particles through the plane */
+    int nbins;              /* rings of the outlet profile over [0, D0/2) */
+    size_t ns, cap;         /* samples taken, allocated */
+    double *t, *m, *q;      /* time since opening, mass through, rate over the last interval */
+    double *phi;            /* solid fraction in the hemisphere */
+    double *bed;            /* bed height, m */
+    double *prof_sum;       /* per sample and ring: sum of v_z in the outlet slab, m/s */
+    double *prof_sum2;      /* ... of v_z^2 */
+    double *prof_n;         /* ... number of particles */
+    long discharge_steps;   /* steps of the discharge */
+    double discharge_max_overlap; /* largest overlap / d during the discharge */
+    const char *stop_reason; /* why the discharge ended */
+
+    /* results (hf_hopper_analyse) */
+    hf_series_result steady; /* over the rate samples */
+    int have_steady;         /* steady holds a valid window */
+    double phi_hemi, phi_hemi_err; /* mean solid fraction in the hemisphere and its error */
+
+    /* output */
+    char out[3000];       /* run folder */
+    double next_vtk;      /* time since opening of the next VTK frame, s */
+    long n_frames;        /* VTK frames written */
+    hf_pvd_entry *frames; /* files of the .pvd collection */
+    size_t n_entries, cap_entries;
+    double wall_seconds;  /* wall time of fill and discharge, s */
+} hf_hopper;
+
+/* Geometry, contact law, walls and time step from a validated configuration. */
+hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag);
+/* Place particles above the plugged base, settle, trim to height H. */
+hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag);
+/* Open the orifice and measure until the error target, the bed height or run.duration. */
+hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag);
+/* Steady window, flow rate, hemisphere density (from the samples so far). */
+void hf_hopper_analyse(hf_hopper *h);
+/* summary.json, timeseries.csv, profile.csv, slice.csv in h->out. */
+hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag);
+void hf_hopper_free(hf_hopper *h);
+
+#endif
