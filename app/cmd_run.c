@@ -42,6 +42,11 @@ static const char run_help[] =
     "                        summary.json\n"
     "See `hopperflow config` for every key. Relative paths in CASE.ini are relative to it.\n"
     "  --out DIR      run folder (default out/NAME, NAME the case file's name or 'default')\n"
+    "  --restart FILE continue an interrupted run from its checkpoint (DIR/checkpoint.chk),\n"
+    "                 with the same CASE.ini and --set options; the result is bitwise the\n"
+    "                 same as a run that was never stopped (same thread count)\n"
+    "  --bed FILE     start the hopper from a settled bed (DIR/bed.chk of an earlier run),\n"
+    "                 rescaled when it was made at another run.scale\n"
     "  --threads N    OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
     "Exit status: 0 success, 1 failure while running, 2 bad input.\n";
 
@@ -175,7 +180,8 @@ static void draw_pictures(const char *out)
                         "matplotlib (scripts/install-deps installs python3-matplotlib)\n");
 }
 
-static int run_hopper(const hf_config *cfg, const char *out, int threads)
+static int run_hopper(const hf_config *cfg, const char *out, int threads, const char *restart,
+                      const char *bed, const hf_cli_config *cc)
 {
     hf_diag diag;
     hf_diag_init(&diag);
@@ -207,16 +213,54 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads)
             h->tc / h->dem.dt, h->sample_dt);
     hf_cli_progress_state pst = {0.0};
     hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
-    st = hf_hopper_fill(h, &ctl, &diag);
-    if (st == HF_OK) {
+    char path[3300];
+    if (restart) {
+        st = hf_hopper_restart(h, restart, &diag);
+        flush_diag(&diag);
+        if (st != HF_OK) {
+            hf_hopper_free(h);
+            free(h);
+            return 2;
+        }
+        fprintf(stderr, "run: resuming %s (%s)\n", restart,
+                h->phase < 3 ? "filling" : "discharging");
+    } else if (bed) {
+        st = hf_hopper_load_bed(h, bed, &ctl, &diag);
+        flush_diag(&diag);
+        if (st != HF_OK) {
+            hf_hopper_free(h);
+            free(h);
+            return st == HF_EINVAL || st == HF_EIO || st == HF_ECORRUPT ? 2 : 1;
+        }
+        fprintf(stderr, "run: bed %s: %ld particles\n", bed, h->n_initial);
+    }
+    st = h->phase < 3 ? hf_hopper_fill(h, &ctl, &diag) : HF_OK;
+    if (st == HF_OK && !h->resumed && !bed) {
         fprintf(stderr, "\nrun: filled: %ld particles, bed solid fraction %.4f, %.3g s simulated\n",
                 h->n_initial, h->bed_solid_fraction, h->fill_sim_time);
-        st = hf_hopper_discharge(h, &ctl, &diag);
+        snprintf(path, sizeof path, "%s/bed.chk", out);
+        st = hf_hopper_save_bed(h, path, &diag);
     }
+    if (st == HF_OK)
+        st = hf_hopper_discharge(h, &ctl, &diag);
     int rc = 0;
     if (st == HF_EINTERRUPTED) {
-        hf_diag_warning(&diag, "interrupted: the results so far are in %s (resuming an "
-                               "interrupted hopper run is not available yet)", out);
+        char cmd[4096];
+        size_t len = (size_t)snprintf(cmd, sizeof cmd, "hopperflow run%s%s", cc->file ? " " : "",
+                                      cc->file ? cc->file : "");
+        for (int k = 0; k < cc->n_sets && len < sizeof cmd; k++)
+            len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --set %s", cc->sets[k]);
+        if (cc->scale && len < sizeof cmd)
+            len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --scale %s", cc->scale);
+        if (threads && len < sizeof cmd)
+            len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --threads %d", threads);
+        flush_diag(&diag);
+        fprintf(stderr, "\nrun: interrupted; the state is saved in %s/checkpoint.chk.\n"
+                        "run: resume with: %s --restart %s/checkpoint.chk --out %s\n",
+                out, cmd, out, out);
+        hf_hopper_free(h);
+        free(h);
+        return 0;
     } else if (st != HF_OK) {
         rc = 1;
     }
@@ -263,7 +307,7 @@ extern const char hf_default_case_ini[];
 int hf_cmd_run(int argc, char **argv)
 {
     hf_cli_config cc = {0};
-    const char *out = NULL;
+    const char *out = NULL, *restart = NULL, *bed = NULL;
     int threads = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -278,6 +322,8 @@ int hf_cmd_run(int argc, char **argv)
             out = argv[++i];
         } else if (!strncmp(a, "--out=", 6)) {
             out = a + 6;
+        } else if ((!strcmp(a, "--restart") || !strcmp(a, "--bed")) && i + 1 < argc) {
+            *(a[2] == 'r' ? &restart : &bed) = argv[++i];
         } else if (!strcmp(a, "--threads")) {
             char *end;
             if (i + 1 >= argc || (threads = (int)strtol(argv[i + 1], &end, 10)) < 1 || *end) {
@@ -334,6 +380,14 @@ int hf_cmd_run(int argc, char **argv)
                 strerror(errno));
         return 2;
     }
+    if (cfg.case_.type == HF_CASE_BOX && (restart || bed)) {
+        fprintf(stderr, "error: --restart and --bed are for the hopper case\n");
+        return 2;
+    }
+    if (restart && bed) {
+        fprintf(stderr, "error: give --restart or --bed, not both\n");
+        return 2;
+    }
     return cfg.case_.type == HF_CASE_BOX ? run_box(&cfg, out, threads)
-                                         : run_hopper(&cfg, out, threads);
+                                         : run_hopper(&cfg, out, threads, restart, bed, &cc);
 }

@@ -34,11 +34,15 @@
 #include "cases/hopper.h"
 
 #include "cases/measure.h"
+#include "core/config_table.h"
+#include "io/checkpoint.h"
+#include "io/csv.h"
 #include "io/json.h"
 
 #include <errno.h>
 #include <gsl/gsl_rng.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -146,6 +150,8 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         hf_diag_warning(diag, "dt = %g s exceeds a tenth of the contact time t_c = %g s", dt,
                         h->tc);
     h->dem.dt = dt;
+    h->dt = dt;
+    h->fill_dt = cfg->fill.dt_fraction * h->tc;
     h->dem.skin = cfg->run.skin * g->d;
     h->nbins = (int)cfg->measure.profile_bins;
     h->sample_dt = auto_or(cfg->measure.sample_interval, 0.02 * sqrt(g->D0 / g->g));
@@ -153,6 +159,7 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     if (h->steps_per_sample < 1)
         h->steps_per_sample = 1;
     h->sample_dt = h->steps_per_sample * dt;
+    h->next_checkpoint = cfg->output.checkpoint_interval;
     return HF_OK;
 }
 
@@ -172,6 +179,9 @@ static void report(const hf_run_control *ctl, const char *phase, const hf_hopper
 }
 
 static int stop_requested(const hf_run_control *ctl) { return ctl && ctl->stop && *ctl->stop; }
+
+static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
+                                  hf_diag *diag);
 
 /* Random sequential addition in the column r <= D/2 - d/2, z in [d/2, ztop]. A cell grid of
  * edge d makes each overlap test look at 27 cells. */
@@ -257,32 +267,52 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
     return st;
 }
 
-/* Run until the kinetic energy per particle is below the threshold (checked every chunk). */
-static hf_status settle(hf_hopper *h, double min_time, double max_time,
-                        const hf_run_control *ctl, double t_wall0, hf_diag *diag)
+/* Run until the kinetic energy per particle is below the threshold, checked every chunk of
+ * steps counted from h->settle_t0 (so that a resumed settling takes the same chunks). */
+static hf_status settle(hf_hopper *h, double max_time, const hf_run_control *ctl, double t_wall0,
+                        hf_diag *diag)
 {
     const hf_hopper_geom *g = &h->geo;
     const double m = g->rho_p * M_PI / 6.0 * g->d * g->d * g->d;
     const double threshold = h->cfg.fill.settle_energy * m * g->g * g->d;
     const long chunk = (long)ceil(0.01 * sqrt(g->d / g->g) / h->dem.dt) + 1;
-    const double t_start = h->dem.time;
-    while (h->dem.time - t_start < max_time) {
-        hf_status st = hf_dem_run(&h->dem, chunk, diag);
+    while (h->dem.time - h->settle_t0 < max_time) {
+        hf_status st = maybe_checkpoint(h, ctl, t_wall0, diag);
+        if (st != HF_OK)
+            return st;
+        st = hf_dem_run(&h->dem, chunk, diag);
         if (st != HF_OK)
             return st;
         const double ke = hf_dem_kinetic_energy(&h->dem) / (double)(h->dem.p.n ? h->dem.p.n : 1);
-        report(ctl, "fill", h, h->dem.time, t_start + max_time,
+        report(ctl, "fill", h, h->dem.time, h->settle_t0 + max_time,
                0.3 * fmin(1.0, threshold / fmax(ke, 1e-300)), t_wall0, NAN, NAN);
-        if (ke < threshold && h->dem.time - t_start >= min_time)
+        if (ke < threshold && h->dem.time - h->settle_t0 >= h->settle_min)
             return HF_OK;
-        if (stop_requested(ctl))
-            return HF_EINTERRUPTED;
     }
     hf_diag_error(diag,
                   "fill: the bed did not settle within fill.max_time = %g s (kinetic energy per "
                   "particle still above %g m g d)",
                   max_time, h->cfg.fill.settle_energy);
     return HF_ECONVERGE;
+}
+
+/* The settled bed's bookkeeping; the discharge's step from here on. */
+static void finish_fill(hf_hopper *h)
+{
+    const hf_hopper_geom *g = &h->geo;
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
+    h->dem.dt = h->dt;
+    h->dem.ready = 0; /* forces and predictions again with the discharge's step */
+    h->n_initial = (long)h->dem.p.n;
+    h->bed_solid_fraction = h->n_initial * vp / (M_PI * R * R * g->H);
+    h->fill_sim_time = h->dem.time;
+    h->fill_steps = h->dem.step;
+    h->fill_max_overlap = fmax(h->fill_max_overlap, h->dem.max_overlap);
+    /* the counters of the discharge start here */
+    h->dem.removed = 0;
+    memset(h->dem.removed_face, 0, sizeof h->dem.removed_face);
+    h->dem.max_overlap = 0.0;
+    h->phase = 3;
 }
 
 hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
@@ -293,53 +323,56 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
     const double R = 0.5 * g->D;
     /* enough for height H at the expected packing, plus 8 % to trim */
     const long n = (long)ceil(1.08 * h->cfg.fill.solid_fraction * M_PI * R * R * g->H / vp);
-    hf_status st = place_particles(h, n, diag);
-    if (st != HF_OK)
-        return st;
     const double max_time = auto_or(h->cfg.fill.max_time, 30.0 * sqrt(g->H / g->g));
-    /* the fill only makes the bed: a longer step, then the discharge's own */
-    const double dt = h->dem.dt;
-    h->dem.dt = h->cfg.fill.dt_fraction * h->tc;
-    /* at least the time the highest particle needs to fall to the base */
-    double ztop = 0.0;
-    for (size_t i = 0; i < h->dem.p.n; i++)
-        ztop = fmax(ztop, h->dem.p.x[3 * i + 2]);
-    st = settle(h, sqrt(2.0 * ztop / g->g), max_time, ctl, t_wall0, diag);
-    if (st != HF_OK)
-        return st;
-    /* trim: remove the particles whose centre is above H (through the removal box), settle */
-    const double khi = h->dem.kill_hi[2];
-    h->dem.kill_hi[2] = g->H;
-    st = hf_dem_run(&h->dem, 1, diag);
-    h->dem.kill_hi[2] = g->lid + g->d;
-    if (st != HF_OK)
-        return st;
-    (void)khi;
-    h->dem.walls[2].p[2] = g->lid;
-    h->dem.walls[0].zhi = g->lid;
-    if (h->dem.p.n == 0 || (double)h->dem.p.n < 0.8 * n / 1.08) {
-        hf_diag_error(diag,
-                      "fill: only %zu particles lie below H = %g m (expected about %.0f): the "
-                      "bed is much looser than fill.solid_fraction = %g",
-                      h->dem.p.n, g->H, n / 1.08, h->cfg.fill.solid_fraction);
-        return HF_ECONVERGE;
+    hf_status st = HF_OK;
+    if (h->phase == 0) {
+        st = place_particles(h, n, diag);
+        if (st != HF_OK)
+            return st;
+        /* the fill only makes the bed: a longer step, then the discharge's own */
+        h->dem.dt = h->fill_dt;
+        /* settle at least the time the highest particle needs to fall to the base */
+        double ztop = 0.0;
+        for (size_t i = 0; i < h->dem.p.n; i++)
+            ztop = fmax(ztop, h->dem.p.x[3 * i + 2]);
+        h->settle_t0 = h->dem.time;
+        h->settle_min = sqrt(2.0 * ztop / g->g);
+        h->phase = 1;
     }
-    st = settle(h, 0.0, max_time, ctl, t_wall0, diag);
-    if (st != HF_OK)
-        return st;
-    h->dem.dt = dt;
-    h->dem.ready = 0; /* forces and predictions again with the discharge's step */
-    h->n_initial = (long)h->dem.p.n;
-    h->bed_solid_fraction = h->n_initial * vp / (M_PI * R * R * g->H);
-    h->fill_sim_time = h->dem.time;
-    h->fill_steps = h->dem.step;
-    h->fill_max_overlap = h->dem.max_overlap;
-    /* the counters of the discharge start here */
-    h->dem.removed = 0;
-    memset(h->dem.removed_face, 0, sizeof h->dem.removed_face);
-    h->dem.max_overlap = 0.0;
+    if (h->phase == 1) {
+        st = settle(h, max_time, ctl, t_wall0, diag);
+        if (st != HF_OK)
+            goto out;
+        /* trim: remove the particles whose centre is above H (through the removal box) */
+        h->dem.kill_hi[2] = g->H;
+        st = hf_dem_run(&h->dem, 1, diag);
+        h->dem.kill_hi[2] = g->lid + g->d;
+        h->dem.walls[2].p[2] = g->lid;
+        h->dem.walls[0].zhi = g->lid;
+        if (st != HF_OK)
+            goto out;
+        if (h->dem.p.n == 0 || (double)h->dem.p.n < 0.8 * n / 1.08) {
+            hf_diag_error(diag,
+                          "fill: only %zu particles lie below H = %g m (expected about %.0f): "
+                          "the bed is much looser than fill.solid_fraction = %g",
+                          h->dem.p.n, g->H, n / 1.08, h->cfg.fill.solid_fraction);
+            st = HF_ECONVERGE;
+            goto out;
+        }
+        h->fill_max_overlap = h->dem.max_overlap;
+        h->settle_t0 = h->dem.time;
+        h->settle_min = 0.0;
+        h->phase = 2;
+    }
+    if (h->phase == 2) {
+        st = settle(h, max_time, ctl, t_wall0, diag);
+        if (st != HF_OK)
+            goto out;
+        finish_fill(h);
+    }
+out:
     h->wall_seconds += wall_now() - t_wall0;
-    return HF_OK;
+    return st;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -441,27 +474,56 @@ void hf_hopper_analyse(hf_hopper *h)
 
 static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag);
 
+/* A checkpoint at the top of the discharge loop when one is due (wall clock) or a stop was
+ * asked for; the state there is exactly what the loop resumes from. */
+static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
+                                  hf_diag *diag)
+{
+    const int stop = stop_requested(ctl);
+    const double now = h->wall_seconds + (wall_now() - t_wall0);
+    if (!stop && (now < h->next_checkpoint || !h->out[0]))
+        return HF_OK;
+    h->next_checkpoint = now + h->cfg.output.checkpoint_interval;
+    if (h->out[0]) {
+        char path[3200];
+        snprintf(path, sizeof path, "%s/checkpoint.chk", h->out);
+        hf_status st = hf_hopper_checkpoint(h, path, diag);
+        if (st != HF_OK)
+            return st;
+    }
+    return stop ? HF_EINTERRUPTED : HF_OK;
+}
+
 hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 {
     const double t_wall0 = wall_now();
     const hf_hopper_geom *g = &h->geo;
     const hf_particles *p = &h->dem.p;
-    h->n_ids = (size_t)p->next_id;
-    h->below = calloc(h->n_ids ? h->n_ids : 1, 1);
-    if (!h->below)
-        return HF_ENOMEM;
-    hf_dem_set_plug(&h->dem, 0);
-    h->t_open = h->dem.time;
-    const long steps0 = h->dem.step;
     /* run.duration, or auto: three times the Beverloo estimate of the time to drain */
     const double vp = M_PI / 6.0 * g->d * g->d * g->d, M0 = h->n_initial * vp * g->rho_p;
     const double q_est = hf_theory_beverloo(M_PI / 5.0, 0.6 * g->rho_p, g->g, g->DB);
     const double t_max = auto_or(h->cfg.run.duration, 3.0 * M0 / q_est + 20.0 * h->sample_dt);
     const double vtk_dt = auto_or(h->cfg.output.vtk_interval, 10.0 * h->sample_dt);
-    h->next_vtk = 0.0;
-    hf_status st = sample(h);
+    hf_status st = HF_OK;
+    if (!h->resumed || h->ns == 0) {
+        h->n_ids = (size_t)p->next_id;
+        free(h->below);
+        h->below = calloc(h->n_ids ? h->n_ids : 1, 1);
+        if (!h->below)
+            return HF_ENOMEM;
+        hf_dem_set_plug(&h->dem, 0);
+        h->t_open = h->dem.time;
+        h->discharge_steps = 0;
+        h->next_vtk = 0.0;
+        st = sample(h);
+    }
+    const long steps0 = h->dem.step - h->discharge_steps;
+    h->next_checkpoint = h->wall_seconds + h->cfg.output.checkpoint_interval;
     h->stop_reason = "run.duration reached";
     while (st == HF_OK) {
+        st = maybe_checkpoint(h, ctl, t_wall0, diag);
+        if (st != HF_OK)
+            break;
         if (h->cfg.output.vtk && h->t[h->ns - 1] >= h->next_vtk - 1e-12 && h->out[0]) {
             st = write_vtk_frame(h, diag);
             h->next_vtk += vtk_dt;
@@ -474,13 +536,11 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             h->stop_reason = "the bed fell below measure.min_bed_height";
             break;
         }
-        if (stop_requested(ctl)) {
-            st = HF_EINTERRUPTED;
-            break;
-        }
         st = hf_dem_run(&h->dem, h->steps_per_sample, diag);
         if (st != HF_OK)
             break;
+        h->discharge_steps = h->dem.step - steps0;
+        h->discharge_max_overlap = h->dem.max_overlap;
         st = sample(h);
         if (st != HF_OK)
             break;
@@ -503,14 +563,252 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
                    t_wall0, q, rel);
         }
     }
+    if (st == HF_EINTERRUPTED)
+        h->stop_reason = "interrupted (checkpoint written)";
     hf_hopper_analyse(h);
     h->discharge_steps = h->dem.step - steps0;
     h->discharge_max_overlap = h->dem.max_overlap;
     h->wall_seconds += wall_now() - t_wall0;
-    report(ctl, "discharge", h, h->t[h->ns - 1], t_max, 1.0, t_wall0,
+    report(ctl, "discharge", h, h->t[h->ns - 1], t_max, st == HF_OK ? 1.0 : 0.99, t_wall0,
            h->have_steady ? h->steady.mean : NAN,
            h->have_steady ? h->steady.stderr_ / fabs(h->steady.mean) : NAN);
     return st;
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Checkpoint, restart and bed files                                                          */
+
+#define HOPPER_CKPT_LAYOUT 1
+
+/* Scalars of the case, in one record. */
+typedef struct hopper_state {
+    int layout, phase, nbins, have_frames;
+    double settle_t0, settle_min, dem_dt;
+    double lid_z, cyl_zhi, kill_hi_z;
+    long n_placed, n_initial, fill_steps, discharge_steps, n_frames, n_through;
+    double fill_sim_time, fill_max_overlap, bed_solid_fraction, t_open, mass_through;
+    double discharge_max_overlap, next_vtk, wall_seconds;
+    uint64_t n_ids, ns, n_entries;
+} hopper_state;
+
+/* The configuration as text, minus what may change on a restart (output, duration, target
+ * error): a restart with another configuration is refused. */
+static void config_fingerprint(const hf_config *cfg, char *buf, size_t n)
+{
+    size_t len = 0;
+    buf[0] = '\0';
+    for (size_t i = 0; i < hf_cfg_n_keys && len + 1 < n; i++) {
+        const hf_cfg_key *k = &hf_cfg_keys[i];
+        if (!strcmp(k->section, "output") || !strcmp(k->section, "theory") ||
+            (!strcmp(k->section, "run") && !strcmp(k->key, "duration")) ||
+            (!strcmp(k->section, "measure") && !strcmp(k->key, "target_error")))
+            continue;
+        char v[512];
+        hf_cfg_format_value(cfg, k, v, sizeof v);
+        len += (size_t)snprintf(buf + len, n - len, "%s.%s=%s\n", k->section, k->key, v);
+    }
+}
+
+hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *diag)
+{
+    hf_ckpt *c = hf_ckpt_create();
+    if (!c)
+        return HF_ENOMEM;
+    hopper_state s = {HOPPER_CKPT_LAYOUT, h->phase, h->nbins, 0, h->settle_t0, h->settle_min,
+                      h->dem.dt, h->dem.walls[2].p[2], h->dem.walls[0].zhi, h->dem.kill_hi[2],
+                      h->n_placed, h->n_initial, h->fill_steps, h->discharge_steps, h->n_frames,
+                      h->n_through, h->fill_sim_time, h->fill_max_overlap,
+                      h->bed_solid_fraction, h->t_open, h->mass_through,
+                      h->discharge_max_overlap, h->next_vtk, h->wall_seconds, h->n_ids, h->ns,
+                      h->n_entries};
+    static char fp[32768];
+    config_fingerprint(&h->cfg, fp, sizeof fp);
+    const size_t nb = h->ns * (size_t)h->nbins;
+    hf_status st = hf_ckpt_put(c, "hopper.config", fp, strlen(fp) + 1);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "hopper.state", &s, sizeof s);
+    if (st == HF_OK)
+        st = hf_dem_save(&h->dem, c);
+    const struct {
+        const char *name;
+        const void *p;
+        size_t bytes;
+    } arrays[] = {{"hopper.below", h->below, h->n_ids},
+                  {"hopper.t", h->t, h->ns * sizeof(double)},
+                  {"hopper.m", h->m, h->ns * sizeof(double)},
+                  {"hopper.q", h->q, h->ns * sizeof(double)},
+                  {"hopper.phi", h->phi, h->ns * sizeof(double)},
+                  {"hopper.bed", h->bed, h->ns * sizeof(double)},
+                  {"hopper.prof_sum", h->prof_sum, nb * sizeof(double)},
+                  {"hopper.prof_sum2", h->prof_sum2, nb * sizeof(double)},
+                  {"hopper.prof_n", h->prof_n, nb * sizeof(double)},
+                  {"hopper.frames", h->frames, h->n_entries * sizeof(hf_pvd_entry)}};
+    for (size_t a = 0; a < sizeof arrays / sizeof arrays[0] && st == HF_OK; a++)
+        st = hf_ckpt_put(c, arrays[a].name, arrays[a].p, arrays[a].bytes);
+    if (st == HF_OK)
+        st = hf_ckpt_write(c, path, diag);
+    hf_ckpt_free(c);
+    return st;
+}
+
+static hf_status get_array(const hf_ckpt *c, const char *name, double **dst, size_t n,
+                           hf_diag *diag)
+{
+    free(*dst);
+    *dst = malloc((n ? n : 1) * sizeof(double));
+    if (!*dst)
+        return HF_ENOMEM;
+    return hf_ckpt_get_exact(c, name, *dst, n * sizeof(double), diag);
+}
+
+hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
+{
+    hf_ckpt *c;
+    hf_status st = hf_ckpt_read(path, &c, diag);
+    if (st != HF_OK)
+        return st;
+    hopper_state s;
+    static char fp[32768];
+    const void *stored;
+    size_t bytes;
+    st = hf_ckpt_get_exact(c, "hopper.state", &s, sizeof s, diag);
+    if (st == HF_OK && s.layout != HOPPER_CKPT_LAYOUT) {
+        hf_diag_error(diag, "%s: hopper record layout %d, this program reads %d", path,
+                      s.layout, HOPPER_CKPT_LAYOUT);
+        st = HF_ECORRUPT;
+    }
+    if (st == HF_OK && hf_ckpt_get(c, "hopper.config", &stored, &bytes) != HF_OK)
+        st = HF_ECORRUPT;
+    if (st == HF_OK) {
+        config_fingerprint(&h->cfg, fp, sizeof fp);
+        if (bytes != strlen(fp) + 1 || memcmp(stored, fp, bytes)) {
+            /* name the first key that differs */
+            const char *a = stored, *b = fp;
+            while (*a && *a == *b)
+                a++, b++;
+            while (a > (const char *)stored && a[-1] != '\n')
+                a--, b--;
+            hf_diag_error(diag,
+                          "%s: written with another configuration: it has '%.*s', this run "
+                          "has '%.*s' (restart with the case file and --set options of the "
+                          "run that wrote it)",
+                          path, (int)strcspn(a, "\n"), a, (int)strcspn(b, "\n"), b);
+            st = HF_ECORRUPT;
+        }
+    }
+    if (st == HF_OK && s.nbins != h->nbins)
+        st = HF_ECORRUPT;
+    if (st == HF_OK) {
+        /* the walls and step of the phase it was written in, then the engine */
+        h->dem.dt = s.dem_dt;
+        h->dem.walls[2].p[2] = s.lid_z;
+        h->dem.walls[0].zhi = s.cyl_zhi;
+        h->dem.kill_hi[2] = s.kill_hi_z;
+        st = hf_dem_load(&h->dem, c, diag);
+    }
+    if (st == HF_OK) {
+        h->phase = s.phase;
+        h->settle_t0 = s.settle_t0;
+        h->settle_min = s.settle_min;
+        h->n_placed = s.n_placed;
+        h->n_initial = s.n_initial;
+        h->fill_steps = s.fill_steps;
+        h->discharge_steps = s.discharge_steps;
+        h->n_frames = s.n_frames;
+        h->n_through = s.n_through;
+        h->fill_sim_time = s.fill_sim_time;
+        h->fill_max_overlap = s.fill_max_overlap;
+        h->bed_solid_fraction = s.bed_solid_fraction;
+        h->t_open = s.t_open;
+        h->mass_through = s.mass_through;
+        h->discharge_max_overlap = s.discharge_max_overlap;
+        h->next_vtk = s.next_vtk;
+        h->wall_seconds = s.wall_seconds;
+        h->n_ids = s.n_ids;
+        h->ns = h->cap = s.ns;
+        h->n_entries = h->cap_entries = s.n_entries;
+        const size_t nb = h->ns * (size_t)h->nbins;
+        free(h->below);
+        h->below = malloc(h->n_ids ? h->n_ids : 1);
+        st = h->below ? hf_ckpt_get_exact(c, "hopper.below", h->below, h->n_ids, diag)
+                      : HF_ENOMEM;
+        double **a1[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed};
+        const char *n1[] = {"hopper.t", "hopper.m", "hopper.q", "hopper.phi", "hopper.bed"};
+        for (int k = 0; k < 5 && st == HF_OK; k++)
+            st = get_array(c, n1[k], a1[k], h->ns, diag);
+        double **a2[] = {&h->prof_sum, &h->prof_sum2, &h->prof_n};
+        const char *n2[] = {"hopper.prof_sum", "hopper.prof_sum2", "hopper.prof_n"};
+        for (int k = 0; k < 3 && st == HF_OK; k++)
+            st = get_array(c, n2[k], a2[k], nb, diag);
+        if (st == HF_OK) {
+            free(h->frames);
+            h->frames = malloc((h->n_entries ? h->n_entries : 1) * sizeof(hf_pvd_entry));
+            st = h->frames ? hf_ckpt_get_exact(c, "hopper.frames", h->frames,
+                                                h->n_entries * sizeof(hf_pvd_entry), diag)
+                           : HF_ENOMEM;
+        }
+        h->resumed = 1;
+    }
+    hf_ckpt_free(c);
+    if (st != HF_OK)
+        hf_diag_error(diag, "%s: cannot resume from this checkpoint", path);
+    return st;
+}
+
+static void bed_meta(const hf_hopper *h, hf_bed_meta *m)
+{
+    m->scale = h->cfg.run.scale;
+    m->outlet_diameter = h->geo.D0;
+    m->diameter = h->geo.D;
+    m->fill_height = h->geo.H;
+    m->particle_diameter = h->geo.d;
+    m->n = (long)h->dem.p.n;
+}
+
+hf_status hf_hopper_save_bed(const hf_hopper *h, const char *path, hf_diag *diag)
+{
+    hf_bed_meta m;
+    bed_meta(h, &m);
+    return hf_dem_write_bed(&h->dem, path, &m, diag);
+}
+
+hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_control *ctl,
+                             hf_diag *diag)
+{
+    hf_bed_meta m, want;
+    hf_status st = hf_dem_read_bed(&h->dem, path, &m, diag);
+    if (st != HF_OK)
+        return st;
+    const double f = h->cfg.run.scale / m.scale;
+    if (f != 1.0)
+        hf_dem_rescale_bed(&h->dem, &m, f);
+    bed_meta(h, &want);
+    const double got[4] = {m.outlet_diameter, m.diameter, m.fill_height, m.particle_diameter};
+    const double need[4] = {want.outlet_diameter, want.diameter, want.fill_height,
+                            want.particle_diameter};
+    static const char *const what[4] = {"hopper.outlet_diameter", "hopper.diameter",
+                                        "hopper.fill_height", "particles.diameter"};
+    for (int k = 0; k < 4; k++)
+        if (fabs(got[k] - need[k]) > 1e-9 * need[k]) {
+            hf_diag_error(diag,
+                          "%s: the bed was made for %s = %g m (at this run's scale), this run "
+                          "has %g m: only the scale may differ",
+                          path, what[k], got[k], need[k]);
+            return HF_EINVAL;
+        }
+    /* the histories start afresh: let the bed find its contacts again */
+    const double t_wall0 = wall_now();
+    h->dem.dt = h->fill_dt;
+    h->settle_t0 = h->dem.time;
+    h->settle_min = 0.0;
+    h->phase = 2;
+    st = settle(h, auto_or(h->cfg.fill.max_time, 30.0 * sqrt(h->geo.H / h->geo.g)), ctl,
+                t_wall0, diag);
+    h->wall_seconds += wall_now() - t_wall0;
+    if (st != HF_OK)
+        return st;
+    finish_fill(h);
+    return HF_OK;
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -639,6 +937,11 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         }
     fclose(f);
 
+    /* final.csv: every particle left, full precision (sorted by id) */
+    snprintf(path, sizeof path, "%s/final.csv", h->out);
+    hf_status st = hf_csv_write_particles(path, &h->dem.p, 0, diag);
+    if (st != HF_OK)
+        return st;
     /* summary.json */
     if (!(f = open_out(h, "summary.json", path, sizeof path, diag)))
         return HF_EIO;

@@ -26,6 +26,16 @@ typedef struct hf_hopper {
     int kn_auto;        /* stiffness from particles.max_overlap */
     double v_scale, load_scale; /* scales of the auto stiffness, m/s and N */
 
+    /* phase: 0 not started, 1 settling after placement, 2 settling after the trim,
+     * 3 discharging; a checkpoint resumes in the phase it was written in */
+    int phase;
+    double settle_t0;       /* DEM time at which the current settling began, s */
+    double settle_min;      /* least settling time of the current settling, s */
+    double fill_dt;         /* time step of the fill, s */
+    double dt;              /* time step of the discharge, s */
+    int resumed;            /* the state came from a checkpoint */
+    double next_checkpoint; /* wall seconds (since the process started the run) of the next one */
+
     /* filling */
     long n_placed;          /* particles placed before settling */
     long n_initial;         /* particles in the settled bed of height H */
@@ -76,6 +86,16 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag);
 /* Steady window, flow rate, hemisphere density (from the samples so far). */
 void hf_hopper_analyse(hf_hopper *h);
+/* Write the whole state to path atomically (DEM, measurements, output book-keeping). */
+hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *diag);
+/* Resume from a checkpoint into h, set up from the same configuration by hf_hopper_setup;
+ * refused (HF_ECORRUPT) when the configuration or the file does not match. */
+hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag);
+/* Start from a settled bed file instead of filling; rescaled when made at another scale. */
+hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_control *ctl,
+                             hf_diag *diag);
+/* Write the settled bed (after hf_hopper_fill) to path. */
+hf_status hf_hopper_save_bed(const hf_hopper *h, const char *path, hf_diag *diag);
 /* summary.json, timeseries.csv, profile.csv, slice.csv in h->out. */
 hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag);
 void hf_hopper_free(hf_hopper *h);
