@@ -1,5 +1,5 @@
 # hopperflow: the two commands of the README, and a few more.
-#   make run      install dependencies, build, run the default case
+#   make run      install dependencies, build, run the default hopper case (out/default)
 #   make test     install dependencies, build, run every test (ctest)
 #   make asan     the unit tests under -fsanitize=address,undefined
 #   make figures  draw the theory figures (Fig. 3, Fig. 6 curves) into figures/
@@ -22,7 +22,7 @@ build: deps $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j$(JOBS)
 
 run: build
-	$(BUILD)/hopperflow
+	$(BUILD)/hopperflow run --out out/default
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
