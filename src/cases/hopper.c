@@ -7,7 +7,7 @@
  * discharged, so initial = discharged + remaining holds exactly.
  *
  * Filling: particles are placed by random sequential addition (no overlaps) in a column above
- * the plugged base, at a solid fraction of about 0.35, enough of them for a bed of height H at
+ * the plugged base, at a solid fraction of about 0.3, enough of them for a bed of height H at
  * fill.solid_fraction; they fall and settle under gravity until the kinetic energy per
  * particle is below fill.settle_energy m g d. Particles whose centre lies above H are then
  * removed and the bed settles again: a packed bed of height H.
@@ -190,7 +190,7 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
     const hf_hopper_geom *g = &h->geo;
     const double rmax = 0.5 * g->D - 0.5 * g->d * 1.001;
     const double area = M_PI * rmax * rmax, vp = M_PI / 6.0 * g->d * g->d * g->d;
-    const double phi0 = 0.35; /* random sequential addition jams near 0.38 */
+    const double phi0 = 0.3; /* random sequential addition jams near 0.38; stay well below */
     const double zlo = 0.5 * g->d * 1.001, ztop = zlo + n * vp / (phi0 * area) + g->d;
     if (ztop > g->lid - 0.5 * g->d) {
         /* room above the lid is not there: place higher, the lid moves up while filling */
@@ -214,7 +214,7 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
     gsl_rng_set(rng, (unsigned long)h->cfg.fill.seed);
     const double x0 = -0.5 * g->D - g->d, d2 = g->d * g->d;
     long placed = 0, tries = 0;
-    const long max_tries = 200 * n + 100000;
+    const long max_tries = 1000 * n + 100000;
     while (placed < n && tries < max_tries) {
         tries++;
         double p[3];

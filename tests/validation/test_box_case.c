@@ -130,8 +130,8 @@ static void test_box_errors(void **st)
     assert_int_equal(run("case.ini", "particles.restitution=1.5"), 2);
     write_file("nofile.ini", "[case]\ntype = box\n[particles]\nfile = missing.csv\n");
     assert_int_equal(run("nofile.ini", NULL), 2);
-    write_file("hopper.ini", "[case]\ntype = hopper\n");
-    assert_int_equal(run("hopper.ini", NULL), 2);
+    /* the box case has no natural end: run.duration = auto is refused */
+    assert_int_equal(run("case.ini", "run.duration=auto"), 2);
 }
 
 /* stiffness auto: k_n = m v^2 / delta^2 with v = sqrt(2 g H) = 1.4 m/s (H = 0.1 m) and
