@@ -27,7 +27,7 @@ out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set particles.rest
 [[ $rc -eq 2 ]] && grep -q "particles.restitution = 1.5 is out of range" <<<"$out" && ok || bad "restitution 1.5: rc=$rc $out"
 out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set box.wals=xlo --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "did you mean box.walls" <<<"$out" && ok || bad "typo: rc=$rc $out"
-out=$("$HF" run 2>&1); rc=$?
-[[ $rc -eq 2 ]] && ok || bad "no arguments: rc=$rc"
+out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set run.duration=auto --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "the box case has no natural end" <<<"$out" && ok || bad "box without duration: rc=$rc"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
