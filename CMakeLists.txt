@@ -54,7 +54,8 @@ add_library(hopperflow_cli STATIC ${HF_APP_SOURCES} ${CMAKE_BINARY_DIR}/default_
 target_include_directories(hopperflow_cli PUBLIC ${PROJECT_SOURCE_DIR}/app
                                           PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(hopperflow_cli PUBLIC hopperflow_lib)
-target_compile_definitions(hopperflow_cli PRIVATE HF_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools")
+target_compile_definitions(hopperflow_cli PRIVATE HF_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools"
+                                                  HF_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_executable(hopperflow ${PROJECT_SOURCE_DIR}/app/main.c)
 target_include_directories(hopperflow PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(hopperflow PRIVATE hopperflow_cli)

@@ -47,6 +47,7 @@ static const char run_help[] =
     "                 same as a run that was never stopped (same thread count)\n"
     "  --bed FILE     start the hopper from a settled bed (DIR/bed.chk of an earlier run),\n"
     "                 rescaled when it was made at another run.scale\n"
+    "  --fill-only    fill and settle the hopper, write DIR/bed.chk, and stop\n"
     "  --threads N    OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
     "Exit status: 0 success, 1 failure while running, 2 bad input.\n";
 
@@ -181,7 +182,7 @@ static void draw_pictures(const char *out)
 }
 
 static int run_hopper(const hf_config *cfg, const char *out, int threads, const char *restart,
-                      const char *bed, const hf_cli_config *cc)
+                      const char *bed, int fill_only, const hf_cli_config *cc)
 {
     hf_diag diag;
     hf_diag_init(&diag);
@@ -240,6 +241,14 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
                 h->n_initial, h->bed_solid_fraction, h->fill_sim_time);
         snprintf(path, sizeof path, "%s/bed.chk", out);
         st = hf_hopper_save_bed(h, path, &diag);
+    }
+    if (st == HF_OK && fill_only) {
+        flush_diag(&diag);
+        printf("bed              %ld particles, solid fraction %.4f, in %s/bed.chk\n",
+               h->n_initial, h->bed_solid_fraction, out);
+        hf_hopper_free(h);
+        free(h);
+        return 0;
     }
     if (st == HF_OK)
         st = hf_hopper_discharge(h, &ctl, &diag);
@@ -308,7 +317,7 @@ int hf_cmd_run(int argc, char **argv)
 {
     hf_cli_config cc = {0};
     const char *out = NULL, *restart = NULL, *bed = NULL;
-    int threads = 0;
+    int threads = 0, fill_only = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -322,6 +331,8 @@ int hf_cmd_run(int argc, char **argv)
             out = argv[++i];
         } else if (!strncmp(a, "--out=", 6)) {
             out = a + 6;
+        } else if (!strcmp(a, "--fill-only")) {
+            fill_only = 1;
         } else if ((!strcmp(a, "--restart") || !strcmp(a, "--bed")) && i + 1 < argc) {
             *(a[2] == 'r' ? &restart : &bed) = argv[++i];
         } else if (!strcmp(a, "--threads")) {
@@ -380,8 +391,8 @@ int hf_cmd_run(int argc, char **argv)
                 strerror(errno));
         return 2;
     }
-    if (cfg.case_.type == HF_CASE_BOX && (restart || bed)) {
-        fprintf(stderr, "error: --restart and --bed are for the hopper case\n");
+    if (cfg.case_.type == HF_CASE_BOX && (restart || bed || fill_only)) {
+        fprintf(stderr, "error: --restart, --bed and --fill-only are for the hopper case\n");
         return 2;
     }
     if (restart && bed) {
@@ -389,5 +400,6 @@ int hf_cmd_run(int argc, char **argv)
         return 2;
     }
     return cfg.case_.type == HF_CASE_BOX ? run_box(&cfg, out, threads)
-                                         : run_hopper(&cfg, out, threads, restart, bed, &cc);
+                                         : run_hopper(&cfg, out, threads, restart, bed,
+                                                      fill_only, &cc);
 }

@@ -32,5 +32,8 @@ int hf_cmd_run(int argc, char **argv);
 /* `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]
  *  [--friction MU]` (app/cmd_bench.c). */
 int hf_cmd_bench(int argc, char **argv);
+/* `hopperflow sweep [FILE] [--preset ...] [--scales ...] [--gas ...] [--jobs N] --out DIR`
+ * (app/cmd_sweep.c). */
+int hf_cmd_sweep(int argc, char **argv);
 
 #endif

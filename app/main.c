@@ -384,7 +384,8 @@ static const command commands[] = {
     {"theory", cmd_theory, "discharge rate from the paper's laws (Beverloo, gas drag, Crewdson, "
                            "Altenkirch)"},
     {"config", cmd_config, "print the effective configuration with units and origins"},
-    {"run", hf_cmd_run, "run a case (box: particles from a CSV in a box of planes)"},
+    {"run", hf_cmd_run, "run a case: the hopper discharge (default) or a DEM box"},
+    {"sweep", hf_cmd_sweep, "the paper's scaling study: the hopper at many scales, vacuum and gas"},
     {"bench", hf_cmd_bench, "time the DEM on a settled dense packing (hopperflow bench dem)"},
 };
 

@@ -1,0 +1,484 @@
+/*
+ * `hopperflow sweep [FILE] [--preset quick|paper|tiny] [--scales LIST] [--gas on|off|both]
+ *                   [--jobs N] [--threads T] [--set section.key=value]... [--out DIR]`
+ *
+ * The paper's scaling study (Sec. IV): the hopper case at each scale factor, in vacuum and/or
+ * in gas, all from one settled bed rescaled to each scale (the paper's "same particle setup";
+ * the stiffness scales as s^2 so the overlap fraction is the same everywhere).
+ *
+ * Each run is a child `hopperflow run` process with its own folder, DIR/s<scale>_<vacuum|gas>,
+ * whose summary.json is the record: a rerun of the sweep skips what is done, resumes an
+ * interrupted run from its checkpoint and starts the rest. The bed is DIR/bed/bed.chk (made
+ * first, with `run --fill-only`). At the end: DIR/sweep.csv (one row per run, with the theory
+ * evaluated at the measured bulk density) and the figures (tools/plot_sweep.py).
+ */
+#include "commands.h"
+#include "hopperflow.h"
+
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#ifndef HF_TOOLS_DIR
+#define HF_TOOLS_DIR "tools"
+#endif
+#ifndef HF_EXAMPLES_DIR
+#define HF_EXAMPLES_DIR "examples"
+#endif
+
+static const char sweep_help[] =
+    "usage: hopperflow sweep [FILE] [--preset quick|paper|tiny] [--scales S1,S2,...]\n"
+    "                        [--gas on|off|both] [--jobs N] [--threads T]\n"
+    "                        [--set section.key=value]... [--out DIR]\n"
+    "\n"
+    "The scaling study of the paper: the hopper case at each scale factor s (every length\n"
+    "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
+    "to each scale. Presets:\n"
+    "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 2.5e-3,\n"
+    "         1e-3, 5e-4, 2.5e-4, 1e-4 (St from about 90 to below 0.1): about an hour on 2 cores\n"
+    "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
+    "         days on a larger machine\n"
+    "  tiny   a small soft hopper at s = 1 and 0.01, for tests\n"
+    "FILE replaces the preset's case file; --scales its list. Each run has its folder\n"
+    "DIR/s<scale>_<vacuum|gas> (default DIR: out/sweep); running the same command again skips\n"
+    "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1),\n"
+    "each on --threads T threads (default: 2 / N, at least 1). Writes DIR/sweep.csv and\n"
+    "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
+
+static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
+static const double quick_scales[] = {1.0, 1e-2, 2.5e-3, 1e-3, 5e-4, 2.5e-4, 1e-4};
+static const double tiny_scales[] = {1.0, 1e-2};
+static const char *const tiny_sets[] = {
+    "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
+    "particles.max_overlap=0.01", "measure.target_error=0.05"};
+
+typedef struct job {
+    double scale;  /* scale factor s */
+    int gas;       /* 0 vacuum, 1 gas */
+    char dir[600]; /* run folder */
+    pid_t pid;     /* child while running */
+    int state;     /* 0 to do, 1 running, 2 done, 3 failed */
+    double t0;     /* wall clock at start, s */
+} job;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int exists(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0;
+}
+
+/* A number from our own flat summary.json ("key": value), NaN when absent or null. */
+static double json_number(const char *text, const char *key)
+{
+    char pat[128];
+    snprintf(pat, sizeof pat, "\"%s\": ", key);
+    const char *p = strstr(text, pat);
+    if (!p)
+        return NAN;
+    p += strlen(pat);
+    if (!strncmp(p, "null", 4))
+        return NAN;
+    return strtod(p, NULL);
+}
+
+static char *read_text(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *t = malloc((size_t)(n > 0 ? n : 0) + 1);
+    if (t) {
+        size_t got = fread(t, 1, (size_t)(n > 0 ? n : 0), f);
+        t[got] = '\0';
+    }
+    fclose(f);
+    return t;
+}
+
+/* A finished run: its summary exists and it was not interrupted. */
+static int run_done(const char *dir)
+{
+    char path[700];
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    char *t = read_text(path);
+    int done = t && !strstr(t, "interrupted");
+    free(t);
+    return done;
+}
+
+typedef struct sweep_args {
+    const char *file;        /* the base case file */
+    const char *sets[300];   /* --set options passed to every run */
+    int n_sets;
+    int threads;             /* threads per run */
+} sweep_args;
+
+/* Start `hopperflow run` for job j (or the bed when j->scale == 0) with output to log.txt. */
+static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_only)
+{
+    char *argv[700];
+    int n = 0;
+    static char scale[64], threads[32], ckpt[700], log[700];
+    argv[n++] = "hopperflow";
+    argv[n++] = "run";
+    argv[n++] = (char *)a->file;
+    for (int k = 0; k < a->n_sets; k++) {
+        argv[n++] = "--set";
+        argv[n++] = (char *)a->sets[k];
+    }
+    if (j->gas) {
+        argv[n++] = "--set";
+        argv[n++] = "gas.enabled=yes";
+    }
+    if (!fill_only) {
+        snprintf(scale, sizeof scale, "%.17g", j->scale);
+        argv[n++] = "--scale";
+        argv[n++] = scale;
+    }
+    snprintf(threads, sizeof threads, "%d", a->threads);
+    argv[n++] = "--threads";
+    argv[n++] = threads;
+    snprintf(ckpt, sizeof ckpt, "%s/checkpoint.chk", j->dir);
+    if (exists(ckpt)) {
+        argv[n++] = "--restart";
+        argv[n++] = ckpt;
+    } else if (bed) {
+        argv[n++] = "--bed";
+        argv[n++] = (char *)bed;
+    }
+    if (fill_only)
+        argv[n++] = "--fill-only";
+    argv[n++] = "--out";
+    argv[n++] = (char *)j->dir;
+    argv[n] = NULL;
+    mkdir(j->dir, 0777);
+    snprintf(log, sizeof log, "%s/log.txt", j->dir);
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid == 0) {
+        FILE *f = freopen(log, "a", stdout);
+        if (f)
+            dup2(fileno(stdout), STDERR_FILENO);
+        signal(SIGINT, SIG_DFL);
+        signal(SIGTERM, SIG_DFL);
+        execv("/proc/self/exe", argv);
+        _exit(127);
+    }
+    return pid;
+}
+
+static void format_duration(double s, char *buf, size_t n)
+{
+    if (!isfinite(s) || s < 0)
+        snprintf(buf, n, "?");
+    else if (s < 3600)
+        snprintf(buf, n, "%dm%02ds", (int)(s / 60), (int)fmod(s, 60));
+    else
+        snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
+}
+
+/* One row of sweep.csv from a finished run, with the theory at its measured bulk density. */
+static void csv_row(FILE *f, const hf_config *base, const job *j)
+{
+    char path[700];
+    snprintf(path, sizeof path, "%s/summary.json", j->dir);
+    char *t = read_text(path);
+    if (!t)
+        return;
+    const double Q = json_number(t, "flow_rate"), dQ = json_number(t, "flow_rate_stderr");
+    const double rho_b = json_number(t, "bulk_density_hemisphere");
+    const double wall = json_number(t, "wall_seconds");
+    free(t);
+    hf_config cfg = *base;
+    cfg.run.scale = j->scale;
+    hf_diag d;
+    hf_diag_init(&d);
+    hf_theory_result r;
+    hf_theory_params p;
+    /* the theory with the measured density: rho_b, and eps_b = 1 - rho_b/rho_p */
+    if (isfinite(rho_b) && rho_b > 0) {
+        cfg.theory.bulk_density = rho_b;
+        cfg.theory.voidage = 1.0 - rho_b / cfg.particles.density;
+    }
+    hf_theory_params_from_config(&cfg, &p);
+    const int ok = hf_theory_evaluate(&p, &r) == HF_OK;
+    hf_diag_free(&d);
+    fprintf(f, "%.9g,%.9g,%.9g,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", j->scale,
+            hf_config_length(&cfg, cfg.particles.diameter), ok ? r.stokes : NAN, j->gas, Q, dQ,
+            rho_b, ok ? r.Q_beverloo : NAN, ok ? r.Q_gas : NAN, ok ? r.Q_terminal : NAN, wall);
+}
+
+static int parse_list(const char *list, double *out, int max)
+{
+    int n = 0;
+    for (const char *p = list; *p && n < max;) {
+        char *end;
+        double v = strtod(p, &end);
+        if (end == p || !(v > 0) || (*end && *end != ','))
+            return -1;
+        out[n++] = v;
+        p = *end ? end + 1 : end;
+    }
+    return n;
+}
+
+int hf_cmd_sweep(int argc, char **argv)
+{
+    sweep_args a = {0};
+    const char *preset = "quick", *scales_arg = NULL, *gas = "both", *out = "out/sweep";
+    const char *file = NULL;
+    int jobs = 1, threads = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *s = argv[i];
+        if (!strcmp(s, "--help") || !strcmp(s, "-h")) {
+            fputs(sweep_help, stdout);
+            return 0;
+        } else if (!strcmp(s, "--preset") && i + 1 < argc) {
+            preset = argv[++i];
+        } else if (!strcmp(s, "--scales") && i + 1 < argc) {
+            scales_arg = argv[++i];
+        } else if (!strcmp(s, "--gas") && i + 1 < argc) {
+            gas = argv[++i];
+        } else if (!strcmp(s, "--out") && i + 1 < argc) {
+            out = argv[++i];
+        } else if ((!strcmp(s, "--jobs") || !strcmp(s, "--threads")) && i + 1 < argc) {
+            char *end;
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || v < 1 || v > 64) {
+                fprintf(stderr, "error: %s %s: allowed an integer in [1, 64]\n", s, argv[i]);
+                return 2;
+            }
+            *(s[2] == 'j' ? &jobs : &threads) = (int)v;
+        } else if ((!strcmp(s, "--set") || !strcmp(s, "-s")) && i + 1 < argc) {
+            if (a.n_sets >= 290)
+                return 2;
+            a.sets[a.n_sets++] = argv[++i];
+        } else if (s[0] != '-' && !file) {
+            file = s;
+        } else {
+            fprintf(stderr, "error: hopperflow sweep: unknown option '%s'\n%s", s, sweep_help);
+            return 2;
+        }
+    }
+    const double *scales;
+    int n_scales;
+    static char preset_file[600];
+    if (!strcmp(preset, "quick") || !strcmp(preset, "tiny")) {
+        snprintf(preset_file, sizeof preset_file, "%s/default.ini", HF_EXAMPLES_DIR);
+        scales = preset[0] == 'q' ? quick_scales : tiny_scales;
+        n_scales = preset[0] == 'q' ? 7 : 2;
+    } else if (!strcmp(preset, "paper")) {
+        snprintf(preset_file, sizeof preset_file, "%s/paper.ini", HF_EXAMPLES_DIR);
+        scales = paper_scales;
+        n_scales = 10;
+    } else {
+        fprintf(stderr, "error: --preset %s: allowed quick, paper, tiny\n", preset);
+        return 2;
+    }
+    if (!strcmp(preset, "tiny")) {
+        /* the tiny geometry first, so that the user's --set still win */
+        memmove(a.sets + 5, a.sets, (size_t)a.n_sets * sizeof a.sets[0]);
+        for (int k = 0; k < 5; k++)
+            a.sets[k] = tiny_sets[k];
+        a.n_sets += 5;
+    }
+    a.file = file ? file : preset_file;
+    static double user_scales[64];
+    if (scales_arg) {
+        n_scales = parse_list(scales_arg, user_scales, 64);
+        if (n_scales < 1) {
+            fprintf(stderr, "error: --scales %s: allowed a comma-separated list of positive "
+                            "numbers (at most 64)\n",
+                    scales_arg);
+            return 2;
+        }
+        scales = user_scales;
+    }
+    int gas_lo, gas_hi;
+    if (!strcmp(gas, "off"))
+        gas_lo = gas_hi = 0;
+    else if (!strcmp(gas, "on"))
+        gas_lo = gas_hi = 1;
+    else if (!strcmp(gas, "both"))
+        gas_lo = 0, gas_hi = 1;
+    else {
+        fprintf(stderr, "error: --gas %s: allowed on, off, both\n", gas);
+        return 2;
+    }
+    a.threads = threads ? threads : (2 / jobs > 1 ? 2 / jobs : 1);
+
+    /* validate the base configuration here, so bad input stops before anything runs */
+    hf_cli_config cc = {0};
+    cc.file = a.file;
+    for (int k = 0; k < a.n_sets; k++)
+        cc.sets[cc.n_sets++] = a.sets[k];
+    hf_config base;
+    if (hf_cli_load(&cc, &base))
+        return 2;
+    if (base.case_.type != HF_CASE_HOPPER) {
+        fprintf(stderr, "error: %s: the sweep runs the hopper case (case.type = hopper)\n",
+                a.file);
+        return 2;
+    }
+    mkdir(out, 0777);
+    if (!exists(out)) {
+        fprintf(stderr, "error: %s: cannot create (%s)\n", out, strerror(errno));
+        return 2;
+    }
+    /* the sweep's configuration, as a record and for the theory curves of the figures */
+    char base_ini[700];
+    snprintf(base_ini, sizeof base_ini, "%s/base.ini", out);
+    FILE *bf = fopen(base_ini, "w");
+    if (bf) {
+        hf_config_print(&base, bf);
+        fclose(bf);
+    }
+
+    /* the jobs; the bed first */
+    int n_jobs = 0;
+    job *jl = calloc((size_t)n_scales * 2 + 1, sizeof *jl);
+    if (!jl)
+        return 1;
+    for (int k = 0; k < n_scales; k++)
+        for (int g = gas_lo; g <= gas_hi; g++) {
+            job *j = &jl[n_jobs++];
+            j->scale = scales[k];
+            j->gas = g;
+            snprintf(j->dir, sizeof j->dir, "%s/s%.6g_%s", out, scales[k], g ? "gas" : "vacuum");
+            j->state = run_done(j->dir) ? 2 : 0;
+        }
+    volatile int *stop = hf_cli_install_signals();
+    const double t_start = now_s();
+    job bedjob = {1.0, 0, "", 0, 0, 0.0};
+    snprintf(bedjob.dir, sizeof bedjob.dir, "%s/bed", out);
+    char bed[700];
+    snprintf(bed, sizeof bed, "%s/bed.chk", bedjob.dir);
+    if (!exists(bed)) {
+        fprintf(stderr, "sweep: filling the bed (%s)\n", bedjob.dir);
+        pid_t pid = spawn(&a, &bedjob, NULL, 1);
+        int status = 0;
+        while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
+            if (*stop)
+                kill(pid, SIGINT);
+        if (*stop || !WIFEXITED(status) || WEXITSTATUS(status) != 0 || !exists(bed)) {
+            fprintf(stderr, "sweep: %s (see %s/log.txt); run the same command again to %s\n",
+                    *stop ? "interrupted while filling" : "filling the bed failed", bedjob.dir,
+                    *stop ? "resume" : "retry");
+            free(jl);
+            return *stop ? 0 : 1;
+        }
+    }
+    int done = 0, failed = 0, running = 0;
+    for (int k = 0; k < n_jobs; k++)
+        done += jl[k].state == 2;
+    double run_time = 0.0;
+    int timed = 0;
+    double last_print = 0.0;
+    fprintf(stderr, "sweep: %d runs, %d done already, %d at a time\n", n_jobs, done, jobs);
+    for (;;) {
+        /* start what fits */
+        for (int k = 0; k < n_jobs && running < jobs && !*stop; k++)
+            if (jl[k].state == 0) {
+                jl[k].pid = spawn(&a, &jl[k], bed, 0);
+                jl[k].state = 1;
+                jl[k].t0 = now_s();
+                running++;
+            }
+        if (running == 0)
+            break;
+        int status;
+        pid_t pid = waitpid(-1, &status, WNOHANG);
+        if (pid > 0) {
+            for (int k = 0; k < n_jobs; k++)
+                if (jl[k].state == 1 && jl[k].pid == pid) {
+                    running--;
+                    const int ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
+                                   run_done(jl[k].dir);
+                    if (*stop && !ok) {
+                        jl[k].state = 0; /* interrupted: its checkpoint resumes it */
+                    } else {
+                        jl[k].state = ok ? 2 : 3;
+                        done += ok;
+                        failed += !ok;
+                        run_time += now_s() - jl[k].t0;
+                        timed++;
+                        fprintf(stderr, "sweep: s = %g %s %s (%s/log.txt)\n", jl[k].scale,
+                                jl[k].gas ? "gas" : "vacuum", ok ? "done" : "FAILED",
+                                jl[k].dir);
+                    }
+                }
+            continue;
+        }
+        if (*stop) {
+            for (int k = 0; k < n_jobs; k++)
+                if (jl[k].state == 1)
+                    kill(jl[k].pid, SIGINT);
+        }
+        const double t = now_s() - t_start;
+        if (t - last_print > 30.0) {
+            last_print = t;
+            char el[32], eta[32] = "?";
+            format_duration(t, el, sizeof el);
+            if (timed)
+                format_duration(run_time / timed * (n_jobs - done - failed) / jobs, eta,
+                                sizeof eta);
+            fprintf(stderr, "sweep: %d/%d done, %d running, elapsed %s, ETA %s\n", done, n_jobs,
+                    running, el, eta);
+        }
+        usleep(200000);
+    }
+    if (*stop) {
+        fprintf(stderr, "sweep: interrupted; the runs saved checkpoints. Resume with the same "
+                        "command.\n");
+        free(jl);
+        return 0;
+    }
+
+    /* the table and the figures */
+    char path[700];
+    snprintf(path, sizeof path, "%s/sweep.csv", out);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        fprintf(stderr, "error: %s: cannot write\n", path);
+        free(jl);
+        return 1;
+    }
+    fprintf(f, "scale,d,St,gas,flow_rate,flow_rate_stderr,bulk_density_hemisphere,Q_beverloo,"
+               "Q_gas,Q_terminal,wall_seconds\n");
+    for (int k = 0; k < n_jobs; k++)
+        if (jl[k].state == 2)
+            csv_row(f, &base, &jl[k]);
+    fclose(f);
+    char cmd[3000], self[1024];
+    ssize_t len = readlink("/proc/self/exe", self, sizeof self - 1);
+    self[len > 0 ? len : 0] = '\0';
+    snprintf(cmd, sizeof cmd,
+             "/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1 && /usr/bin/python3 "
+             "'%s/plot_sweep.py' '%s' --hopperflow '%s' >/dev/null",
+             HF_TOOLS_DIR, out, self);
+    if (system(cmd) != 0)
+        fprintf(stderr, "sweep: no figures (tools/plot_sweep.py needs /usr/bin/python3 with "
+                        "matplotlib)\n");
+    printf("sweep            %d of %d runs done%s; %s/sweep.csv, fig6a.png, fig6b.png, fig7.png, "
+           "fig3.png\n",
+           done, n_jobs, failed ? " (some FAILED: see their log.txt)" : "", out);
+    free(jl);
+    return failed ? 1 : 0;
+}

@@ -1,0 +1,175 @@
+#!/usr/bin/python3
+"""Figures of a scaling study (`hopperflow sweep ... --out DIR`): the paper's Figs. 6, 7 and 3.
+
+    /usr/bin/python3 tools/plot_sweep.py DIR [--hopperflow PATH]
+
+Reads DIR/sweep.csv (one row per run: scale, d, St, gas, flow_rate, flow_rate_stderr,
+bulk_density_hemisphere, Q_beverloo, Q_gas, Q_terminal, wall_seconds), DIR/base.ini (the
+sweep's configuration, for the theory curves) and each run's profile.csv and summary.json;
+writes DIR/fig6a.png (Q against d, vacuum and gas, with Eq. 14, Eq. 25, Crewdson and
+Altenkirch), fig6b.png (gas only, with Eq. 28), fig7.png (Q_vacuum/Q_gas against St) and
+fig3.png (simulated outlet profiles against Eq. 24). The theory curves use the mean bulk
+density measured in the runs.
+"""
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+except ImportError:
+    sys.exit("plot_sweep.py: matplotlib is missing; run scripts/install-deps "
+             "(Debian package python3-matplotlib) and call /usr/bin/python3")
+
+
+def rows_of(text):
+    return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(text))]
+
+
+def theory_curves(hf, base, scales, rho_b):
+    cmd = [hf, "theory", base, "--scales", ",".join(f"{s:.6g}" for s in scales), "--csv"]
+    if rho_b:
+        cmd += ["--set", f"theory.bulk_density={rho_b:.9g}"]
+    return rows_of(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+
+
+def lambert_v(a):
+    """1 + W0(-exp(-1-a)) by Newton on -ln(1-v) - v = a (as src/theory/lambert.c)."""
+    if a <= 0:
+        return 0.0
+    v = min(math.sqrt(2 * a), 0.999) if a < 2 else 1 - math.exp(-1 - a)
+    for _ in range(60):
+        f = -math.log1p(-v) - v - a
+        v_new = v - f * (1 - v) / v
+        v_new = min(max(v_new, 0.5 * v), 0.5 * (1 + v))
+        if abs(v_new - v) < 1e-15:
+            break
+        v = v_new
+    return v
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("dir")
+    ap.add_argument("--hopperflow", default="build/hopperflow")
+    args = ap.parse_args()
+    d = args.dir
+    with open(os.path.join(d, "sweep.csv")) as f:
+        runs = rows_of(f.read())
+    if not runs:
+        sys.exit("plot_sweep.py: no finished runs in sweep.csv")
+    vac = sorted([r for r in runs if r["gas"] == 0], key=lambda r: r["d"])
+    gas = sorted([r for r in runs if r["gas"] == 1], key=lambda r: r["d"])
+    rhos = [r["bulk_density_hemisphere"] for r in runs if r["bulk_density_hemisphere"] > 0]
+    rho_b = sum(rhos) / len(rhos) if rhos else None
+    smin, smax = min(r["scale"] for r in runs), max(r["scale"] for r in runs)
+    lo, hi = math.log10(smin) - 0.3, math.log10(smax) + 0.3
+    scales = [10 ** (lo + (hi - lo) * i / 80) for i in range(81)]
+    th = theory_curves(args.hopperflow, os.path.join(d, "base.ini"), scales, rho_b)
+    dd = [r["d"] for r in th]
+    label_rho = f" (rho_b = {rho_b:.0f} kg/m³ measured)" if rho_b else ""
+
+    def sims(ax, rows, fmt, label):
+        if rows:
+            ax.errorbar([r["d"] for r in rows], [r["flow_rate"] for r in rows],
+                        yerr=[r["flow_rate_stderr"] for r in rows], fmt=fmt, ms=6, capsize=3,
+                        label=label)
+
+    # Fig. 6a
+    fig, ax = plt.subplots(figsize=(7, 5.2))
+    ax.loglog(dd, [r["Q_beverloo"] for r in th], "k-", lw=2, label="Eq. (14), C = π/5" + label_rho)
+    ax.loglog(dd, [r["Q_gas"] for r in th], "C3-", lw=2, label="Eq. (25)")
+    ax.loglog(dd, [r["Q_crewdson"] for r in th], "C0--", label="Crewdson, Eq. (4)")
+    for key, ls, a in (("Q_altenkirch_m1", "-.", "-1"), ("Q_altenkirch_0", (0, (5, 2, 1, 2)), "0"),
+                       ("Q_altenkirch_p1", (0, (1, 1)), "+1")):
+        ax.loglog(dd, [r[key] for r in th], color="C2", ls=ls, label=f"Altenkirch, Eq. (6), α = {a}")
+    sims(ax, vac, "ks", "simulation, vacuum")
+    sims(ax, gas, "C3o", "simulation, gas")
+    ax.set_xlabel("particle diameter d (m)")
+    ax.set_ylabel("discharge rate Q (kg/s)")
+    ax.set_title("Flow rate against particle size (Fig. 6a)")
+    ax.grid(alpha=0.3, which="both", lw=0.5)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "fig6a.png"), dpi=150)
+    plt.close(fig)
+
+    # Fig. 6b
+    fig, ax = plt.subplots(figsize=(7, 5.2))
+    ax.loglog(dd, [r["Q_gas"] for r in th], "C3-", lw=2, label="Eq. (25)" + label_rho)
+    ax.loglog(dd, [r["Q_terminal"] for r in th], "C3:", lw=1.5, label="terminal rate, Eq. (28)")
+    sims(ax, gas, "C3o", "simulation, gas")
+    ax.set_xlabel("particle diameter d (m)")
+    ax.set_ylabel("discharge rate Q (kg/s)")
+    ax.set_title("Flow rate with gas (Fig. 6b)")
+    ax.grid(alpha=0.3, which="both", lw=0.5)
+    ax.legend(fontsize=9, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "fig6b.png"), dpi=150)
+    plt.close(fig)
+
+    # Fig. 7
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.semilogx([r["stokes_number"] for r in th], [r["Q_beverloo"] / r["Q_gas"] for r in th],
+                "k-", label="Eq. (14) / Eq. (25)")
+    pairs = [(v, g) for v in vac for g in gas if abs(v["scale"] - g["scale"]) < 1e-12 * v["scale"]]
+    if pairs:
+        st = [g["St"] for v, g in pairs]
+        ratio = [v["flow_rate"] / g["flow_rate"] for v, g in pairs]
+        err = [q * math.hypot(v["flow_rate_stderr"] / v["flow_rate"],
+                              g["flow_rate_stderr"] / g["flow_rate"]) for q, (v, g) in zip(ratio, pairs)]
+        ax.errorbar(st, ratio, yerr=err, fmt="C3o", capsize=3, label="simulations")
+    ax.axvline(10.0, color="grey", ls="--", label="St = 10")
+    ax.set_yscale("log")
+    ax.set_xlabel("Stokes number St")
+    ax.set_ylabel("Q (vacuum) / Q (gas)")
+    ax.set_title("Inertial to viscous transition (Fig. 7)")
+    ax.grid(alpha=0.3, which="both", lw=0.5)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "fig7.png"), dpi=150)
+    plt.close(fig)
+
+    # Fig. 3: simulated profiles (gas runs, or vacuum if none) against Eq. (24)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fine = [i / 200 for i in range(201)]
+    ax.plot(fine, [(1 - r * r) ** 0.25 for r in fine], "k-", lw=2, label="no drag, Eq. (13)")
+    for n, r in enumerate(gas or vac):
+        run = os.path.join(d, f"s{r['scale']:.6g}_{'gas' if r['gas'] else 'vacuum'}")
+        try:
+            s = json.load(open(os.path.join(run, "summary.json")))
+            prof = rows_of(open(os.path.join(run, "profile.csv")).read())
+        except OSError:
+            continue
+        RB, g = s["beverloo_diameter"] / 2, s["gravity"]
+        k = 1.0 / r["St"] ** 2 if r["St"] > 0 else 0.0
+        color = f"C{n % 10}"
+        ax.plot([p["r_over_RB"] for p in prof], [-p["vz_mean"] / math.sqrt(2 * g * RB) for p in prof],
+                "o", color=color, ms=4, label=f"simulation, St = {r['St']:.3g}")
+        if k > 0:
+            ax.plot(fine, [lambert_v(k * math.sqrt(1 - x * x)) / math.sqrt(2 * k) for x in fine],
+                    "-", color=color, lw=1)
+    ax.set_xlabel(r"radius / $R_B$")
+    ax.set_ylabel(r"downward velocity / $\sqrt{2 g R_B}$")
+    ax.set_title("Outlet profiles against Eq. (24) (Fig. 3)")
+    ax.set_xlim(0, 1.25)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "fig3.png"), dpi=150)
+    plt.close(fig)
+    for name in ("fig6a", "fig6b", "fig7", "fig3"):
+        print("wrote", os.path.join(d, name + ".png"))
+
+
+if __name__ == "__main__":
+    main()
