@@ -100,6 +100,22 @@ static inline void hf_contact_geometry(const double n[3], double delta, double r
     }
 }
 
+/* Terms of the normal law that depend on the masses only, for a contact with
+ * 1/m* = im (1/m_i + 1/m_j between particles, 1/m_i at a wall): the dashpot coefficient
+ * C_n = 2 zeta sqrt(k_n m*) (before the damping weight) and dt/(2 m*). The pair loop keeps
+ * them from one contact to the next while 1/m* does not change (equal particles). */
+typedef struct hf_contact_mass {
+    double cn;    /* 2 zeta sqrt(k_n m*), kg/s */
+    double hdt_m; /* dt / (2 m*), s/kg */
+} hf_contact_mass;
+
+static inline hf_contact_mass hf_contact_mass_terms(const hf_contact_law *law, double im,
+                                                    double dt)
+{
+    const hf_contact_mass m = {2.0 * law->zeta * sqrt(law->kn / im), 0.5 * dt * im};
+    return m;
+}
+
 /* Weight of the damping force at a step: the fraction of the window [t - dt/2, t + dt/2] that
  * the velocity Verlet kick of the force at t stands for during which the pair overlaps,
  * estimated from delta(t') = delta + v_n (t' - t): clamp(1/2 + delta / (|v_n| dt), 0, 1).
@@ -121,14 +137,15 @@ static inline double hf_contact_damping_weight(double delta, double vn, double d
  * pair's new force, taken implicitly:
  *   u = (vn + dt fn_old/(2 m*) - dt k_n delta/(2 m*)) / (1 + dt w C_n/(2 m*)).
  * So a contact that starts or ends within the step does not see a lagging damping velocity
- * (that lag is a first-order error in e). *cn receives w C_n. */
+ * (that lag is a first-order error in e). m: the mass terms C_n and dt/(2 m*) (above);
+ * *cn receives w C_n. */
 static inline double hf_contact_normal(const hf_contact_law *law, const hf_contact_geom *g,
-                                       double meff, double dt, double fn_old, double *cn)
+                                       const hf_contact_mass *m, double dt, double fn_old,
+                                       double *cn)
 {
-    const double c = 2.0 * law->zeta * sqrt(law->kn * meff) *
-                     hf_contact_damping_weight(g->delta, g->vn, dt);
+    const double c = m->cn * hf_contact_damping_weight(g->delta, g->vn, dt);
     const double spring = law->kn * (g->delta > 0.0 ? g->delta : 0.0);
-    const double h = 0.5 * dt / meff;
+    const double h = m->hdt_m;
     const double u = (g->vn + h * (fn_old - spring)) / (1.0 + h * c);
     *cn = c;
     return spring + c * u;
@@ -171,23 +188,24 @@ static inline int hf_contact_tangential(const hf_contact_law *law, const hf_cont
     return 0;
 }
 
-/* Torque r n x F_t (for i with r = r_i, for j with r = r_j). */
-static inline void hf_contact_torque(const double n[3], double r, const double ft[3], double t[3])
+/* n x F_t: the torque on i is r_i n x F_t, the torque on j r_j n x F_t (Eq. 34). */
+static inline void hf_contact_lever(const double n[3], const double ft[3], double t[3])
 {
-    t[0] = r * (n[1] * ft[2] - n[2] * ft[1]);
-    t[1] = r * (n[2] * ft[0] - n[0] * ft[2]);
-    t[2] = r * (n[0] * ft[1] - n[1] * ft[0]);
+    t[0] = n[1] * ft[2] - n[2] * ft[1];
+    t[1] = n[2] * ft[0] - n[0] * ft[2];
+    t[2] = n[0] * ft[1] - n[1] * ft[0];
 }
 
-/* The whole law for one contact: total force on i (normal + tangential) and the torque on i.
- * delta may be slightly negative (the pair touches within half a step): then only the weighted
- * dashpot acts. Returns the signed normal force magnitude. */
+/* The whole law for one contact: total force on i (normal + tangential) f and nft = n x F_t
+ * (multiply by the radius for the torque). m: mass terms (hf_contact_mass_terms). delta may be
+ * slightly negative (the pair touches within half a step): then only the weighted dashpot
+ * acts. Returns the signed normal force magnitude. */
 static inline double hf_contact_force(const hf_contact_law *law, const hf_contact_geom *g,
-                                      double meff, double dt, double h[HF_CONTACT_HIST], double ri,
-                                      double f[3], double ft[3], double ti[3])
+                                      const hf_contact_mass *m, double dt,
+                                      double h[HF_CONTACT_HIST], double f[3], double nft[3])
 {
-    double cn;
-    const double fn = hf_contact_normal(law, g, meff, dt, h[3], &cn);
+    double cn, ft[3];
+    const double fn = hf_contact_normal(law, g, m, dt, h[3], &cn);
     h[3] = fn;
     if (g->delta > 0.0) {
         hf_contact_tangential(law, g, fn, cn, dt, h, ft);
@@ -197,7 +215,7 @@ static inline double hf_contact_force(const hf_contact_law *law, const hf_contac
     }
     for (int k = 0; k < 3; k++)
         f[k] = -fn * g->n[k] + ft[k];
-    hf_contact_torque(g->n, ri, ft, ti);
+    hf_contact_lever(g->n, ft, nft);
     return fn;
 }
 

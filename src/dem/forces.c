@@ -26,7 +26,9 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller). */
+/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller). The force
+ * and torque on i are summed locally, the reactions on j added to ft, tt in the order of the
+ * list, so the sums are the same for a given split of the particles. */
 static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                        double *restrict tt, double *maxov)
 {
@@ -41,6 +43,10 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
     double *restrict hist = s->nl.hist;
     const double margin = dt * s->vmax; /* |v_n| dt / 2 <= dt vmax for a pair */
     double ov = 0.0;
+    /* mass terms of the last contact, kept while 1/m* does not change (equal particles:
+     * computed once instead of a division and a square root per contact) */
+    double im_last = -1.0;
+    hf_contact_mass mt = {0.0, 0.0};
     for (size_t i = i0; i < i1; i++) {
         const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
         double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
@@ -50,7 +56,7 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             const double rj = rad[j], rs = ri + rj, d2 = dx * dx + dy * dy + dz * dz;
             double *h = hist + HF_CONTACT_HIST * q;
             const double rsm = rs + margin;
-            if (d2 >= rsm * rsm || d2 == 0.0) {
+            if (d2 >= rsm * rsm || d2 == 0.0) { /* out of reach (or coincident): no history */
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;
             }
@@ -60,24 +66,26 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             const double rmin = ri < rj ? ri : rj;
             if (delta > 2.0 * rmin * ov)
                 ov = delta / (2.0 * rmin);
+            const double imij = im[i] + im[j]; /* 1/m* */
+            if (imij != im_last) {
+                mt = hf_contact_mass_terms(&law, imij, dt);
+                im_last = imij;
+            }
             hf_contact_geom g;
             hf_contact_geometry(nrm, delta, ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j,
                                 vh + 3 * i, wh + 3 * i, vh + 3 * j, wh + 3 * j, &g);
-            const double meff = 1.0 / (im[i] + im[j]);
-            double f[3], fts[3], tq[3];
-            hf_contact_force(&law, &g, meff, dt, h, ri, f, fts, tq);
-            double tj[3]; /* r_j n x F_t, the torque on j */
-            hf_contact_torque(nrm, rj, fts, tj);
-            for (int k = 0; k < 3; k++) {
-                fi[k] += f[k];
-                ti[k] += tq[k];
-                ft[3 * j + k] -= f[k];
-                tt[3 * j + k] += tj[k];
+            double f[3], nft[3]; /* force on i, n x F_t */
+            hf_contact_force(&law, &g, &mt, dt, h, f, nft);
+            for (int c = 0; c < 3; c++) {
+                fi[c] += f[c];
+                ti[c] += ri * nft[c];
+                ft[3 * j + c] -= f[c];
+                tt[3 * j + c] += rj * nft[c];
             }
         }
-        for (int k = 0; k < 3; k++) {
-            ft[3 * i + k] += fi[k];
-            tt[3 * i + k] += ti[k];
+        for (int c = 0; c < 3; c++) {
+            ft[3 * i + c] += fi[c];
+            tt[3 * i + c] += ti[c];
         }
     }
     *maxov = ov;
@@ -125,6 +133,34 @@ static void pair_forces(hf_dem *s, int nt, double *maxov)
     *maxov = ov;
 }
 
+/* The first rejection tests of hf_wall_contact (walls.c) for detection radius r, with the
+ * same arithmetic, so the same decision: 0 when the sphere surely does not reach the wall.
+ * Inlined here, it spares the call for the many particles far from a wall. */
+static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
+{
+    switch (w->type) {
+    case HF_WALL_PLANE: {
+        const double sd = (x[0] - w->p[0]) * w->n[0] + (x[1] - w->p[1]) * w->n[1] +
+                          (x[2] - w->p[2]) * w->n[2];
+        return !(sd >= r || sd <= -r);
+    }
+    case HF_WALL_CYLINDER: {
+        if (x[2] < w->zlo || x[2] > w->zhi)
+            return 0;
+        const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
+        const double rho2 = dx * dx + dy * dy, lim = w->radius - r;
+        return !(lim > 0.0 && rho2 <= lim * lim);
+    }
+    case HF_WALL_BASE: {
+        const double h = x[2] - w->p[2];
+        return !(h >= r || h <= -r);
+    }
+    }
+    return 1;
+}
+
+/* Wall forces of particles i0..i1-1, added to p->f, p->torque: wall by wall, so each
+ * particle gets its walls in the same order as before. */
 static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim)
 {
     hf_particles *p = &s->p;
@@ -135,14 +171,15 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
     static const double zero[3] = {0, 0, 0};
     double ov = 0.0;
     long nrim = 0;
-    for (size_t i = i0; i < i1; i++) {
-        const double *xi = p->x + 3 * i, ri = p->radius[i];
-        for (int wi = 0; wi < nw; wi++) {
-            const hf_wall *wall = &s->walls[wi];
+    for (int wi = 0; wi < nw; wi++) {
+        const hf_wall *wall = &s->walls[wi];
+        for (size_t i = i0; i < i1; i++) {
+            const double *xi = p->x + 3 * i, ri = p->radius[i];
             double nrm[3], delta;
             int edge;
             double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
-            if (!hf_wall_contact(wall, xi, ri, margin, nrm, &delta, &edge)) {
+            if (!wall_may_touch(wall, xi, ri + margin) ||
+                !hf_wall_contact(wall, xi, ri, margin, nrm, &delta, &edge)) {
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;
             }
@@ -152,11 +189,12 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
             hf_contact_geom g;
             hf_contact_geometry(nrm, delta, ri, 0.0, p->vp + 3 * i, p->wp + 3 * i, zero, zero,
                                 p->v + 3 * i, p->omega + 3 * i, zero, zero, &g);
-            double f[3], fts[3], tq[3];
-            hf_contact_force(&wall->law, &g, p->mass[i], dt, h, ri, f, fts, tq);
+            const hf_contact_mass mt = hf_contact_mass_terms(&wall->law, p->inv_mass[i], dt);
+            double f[3], nft[3];
+            hf_contact_force(&wall->law, &g, &mt, dt, h, f, nft);
             for (int k = 0; k < 3; k++) {
                 p->f[3 * i + k] += f[k];
-                p->torque[3 * i + k] += tq[k];
+                p->torque[3 * i + k] += ri * nft[k];
             }
         }
     }
