@@ -8,12 +8,17 @@
  *           DIR/checkpoint.csv (the last state, readable as a particle file) and stops.
  *   hopper: fills, discharges and measures (src/cases/hopper.c); writes summary.json,
  *           timeseries.csv, profile.csv, slice.csv, VTK files and PNG pictures into DIR.
+ *   settling: one sphere falling in still gas (src/cases/settling.c): summary.json with the
+ *           terminal velocity and relaxation time, timeseries.csv (t,vz).
+ *   fixed_bed: gas driven through a packed bed (src/cases/fixed_bed.c): summary.json with the
+ *           pressure drop, bed height and voidage, the model's and Ergun's predictions.
  * Exit status: 0 success, 1 failure while running, 2 bad input.
  */
 #include "commands.h"
 #include "hopperflow.h"
 
 #include "cases/box.h"
+#include "cases/gas_cases.h"
 #include "cases/hopper.h"
 #include "io/csv.h"
 #include "io/json.h"
@@ -40,6 +45,13 @@ static const char run_help[] =
     "  [case] type = box     particles from [particles] file in the box [box] lo, hi with solid\n"
     "                        faces [box] walls, for [run] duration; writes final.csv and\n"
     "                        summary.json\n"
+    "  [case] type = settling  one sphere ([particles] diameter, density) falling from rest in\n"
+    "                        still gas in a closed box of gas cells; writes summary.json\n"
+    "                        (terminal_velocity, relaxation_time, the drag law's v_t) and\n"
+    "                        timeseries.csv (t,vz)\n"
+    "  [case] type = fixed_bed  a random packed bed of fixed spheres, gas driven up through it\n"
+    "                        at [gas] superficial_velocity; writes summary.json (pressure_drop,\n"
+    "                        bed_height, bed_voidage, the model's and Ergun's pressure drop)\n"
     "See `hopperflow config` for every key. Relative paths in CASE.ini are relative to it.\n"
     "  --out DIR      run folder (default out/NAME, NAME the case file's name or 'default')\n"
     "  --restart FILE continue an interrupted run from its checkpoint (DIR/checkpoint.chk),\n"
@@ -311,6 +323,62 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     return rc;
 }
 
+static int run_settling(const hf_config *cfg, const char *out)
+{
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_settling_result r;
+    const double t0 = wall_now();
+    hf_status st = hf_settling_run(cfg, &r, &diag);
+    const double wall_s = wall_now() - t0;
+    int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
+    if (rc == 0 && hf_settling_write(cfg, &r, out, wall_s, &diag) != HF_OK)
+        rc = 1;
+    flush_diag(&diag);
+    if (rc == 0) {
+        printf("settling         d = %g m, rho_p = %g kg/m^3, cells %d x %d x %d of %g m (%.3g d)\n",
+               r.d, r.rho_p, r.n[0], r.n[1], r.n[2], r.h, r.h / r.d);
+        printf("terminal velocity %.6g m/s measured, %.6g m/s drag law (ratio %.4f, Re %.3g)\n",
+               r.vt, r.vt_pred, r.vt / r.vt_pred, r.re_pred);
+        printf("relaxation time  %.5g s fit, %.5g s to 63 %%, %.5g s = v_t/g' (Stokes %.5g s)\n",
+               r.tau_fit, r.tau_63, r.tau_pred, r.tau_stokes);
+        printf("steps            %ld DEM (dt %.3g s), %ld gas; %.2g s of wall time\n", r.steps,
+               r.dt, r.gas_steps, wall_s);
+        printf("files            %s/summary.json, timeseries.csv\n", out);
+    }
+    hf_settling_free(&r);
+    return rc;
+}
+
+static int run_fixed_bed(const hf_config *cfg, const char *out)
+{
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_fixed_bed_result r;
+    const double t0 = wall_now();
+    hf_status st = hf_fixed_bed_run(cfg, &r, &diag);
+    const double wall_s = wall_now() - t0;
+    int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
+    if (rc == 0 && hf_fixed_bed_write(cfg, &r, out, wall_s, &diag) != HF_OK)
+        rc = 1;
+    flush_diag(&diag);
+    if (rc == 0) {
+        printf("fixed bed        %ld spheres of %g m, bed height %.5g m, voidage %.4f (interior "
+               "cells %.4f)\n",
+               r.particles, r.d, r.bed_height, r.bed_voidage, r.core_voidage);
+        printf("gas              U = %.6g m/s (Re %.3g), cells %d x %d x %d of %g m\n", r.U,
+               r.reynolds, r.n[0], r.n[1], r.n[2], r.h);
+        printf("pressure drop    %.6g Pa measured, %.6g Pa model (ratio %.4f), %.6g Pa Ergun "
+               "(ratio %.4f)\n",
+               r.pressure_drop, r.dp_model, r.pressure_drop / r.dp_model, r.dp_ergun,
+               r.pressure_drop / r.dp_ergun);
+        printf("files            %s/summary.json%s; %.2g s of wall time\n", out,
+               r.bed_from_file ? "" : ", bed.csv (the packing, for particles.file)", wall_s);
+    }
+    hf_fixed_bed_free(&r);
+    return rc;
+}
+
 extern const char hf_default_case_ini[];
 
 int hf_cmd_run(int argc, char **argv)
@@ -391,7 +459,7 @@ int hf_cmd_run(int argc, char **argv)
                 strerror(errno));
         return 2;
     }
-    if (cfg.case_.type == HF_CASE_BOX && (restart || bed || fill_only)) {
+    if (cfg.case_.type != HF_CASE_HOPPER && (restart || bed || fill_only)) {
         fprintf(stderr, "error: --restart, --bed and --fill-only are for the hopper case\n");
         return 2;
     }
@@ -399,7 +467,14 @@ int hf_cmd_run(int argc, char **argv)
         fprintf(stderr, "error: give --restart or --bed, not both\n");
         return 2;
     }
-    return cfg.case_.type == HF_CASE_BOX ? run_box(&cfg, out, threads)
-                                         : run_hopper(&cfg, out, threads, restart, bed,
-                                                      fill_only, &cc);
+    switch (cfg.case_.type) {
+    case HF_CASE_BOX:
+        return run_box(&cfg, out, threads);
+    case HF_CASE_SETTLING:
+        return run_settling(&cfg, out);
+    case HF_CASE_FIXED_BED:
+        return run_fixed_bed(&cfg, out);
+    default:
+        return run_hopper(&cfg, out, threads, restart, bed, fill_only, &cc);
+    }
 }

@@ -71,7 +71,12 @@ typedef struct hf_origin {
 #define HF_CONFIG_STR 256 /* bytes of a string value (file names) */
 
 /* Case types ([case] type). */
-typedef enum hf_case_type { HF_CASE_HOPPER = 0, HF_CASE_BOX = 1 } hf_case_type;
+typedef enum hf_case_type {
+    HF_CASE_HOPPER = 0,   /* hopper discharge */
+    HF_CASE_BOX = 1,      /* particles from a file in a box of planes */
+    HF_CASE_SETTLING = 2, /* one sphere falling from rest in still gas (gas verification) */
+    HF_CASE_FIXED_BED = 3 /* gas driven through a packed bed of fixed spheres (verification) */
+} hf_case_type;
 
 /* Faces of a box ([box] walls): bit HF_FACE_BIT(k, side) for axis k (0 x, 1 y, 2 z) and side
  * 0 lo / 1 hi, in the order xlo xhi ylo yhi zlo zhi. */
@@ -79,7 +84,7 @@ typedef enum hf_case_type { HF_CASE_HOPPER = 0, HF_CASE_BOX = 1 } hf_case_type;
 
 typedef struct hf_config {
     struct {
-        int type; /* hf_case_type: hopper or box, default hopper */
+        int type; /* hf_case_type: hopper, box, settling, fixed_bed; default hopper */
     } case_;
     struct {
         double lo[3];   /* lower corner, m, default 0 0 0 */
@@ -133,6 +138,14 @@ typedef struct hf_config {
     struct {
         double viscosity; /* eta, Pa s, default 1.8e-5 */
         double density;   /* rho_g, kg/m^3, default 1.2 */
+        int enabled;      /* gas phase on (1) or vacuum (0), default 0 (no) */
+        double cell_size; /* gas cell side, m (scaled by run.scale); 0 = auto (3.2 d) */
+        double steps_per_gas_step; /* DEM steps per gas step (an integer); 0 = auto (the gas
+                                      solver's stable dt over the DEM dt, re-evaluated) */
+        double superficial_velocity; /* fixed_bed: superficial gas velocity U, m/s, 0.01 */
+        double pressure;  /* pressure at the open boundary, Pa, gauge (default 0): the gas is
+                             incompressible, only differences act */
+        double solver_tolerance; /* pressure solve: relative residual, default 1e-8 */
     } gas;
     struct {
         double scale;      /* s, multiplies every length (Table I), default 1 */

@@ -26,6 +26,11 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
 {
     memset(info, 0, sizeof *info);
     hf_dem_init(s, 6);
+    if (cfg->gas.enabled) {
+        hf_diag_error(diag, "gas.enabled = yes: the box case does not couple the gas yet; the "
+                            "settling and fixed_bed cases do");
+        return HF_EINVAL;
+    }
     if (!cfg->particles.file[0]) {
         hf_diag_error(diag, "particles.file is not set: the box case reads its particles from a "
                             "CSV file (header x,y,z,vx,vy,vz,wx,wy,wz,diameter,density)");

@@ -78,6 +78,12 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
                          fmin(g->D, fmax(g->D0, 0.5 * g->H)));
     g->rho_p = cfg->particles.density;
     g->g = hf_config_gravity_magnitude(cfg);
+    if (cfg->gas.enabled) {
+        hf_diag_error(diag, "gas.enabled = yes: the hopper case does not couple the gas yet "
+                            "(the gas solver and the coupling exist; the coupled hopper is the "
+                            "next step); run it with gas.enabled = no");
+        return HF_EINVAL;
+    }
     if (!(g->g > 0.0)) {
         hf_diag_error(diag, "run.gravity: the hopper case needs gravity (|g| > 0)");
         return HF_EINVAL;

@@ -30,8 +30,8 @@
 
 const hf_cfg_key hf_cfg_keys[] = {
     {"case", "type", HF_CFG_ENUM, F(case_.type), "hopper", "", ANY, 0,
-     "what `hopperflow run` simulates: hopper (discharge) or box (a general small DEM box)",
-     "hopper box"},
+     "what `hopperflow run` simulates: hopper, box (a DEM box), settling or fixed_bed (gas checks)",
+     "hopper box settling fixed_bed"},
     {"box", "lo", HF_CFG_VEC3, F(box.lo), "0 0 0", "m", ANY, 0, "lower corner x y z of the box",
      NULL},
     {"box", "hi", HF_CFG_VEC3, F(box.hi), "1 1 1", "m", ANY, 0, "upper corner x y z of the box",
@@ -106,6 +106,20 @@ const hf_cfg_key hf_cfg_keys[] = {
     {"gas", "viscosity", HF_CFG_REAL, F(gas.viscosity), "1.8e-5", "Pa s", POS, 0,
      "dynamic viscosity eta", NULL},
     {"gas", "density", HF_CFG_REAL, F(gas.density), "1.2", "kg/m^3", POS, 0, "gas density rho_g", NULL},
+    {"gas", "enabled", HF_CFG_ENUM, F(gas.enabled), "no", "", ANY, 0,
+     "interstitial gas on (yes) or vacuum (no); settling and fixed_bed always use the gas",
+     "no yes"},
+    {"gas", "cell_size", HF_CFG_REAL_AUTO, F(gas.cell_size), "auto", "m", POS, HF_CFG_LENGTH,
+     "side of the cubic gas cells, or auto (3.2 particles.diameter, the paper's grid)", NULL},
+    {"gas", "steps_per_gas_step", HF_CFG_REAL_AUTO, F(gas.steps_per_gas_step), "auto", "", 1.0,
+     1e9, 1, 1, 0, "DEM steps per gas step (an integer), or auto (from the gas's stable dt)",
+     NULL},
+    {"gas", "superficial_velocity", HF_CFG_REAL, F(gas.superficial_velocity), "0.01", "m/s",
+     POS, 0, "fixed_bed: superficial gas velocity U driven up through the bed", NULL},
+    {"gas", "pressure", HF_CFG_REAL, F(gas.pressure), "0", "Pa", ANY, 0,
+     "gauge pressure at the open boundary (incompressible gas: only differences act)", NULL},
+    {"gas", "solver_tolerance", HF_CFG_REAL, F(gas.solver_tolerance), "1e-8", "", OPEN01, 0,
+     "pressure solve: relative residual |b - A p| / |b| reached every gas step", NULL},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
      "scale factor s multiplying every length (Table I)", NULL},
     {"run", "gravity", HF_CFG_GRAVITY, F(run.gravity), "0 0 -9.8", "m/s^2", ANY, 0,
@@ -735,7 +749,16 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
         cfg->walls.friction = cfg->particles.friction;
     if (isnan(cfg->walls.restitution))
         cfg->walls.restitution = cfg->particles.restitution;
-    if (cfg->case_.type == HF_CASE_BOX)
+    const double nsg = cfg->gas.steps_per_gas_step;
+    if (nsg > 0.0 && nsg != floor(nsg)) {
+        hf_diag_error(diag,
+                      "gas.steps_per_gas_step = %g (%s) must be auto or an integer in [1, 1e9]",
+                      nsg, origin_of(cfg, "gas", "steps_per_gas_step"));
+        bad = 1;
+    }
+    if (cfg->case_.type == HF_CASE_BOX ||
+        ((cfg->case_.type == HF_CASE_SETTLING || cfg->case_.type == HF_CASE_FIXED_BED) &&
+         (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi"))))
         for (int k = 0; k < 3; k++)
             if (!(cfg->box.hi[k] > cfg->box.lo[k])) {
                 hf_diag_error(diag,

@@ -1,0 +1,101 @@
+/* Internal: the gas verification cases (src/cases/settling.c, src/cases/fixed_bed.c) and the
+ * [gas] settings they share (src/cases/gas_common.c). See docs/coupling.md, "The verification
+ * cases". */
+#ifndef HF_CASES_GAS_CASES_H
+#define HF_CASES_GAS_CASES_H
+
+#include "cfd/cfd.h"
+#include "coupling/coupling.h"
+#include "dem/particles.h"
+#include "hopperflow.h"
+
+/* Gas cell side from [gas] cell_size (times run.scale), or auto: 3.2 d (d effective), m. */
+double hf_gascase_cell_size(const hf_config *cfg);
+/* Gas parameters from the configuration: rho, eta, gravity = run.gravity, rtol. */
+void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp);
+/* Coupling parameters: rho, eta, gravity, DEM dt; the rest the coupling's defaults. */
+void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_params *cp);
+/* DEM steps for the next gas step: [gas] steps_per_gas_step, or auto: min(the gas's stable
+ * dt, h / (2 vmax)) over the DEM dt, vmax (m/s, 0: none) a bound on the particle speed (at
+ * least 1, at most left). */
+long hf_gascase_steps_per_gas_step(const hf_config *cfg, const hf_gas *gas, double dem_dt,
+                                   double vmax, long left);
+/* Advance the gas by T (s) in as many equal steps as its stable dt needs (a DEM step can be
+ * longer than the gas's viscous limit for small cells); *substeps (may be NULL) is increased
+ * by the number taken. The voidage change and the forces set before apply to the first. */
+hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps);
+
+/* ---- settling: one sphere falling from rest in still gas in a closed box ---------------- */
+typedef struct hf_settling_result {
+    double d, rho_p;             /* particle, m and kg/m^3 */
+    double h;                    /* gas cell side, m */
+    int n[3];                    /* gas cells */
+    double lo[3], hi[3];         /* gas box, m */
+    double dt;                   /* DEM time step, s */
+    double duration;             /* simulated time, s */
+    long steps, gas_steps;       /* DEM and gas steps taken */
+    double vt_pred;              /* the drag law's terminal velocity (eps = 1), m/s */
+    double re_pred;              /* its Reynolds number rho d v_t / eta */
+    double tau_pred;             /* v_t / g' (g' = (1 - rho/rho_p) |g|): the linear-drag
+                                    relaxation time with that v_t, s */
+    double tau_stokes;           /* rho_p d^2 / (18 eta), s */
+    double vt;                   /* measured: mean speed along g over the last 5 % of the run */
+    double vt_fit, tau_fit;      /* least-squares fit of v_t (1 - exp(-t/tau)) */
+    double fit_rms;              /* rms residual of the fit / v_t_fit */
+    double tau_63;               /* time to reach (1 - 1/e) vt (linear interpolation), s */
+    double eps_particle;         /* voidage at the particle at the end */
+    double u_gas;                /* gas interstitial velocity along g at the particle, end, m/s */
+    int pcg_max;                 /* most PCG iterations in a gas step */
+    size_t ns;                   /* samples (one per DEM step, plus t = 0) */
+    double *t, *vz;              /* time (s) and z velocity (m/s) of the samples (owned) */
+} hf_settling_result;
+
+/* Run the settling case of a validated configuration. Free r with hf_settling_free (also on
+ * failure). */
+hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *diag);
+/* DIR/summary.json and DIR/timeseries.csv (t,vz). */
+hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, const char *dir,
+                            double wall_seconds, hf_diag *diag);
+void hf_settling_free(hf_settling_result *r);
+
+/* ---- fixed_bed: gas driven up through a packed bed of fixed spheres ---------------------- */
+typedef struct hf_fixed_bed_result {
+    double d, rho_p;          /* particle diameter (m), density (kg/m^3) */
+    double h;                 /* gas cell side, m */
+    int n[3];                 /* gas cells */
+    double width;             /* side of the square cross-section, m */
+    long particles;           /* spheres in the bed */
+    double settle_time;       /* simulated DEM time of the packing, s */
+    double bed_bottom, bed_top; /* z of the lowest and highest sphere surfaces, m */
+    double bed_height;        /* bed_top - bed_bottom, m */
+    double bed_voidage;       /* 1 - N V_p / (width^2 bed_height) */
+    int k0, k1;               /* gas cell layers [k0, k1) of the measured interior */
+    double z0, z1;            /* centres of layers k0 and k1 - 1, m */
+    double core_voidage;      /* mean gas-cell voidage over those layers */
+    double U_target;          /* [gas] superficial_velocity, m/s */
+    double U;                 /* measured superficial velocity (outflow / area), m/s */
+    double reynolds;          /* rho d U / eta */
+    double p_bottom;          /* open bottom pressure found for U, Pa (gauge) */
+    double pressure_drop;     /* p(below the bed) - p(above), minus hydrostatic, Pa */
+    double dp_model;          /* the model's prediction: sum over the spheres of the drag at
+                                 their own voidage eps_i and slip U / eps_i, over eps_i A */
+    double dp_model_layers;   /* sum over cell layers of h * the model's dp/dz(layer eps, U) */
+    double dp_model_bulk;     /* model dp/dz(bed_voidage, U) * bed_height */
+    double dp_ergun;          /* Ergun dp/dz(bed_voidage, U) * bed_height */
+    double dpdz_core;         /* measured -dp/dz over the interior layers, Pa/m */
+    double dpdz_core_model;   /* model over the same layers (mean of layer values), Pa/m */
+    double dpdz_core_ergun;   /* Ergun at core_voidage, Pa/m */
+    long gas_steps;           /* gas steps to the steady state */
+    int iterations;           /* secant iterations on the bottom pressure */
+    double steady_change;     /* relative change of U over the last steady check */
+    int bed_from_file;        /* the bed was read from particles.file */
+    hf_particles bed;         /* the bed (owned; hf_fixed_bed_free), for DIR/bed.csv */
+} hf_fixed_bed_result;
+
+/* Pack (or read particles.file) and drive the gas; free r with hf_fixed_bed_free. */
+hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag *diag);
+void hf_fixed_bed_free(hf_fixed_bed_result *r);
+hf_status hf_fixed_bed_write(const hf_config *cfg, const hf_fixed_bed_result *r,
+                             const char *dir, double wall_seconds, hf_diag *diag);
+
+#endif

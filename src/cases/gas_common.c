@@ -1,0 +1,73 @@
+/*
+ * The [gas] settings shared by the cases that run the gas (settling, fixed_bed): cell size,
+ * solver and coupling parameters, the number of DEM steps per gas step.
+ *
+ * Gas step interval: the DEM and the gas alternate as in docs/coupling.md ("Using it"): map
+ * the voidage, hand the gas the mean drag since the last gas step, advance the gas by N DEM
+ * steps, then run the DEM N steps against the new gas. N = [gas] steps_per_gas_step, or auto:
+ * floor(min(hf_gas_stable_dt, h / (2 v_max)) / dt_DEM), v_max the caller's bound on the particle
+ * speed (a particle crosses at most half a cell per gas step), re-evaluated before every gas
+ * step (the advective CFL limit tightens as the gas speeds up), at least 1.
+ */
+#include "cases/gas_cases.h"
+
+#include <math.h>
+#include <string.h>
+
+double hf_gascase_cell_size(const hf_config *cfg)
+{
+    const double d = hf_config_length(cfg, cfg->particles.diameter);
+    return cfg->gas.cell_size > 0.0 ? hf_config_length(cfg, cfg->gas.cell_size) : 3.2 * d;
+}
+
+void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp)
+{
+    hf_gas_params_default(gp);
+    gp->rho = cfg->gas.density;
+    gp->eta = cfg->gas.viscosity;
+    memcpy(gp->gravity, cfg->run.gravity, sizeof gp->gravity);
+    gp->rtol = cfg->gas.solver_tolerance;
+}
+
+void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_params *cp)
+{
+    hf_coupling_params_default(cp);
+    cp->rho = cfg->gas.density;
+    cp->eta = cfg->gas.viscosity;
+    memcpy(cp->gravity, cfg->run.gravity, sizeof cp->gravity);
+    cp->dt = dt;
+}
+
+long hf_gascase_steps_per_gas_step(const hf_config *cfg, const hf_gas *gas, double dem_dt,
+                                   double vmax, long left)
+{
+    double n = cfg->gas.steps_per_gas_step;
+    if (!(n > 0.0)) {
+        double sdt = hf_gas_stable_dt(gas);
+        const double h = hf_gas_grid(gas)->h;
+        if (vmax > 0.0 && 0.5 * h / vmax < sdt)
+            sdt = 0.5 * h / vmax;
+        n = isfinite(sdt) ? floor(sdt / dem_dt) : 1e9;
+    }
+    if (n < 1.0)
+        n = 1.0;
+    if (n > (double)left)
+        n = (double)left;
+    return (long)n;
+}
+
+hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps)
+{
+    const double sdt = hf_gas_stable_dt(gas);
+    long m = 1;
+    if (isfinite(sdt) && sdt > 0.0 && T > sdt)
+        m = (long)ceil(T / sdt);
+    for (long k = 0; k < m; k++) {
+        hf_status st = hf_gas_step(gas, T / (double)m);
+        if (st != HF_OK)
+            return st;
+        if (substeps)
+            (*substeps)++;
+    }
+    return HF_OK;
+}

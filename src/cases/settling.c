@@ -1,0 +1,356 @@
+/*
+ * The settling case ([case] type = settling): one sphere falling from rest in still gas in a
+ * closed box of gas cells, through the real coupled path (DEM src/dem with the coupling hooks
+ * src/coupling, the gas src/cfd).
+ *
+ * Equations. The particle (paper Eq. 32 with Eqs. 33, 35-37, NOTES items 5-7):
+ *     m dv/dt = F_d + F_pg + m g,   F_pg = -V grad p (Eq. 33; hydrostatic: buoyancy -rho V g),
+ *     F_d = (1/2) C_d(Re) rho (pi d^2/4) eps^(2-chi) |u - v| (u - v),  Re = rho d eps |u - v|/eta,
+ *     C_d = 24/Re + 3/sqrt(Re) + 0.42 (Holzer-Sommerfeld; printed Eq. 37 lost the root).
+ * The drag law's own terminal velocity (free gas, eps = 1, u = 0) solves
+ *     c(v_t) v_t = (rho_p - rho) V |g|                (hf_drag_terminal_velocity)
+ * and in the Stokes limit v(t) = v_t (1 - exp(-t/tau)), tau = rho_p d^2 / (18 eta),
+ * v_t = (1 - rho/rho_p) |g| tau. The gas obeys Eqs. (39)-(41) with -f_g from Eq. (42).
+ *
+ * Choices and departures:
+ *  - tau_pred = v_t / g' with g' = (1 - rho/rho_p)|g|: the relaxation time of a linear drag
+ *    with the law's own v_t (equals rho_p d^2/(18 eta) in the Stokes limit).
+ *  - run.duration auto = 8 tau_pred; run.dt auto = tau_pred / 50 (no contacts: the step only
+ *    has to resolve the drag relaxation; the exponential update's error is (dt/tau)^2/8).
+ *  - Gas step: N DEM steps ([gas] steps_per_gas_step or auto from the gas's stable dt and
+ *    half a cell of travel at v_t), in
+ *    substeps when one DEM step exceeds the gas's viscous limit (cells of a few d).
+ *  - The box: [box] lo, hi when given (rounded to whole cells from lo), else auto: 8 cells
+ *    across, the fall distance v_t duration plus 8 cells high; the sphere starts on the axis
+ *    min(4 cells, a quarter of the height) below the top. All six gas faces are walls; the
+ *    DEM has no walls, and the case refuses a box too short for the fall.
+ *  - The resolved gas around the sphere is dragged along by the sphere's own force spread over
+ *    its cells (CIC), so the measured v_t exceeds the law's by roughly d / (2 h) times the
+ *    force/Stokes ratio: small only for cells much larger than d (docs/coupling.md).
+ *  - Measured terminal velocity: mean speed along g over the last 5 % of the samples;
+ *    relaxation time: a least-squares fit of v_t (1 - exp(-t/tau)) (v_t linear, tau by golden
+ *    section on ln tau) and the time to reach 63.2 % of the measured v_t.
+ */
+#include "cases/gas_cases.h"
+
+#include "dem/dem.h"
+#include "io/json.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void hf_settling_free(hf_settling_result *r)
+{
+    free(r->t);
+    free(r->vz);
+    r->t = r->vz = NULL;
+    r->ns = 0;
+}
+
+/* Sum of squared residuals of v_t (1 - exp(-t/tau)) with the best v_t for this tau. */
+static double fit_residual(const double *t, const double *v, size_t n, double tau, double *vt)
+{
+    double sff = 0.0, svf = 0.0, svv = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        const double f = -expm1(-t[i] / tau);
+        sff += f * f;
+        svf += v[i] * f;
+        svv += v[i] * v[i];
+    }
+    *vt = sff > 0.0 ? svf / sff : 0.0;
+    return svv - svf * svf / (sff > 0.0 ? sff : 1.0);
+}
+
+static void fit_exponential(const double *t, const double *v, size_t n, double tau0,
+                            double *tau_fit, double *vt_fit, double *rms)
+{
+    const double gr = 0.5 * (sqrt(5.0) - 1.0);
+    double a = log(tau0 / 20.0), b = log(tau0 * 20.0), vt;
+    double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
+    double f1 = fit_residual(t, v, n, exp(x1), &vt), f2 = fit_residual(t, v, n, exp(x2), &vt);
+    for (int it = 0; it < 200 && b - a > 1e-12; it++) {
+        if (f1 < f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - gr * (b - a);
+            f1 = fit_residual(t, v, n, exp(x1), &vt);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + gr * (b - a);
+            f2 = fit_residual(t, v, n, exp(x2), &vt);
+        }
+    }
+    *tau_fit = exp(0.5 * (a + b));
+    const double ss = fit_residual(t, v, n, *tau_fit, vt_fit);
+    *rms = sqrt(fmax(ss, 0.0) / (double)n) / fabs(*vt_fit);
+}
+
+
+hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *diag)
+{
+    memset(r, 0, sizeof *r);
+    const double d = hf_config_length(cfg, cfg->particles.diameter);
+    const double rho_p = cfg->particles.density, rho = cfg->gas.density;
+    const double eta = cfg->gas.viscosity, g = hf_config_gravity_magnitude(cfg);
+    r->d = d;
+    r->rho_p = rho_p;
+    if (!(g > 0.0)) {
+        hf_diag_error(diag, "run.gravity = 0: the settling case needs gravity");
+        return HF_EINVAL;
+    }
+    if (!(rho_p > rho)) {
+        hf_diag_error(diag,
+                      "particles.density = %g kg/m^3 must exceed gas.density = %g kg/m^3 for "
+                      "the sphere to settle",
+                      rho_p, rho);
+        return HF_EINVAL;
+    }
+    hf_status st = hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, HF_CD_HOLZER,
+                                             &r->vt_pred);
+    if (st != HF_OK) {
+        hf_diag_error(diag, "settling: no terminal velocity for d = %g m (%s)", d,
+                      hf_status_message(st));
+        return st;
+    }
+    const double gprime = (1.0 - rho / rho_p) * g;
+    r->re_pred = rho * d * r->vt_pred / eta;
+    r->tau_pred = r->vt_pred / gprime;
+    r->tau_stokes = rho_p * d * d / (18.0 * eta);
+    r->duration = cfg->run.duration > 0.0 ? cfg->run.duration : 8.0 * r->tau_pred;
+    r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : r->tau_pred / 50.0;
+    const double h = hf_gascase_cell_size(cfg);
+    r->h = h;
+    const double fall = r->vt_pred * r->duration;
+
+    /* the box */
+    double lo[3], len[3];
+    const int box_given = hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi");
+    if (box_given) {
+        for (int k = 0; k < 3; k++) {
+            lo[k] = cfg->box.lo[k];
+            len[k] = cfg->box.hi[k] - cfg->box.lo[k];
+        }
+    } else {
+        len[0] = len[1] = 8.0 * h;
+        len[2] = fall + 8.0 * h;
+        lo[0] = lo[1] = -4.0 * h;
+        lo[2] = 0.0;
+    }
+    for (int k = 0; k < 3; k++) {
+        double c = floor(len[k] / h + 0.5);
+        if (c < 1.0)
+            c = 1.0;
+        if (c > 4096.0) {
+            hf_diag_error(diag, "settling: the box needs %g gas cells along %c (cell %g m); "
+                                "raise gas.cell_size or shorten run.duration",
+                          c, "xyz"[k], h);
+            return HF_EINVAL;
+        }
+        r->n[k] = (int)c;
+        r->lo[k] = lo[k];
+        r->hi[k] = lo[k] + c * h;
+    }
+    /* start on the axis, below the top along g */
+    double ghat[3], x0[3];
+    for (int k = 0; k < 3; k++)
+        ghat[k] = cfg->run.gravity[k] / g;
+    double span = 0.0; /* extent of the box along g */
+    for (int k = 0; k < 3; k++)
+        span += fabs(ghat[k]) * (r->hi[k] - r->lo[k]);
+    const double start = fmin(4.0 * h, 0.25 * span);
+    for (int k = 0; k < 3; k++) {
+        const double mid = 0.5 * (r->lo[k] + r->hi[k]);
+        x0[k] = mid - ghat[k] * (0.5 * span - start);
+    }
+    if (start + fall + d + h > span) {
+        hf_diag_error(diag,
+                      "settling: the sphere falls up to %g m in %g s (v_t = %g m/s) but the box "
+                      "%s is %g m along g with the start %g m below the top; give a taller "
+                      "box.lo/box.hi (or leave both auto) or a shorter run.duration",
+                      fall, r->duration, r->vt_pred, box_given ? "[box] lo..hi" : "(auto)",
+                      span, start);
+        return HF_EINVAL;
+    }
+
+    /* gas, coupling, DEM */
+    hf_cfd_grid grid;
+    memset(&grid, 0, sizeof grid);
+    hf_gas *gas = NULL;
+    hf_coupling *cpl = NULL;
+    hf_dem s;
+    hf_dem_init(&s, 0);
+    st = hf_cfd_grid_init(&grid, r->n, r->lo, h, NULL, NULL, NULL);
+    hf_gas_params gp;
+    hf_gascase_gas_params(cfg, &gp);
+    if (st == HF_OK)
+        st = hf_gas_init(&gas, &grid, &gp);
+    hf_coupling_params cp;
+    hf_gascase_coupling_params(cfg, r->dt, &cp);
+    if (st == HF_OK)
+        st = hf_coupling_init(&cpl, &grid, &cp, NULL);
+    if (st != HF_OK) {
+        hf_diag_error(diag, "settling: cannot set up the gas on %d x %d x %d cells (%s)",
+                      r->n[0], r->n[1], r->n[2], hf_status_message(st));
+        goto done;
+    }
+    hf_coupling_attach_gas(cpl, gas);
+    /* no contacts happen; the law only has to be valid */
+    s.law = hf_contact_law_make(1.0, 2.0 / 7.0, cfg->particles.restitution, 1.0,
+                                cfg->particles.friction);
+    s.dt = r->dt;
+    s.skin = cfg->run.skin * d;
+    memcpy(s.g, cfg->run.gravity, sizeof s.g);
+    for (int k = 0; k < 3; k++) {
+        s.kill_lo[k] = r->lo[k];
+        s.kill_hi[k] = r->hi[k];
+    }
+    s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
+    const double zero[3] = {0.0, 0.0, 0.0};
+    st = hf_dem_add_particle(&s, x0, zero, zero, d, rho_p, NULL);
+    if (st != HF_OK)
+        goto done;
+
+    const long total = (long)ceil(r->duration / r->dt - 1e-9);
+    r->t = malloc((size_t)(total + 1) * sizeof *r->t);
+    r->vz = malloc((size_t)(total + 1) * sizeof *r->vz);
+    double *vg = malloc((size_t)(total + 1) * sizeof *vg);
+    if (!r->t || !r->vz || !vg) {
+        free(vg);
+        st = HF_ENOMEM;
+        goto done;
+    }
+    r->t[0] = 0.0;
+    r->vz[0] = 0.0;
+    vg[0] = 0.0;
+    r->ns = 1;
+    long done_steps = 0;
+    while (done_steps < total && st == HF_OK) {
+        const long nst = hf_gascase_steps_per_gas_step(cfg, gas, r->dt, r->vt_pred,
+                                                       total - done_steps);
+        st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
+        if (st == HF_OK)
+            st = hf_coupling_update_gas_forces(cpl, gas);
+        if (st == HF_OK)
+            st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps);
+        if (st != HF_OK) {
+            hf_diag_error(diag, "settling: gas step %ld failed at t = %g s (%s)", r->gas_steps,
+                          s.time, hf_status_message(st));
+            break;
+        }
+        const int it = hf_gas_get_stats(gas)->iterations;
+        r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
+        for (long k = 0; k < nst && st == HF_OK; k++) {
+            st = hf_dem_run(&s, 1, diag);
+            if (st == HF_OK && s.p.n != 1) {
+                hf_diag_error(diag, "settling: the sphere left the gas box at t = %g s", s.time);
+                st = HF_EINVAL;
+            }
+            if (st != HF_OK)
+                break;
+            r->t[r->ns] = s.time;
+            r->vz[r->ns] = s.p.v[2];
+            vg[r->ns] = hf_contact_dot3(s.p.v, ghat);
+            r->ns++;
+        }
+        done_steps += nst;
+    }
+    r->steps = s.step;
+    if (st == HF_OK) {
+        const size_t tail = r->ns / 20 > 0 ? r->ns / 20 : 1;
+        double sum = 0.0;
+        for (size_t i = r->ns - tail; i < r->ns; i++)
+            sum += vg[i];
+        r->vt = sum / (double)tail;
+        fit_exponential(r->t, vg, r->ns, r->tau_pred, &r->tau_fit, &r->vt_fit, &r->fit_rms);
+        const double target = (1.0 - exp(-1.0)) * r->vt;
+        r->tau_63 = NAN;
+        for (size_t i = 1; i < r->ns; i++)
+            if (vg[i] >= target) {
+                const double f = (target - vg[i - 1]) / (vg[i] - vg[i - 1]);
+                r->tau_63 = r->t[i - 1] + f * (r->t[i] - r->t[i - 1]);
+                break;
+            }
+        double u[3];
+        r->eps_particle = hf_coupling_eps_at(cpl, s.p.x);
+        if (hf_coupling_gas_at(cpl, s.p.x, u, NULL, NULL) == HF_OK)
+            r->u_gas = hf_contact_dot3(u, ghat);
+    }
+    free(vg);
+done:
+    hf_dem_free(&s);
+    hf_coupling_free(cpl);
+    hf_gas_free(gas);
+    hf_cfd_grid_free(&grid);
+    return st;
+}
+
+hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, const char *dir,
+                            double wall_seconds, hf_diag *diag)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/timeseries.csv", dir);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    fprintf(f, "t,vz\n");
+    for (size_t i = 0; i < r->ns; i++)
+        fprintf(f, "%.17g,%.17g\n", r->t[i], r->vz[i]);
+    if (fclose(f)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    hf_json j;
+    hf_json_init(&j, f);
+    hf_json_begin_object(&j, NULL);
+    hf_json_string(&j, "case", "settling");
+    hf_json_number(&j, "particle_diameter", r->d);
+    hf_json_number(&j, "particle_density", r->rho_p);
+    hf_json_number(&j, "gas_density", cfg->gas.density);
+    hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
+    hf_json_number(&j, "terminal_velocity", r->vt);
+    hf_json_number(&j, "relaxation_time", r->tau_fit);
+    hf_json_number(&j, "relaxation_time_63", r->tau_63);
+    hf_json_number(&j, "terminal_velocity_fit", r->vt_fit);
+    hf_json_number(&j, "fit_rms_relative", r->fit_rms);
+    hf_json_number(&j, "terminal_velocity_drag_law", r->vt_pred);
+    hf_json_number(&j, "terminal_velocity_ratio", r->vt / r->vt_pred);
+    hf_json_number(&j, "terminal_slip", r->vt - r->u_gas);
+    hf_json_number(&j, "terminal_slip_ratio", (r->vt - r->u_gas) / r->vt_pred);
+    hf_json_number(&j, "reynolds_drag_law", r->re_pred);
+    hf_json_number(&j, "relaxation_time_drag_law", r->tau_pred);
+    hf_json_number(&j, "relaxation_time_stokes", r->tau_stokes);
+    hf_json_number(&j, "voidage_at_particle", r->eps_particle);
+    hf_json_number(&j, "gas_velocity_at_particle", r->u_gas);
+    hf_json_number(&j, "cell_size", r->h);
+    hf_json_number(&j, "cell_size_over_d", r->h / r->d);
+    hf_json_begin_array(&j, "cells");
+    for (int k = 0; k < 3; k++)
+        hf_json_int(&j, NULL, r->n[k]);
+    hf_json_end_array(&j);
+    hf_json_number(&j, "dt", r->dt);
+    hf_json_number(&j, "duration", r->duration);
+    hf_json_int(&j, "steps", r->steps);
+    hf_json_int(&j, "gas_steps", r->gas_steps);
+    hf_json_int(&j, "pcg_iterations_max", r->pcg_max);
+    hf_json_number(&j, "wall_seconds", wall_seconds);
+    hf_json_end_object(&j);
+    fputc('\n', f);
+    if (fclose(f)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    return HF_OK;
+}
