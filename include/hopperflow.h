@@ -130,6 +130,7 @@ typedef struct hf_config {
         double restitution;          /* normal coefficient of restitution e, default 0.5 */
         double tangential_damping;   /* C_t / C_n, default 1 */
         double max_overlap;          /* target largest overlap / d for auto stiffness, 0.001 */
+        double rolling_friction;     /* mu_r: rolling torque mu_r R* |F_n|, default 0 (none) */
     } particles;
     struct {
         double friction;    /* wall friction; default particles.friction */

@@ -90,9 +90,11 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
                                                           : cfg->particles.tangential_stiffness;
     s->law = hf_contact_law_make(info->kn, info->kt, cfg->particles.restitution,
                                  cfg->particles.tangential_damping, cfg->particles.friction);
-    const hf_contact_law wlaw =
+    s->law.mu_r = cfg->particles.rolling_friction;
+    hf_contact_law wlaw =
         hf_contact_law_make(info->kn, info->kt, cfg->walls.restitution,
                             cfg->particles.tangential_damping, cfg->walls.friction);
+    wlaw.mu_r = cfg->particles.rolling_friction;
 
     /* walls and the removal box */
     for (int k = 0; k < 3; k++) {

@@ -132,8 +132,10 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         isnan(cfg->walls.restitution) ? cfg->particles.restitution : cfg->walls.restitution;
     h->dem.law = hf_contact_law_make(h->kn, h->kt, cfg->particles.restitution,
                                      cfg->particles.tangential_damping, cfg->particles.friction);
-    const hf_contact_law wlaw =
+    h->dem.law.mu_r = cfg->particles.rolling_friction;
+    hf_contact_law wlaw =
         hf_contact_law_make(h->kn, h->kt, e_w, cfg->particles.tangential_damping, mu_w);
+    wlaw.mu_r = cfg->particles.rolling_friction;
 
     hf_wall walls[3] = {hf_wall_cylinder(0.0, 0.0, 0.5 * g->D, 0.0, g->lid),
                         hf_wall_base(0.0, 0.0, 0.0, 0.5 * g->D0, 1), hf_wall_lid(g->lid)};

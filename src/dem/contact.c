@@ -20,7 +20,7 @@ double hf_contact_damping_ratio(double e)
 
 hf_contact_law hf_contact_law_make(double kn, double kt, double e, double ct_frac, double mu)
 {
-    hf_contact_law law = {kn, kt, hf_contact_damping_ratio(e), ct_frac, mu};
+    hf_contact_law law = {kn, kt, hf_contact_damping_ratio(e), ct_frac, mu, 0.0};
     return law;
 }
 

@@ -43,6 +43,7 @@ typedef struct hf_contact_law {
     double zeta;    /* normal damping ratio from e, C_n = 2 zeta sqrt(k_n m*) */
     double ct_frac; /* C_t / C_n, default 1 */
     double mu;      /* Coulomb friction coefficient */
+    double mu_r;    /* rolling friction coefficient (0: none, the paper's choice) */
 } hf_contact_law;
 
 typedef struct hf_contact_geom {
@@ -217,6 +218,41 @@ static inline double hf_contact_force(const hf_contact_law *law, const hf_contac
         f[k] = -fn * g->n[k] + ft[k];
     hf_contact_lever(g->n, ft, nft);
     return fn;
+}
+
+/*
+ * Rolling resistance (optional; off by default, the paper has none): a constant torque of
+ * magnitude M = mu_r R* |F_n| against the relative rolling velocity
+ *     w_roll = (w_i - w_j) - ((w_i - w_j).n) n,    R* = r_i r_j / (r_i + r_j) (wall: r_i),
+ * limited so that it cannot reverse w_roll within one step: |T| <= I* |w_roll| / dt with
+ * I* = 1/(1/I_i + 1/I_j) (wall: I_i). Adds T to ti (particle i) and -T to tj when tj is not
+ * NULL. A sphere rolling on a plane then decelerates at (5/7) mu_r g and stops.
+ */
+static inline void hf_contact_rolling(double mu_r, const double n[3], const double f[3],
+                                      const double wi[3], const double wj[3], double rstar,
+                                      double inv_inertia_sum, double dt, double ti[3],
+                                      double tj[3])
+{
+    const double fn = -hf_contact_dot3(f, n); /* compressive normal force on i */
+    if (!(mu_r > 0.0) || !(fn > 0.0))
+        return;
+    double wr[3] = {wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]};
+    const double wn = hf_contact_dot3(wr, n);
+    for (int k = 0; k < 3; k++)
+        wr[k] -= wn * n[k];
+    const double mag = sqrt(hf_contact_dot3(wr, wr));
+    if (mag == 0.0)
+        return;
+    double M = mu_r * rstar * fn;
+    const double Mmax = mag / (inv_inertia_sum * dt);
+    if (M > Mmax)
+        M = Mmax;
+    for (int k = 0; k < 3; k++) {
+        const double t = -M * wr[k] / mag;
+        ti[k] += t;
+        if (tj)
+            tj[k] -= t;
+    }
 }
 
 #endif

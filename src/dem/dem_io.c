@@ -255,7 +255,8 @@ static int diff_law(const hf_contact_law *file, const hf_contact_law *here, cons
              {"kt (N/m)", offsetof(hf_contact_law, kt)},
              {"zeta", offsetof(hf_contact_law, zeta)},
              {"ct_frac", offsetof(hf_contact_law, ct_frac)},
-             {"mu", offsetof(hf_contact_law, mu)}};
+             {"mu", offsetof(hf_contact_law, mu)},
+             {"mu_r", offsetof(hf_contact_law, mu_r)}};
     int bad = 0;
     for (size_t k = 0; k < sizeof f / sizeof f[0]; k++) {
         double a, b;

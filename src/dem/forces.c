@@ -82,6 +82,9 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                 ft[3 * j + c] -= f[c];
                 tt[3 * j + c] += rj * nft[c];
             }
+            if (law.mu_r > 0.0)
+                hf_contact_rolling(law.mu_r, nrm, f, w + 3 * i, w + 3 * j, ri * rj / rs,
+                                   p->inv_inertia[i] + p->inv_inertia[j], dt, ti, tt + 3 * j);
         }
         for (int c = 0; c < 3; c++) {
             ft[3 * i + c] += fi[c];
@@ -196,6 +199,9 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
                 p->f[3 * i + k] += f[k];
                 p->torque[3 * i + k] += ri * nft[k];
             }
+            if (wall->law.mu_r > 0.0)
+                hf_contact_rolling(wall->law.mu_r, nrm, f, p->wp + 3 * i, zero, ri,
+                                   p->inv_inertia[i], dt, p->torque + 3 * i, NULL);
         }
     }
     *maxov = ov;

@@ -18,6 +18,12 @@
  * v = (5/7) v0 (t = 2 v0 / (7 mu g)); afterwards it rolls at constant speed (no rolling
  * friction). The tangential spring left at stick oscillates with amplitude below
  * mu g / omega_t (1e-3 v0 here) and is damped by C_t; TOL = 1e-3 after 20 ms of rolling.
+ *
+ * Rolling friction (optional, contact.h hf_contact_rolling): a sphere rolling without slip on
+ * a plane feels the torque mu_r R m g against its spin; with the rolling constraint
+ * m dv/dt = F, I dw/dt = -R F - mu_r R m g, dv/dt = R dw/dt, it decelerates at exactly
+ * (5/7) mu_r g and stops at t = 7 v0 / (5 mu_r g), then stays at rest (the torque is limited
+ * so it cannot reverse the spin). TOL: 1e-3 of v0 (the same spring transients as above).
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -118,12 +124,52 @@ static void test_sliding_to_rolling(void **st)
     hf_diag_free(&diag);
 }
 
+static void test_rolling_friction(void **st)
+{
+    (void)st;
+    const double v0 = 0.5, g = 9.8, R = 0.5 * D, mu_r = 0.05;
+    hf_contact_law law = hf_contact_law_make(KN, 2.0 / 7.0 * KN, 0.5, 1.0, MU);
+    law.mu_r = mu_r;
+    const double m = sphere_mass(D, RHO);
+    hf_dem s;
+    fixture_init(&s, 1, law, hf_contact_time(KN, m, law.zeta) / 50.0);
+    s.g[2] = -g;
+    hf_diag diag;
+    hf_diag_init(&diag);
+    const double x[3] = {0, 0, R - m * g / KN}, v[3] = {v0, 0, 0}, w[3] = {0, v0 / R, 0};
+    assert_int_equal(hf_dem_add_particle(&s, x, v, w, D, RHO, NULL), HF_OK);
+    const double p0[3] = {0, 0, 0}, n[3] = {0, 0, 1};
+    hf_wall wall = hf_wall_plane("zlo", p0, n);
+    wall.law = law;
+    assert_int_equal(hf_dem_add_wall(&s, &wall, &diag), HF_OK);
+    const double a = 5.0 / 7.0 * mu_r * g, t_stop = v0 / a;
+    for (int k = 1; k <= 4; k++) { /* v(t) = v0 - a t while it rolls */
+        const double t = 0.2 * k * t_stop;
+        assert_int_equal(hf_dem_run(&s, (long)(t / s.dt) - s.step, &diag), HF_OK);
+        const double want = v0 - a * s.time;
+        if (!(fabs(s.p.v[0] - want) < 1e-3 * v0))
+            fail_msg("t = %.4f s: v = %.6f m/s, (5/7) mu_r g law %.6f m/s", s.time, s.p.v[0], want);
+        assert_true(fabs(R * s.p.omega[1] - s.p.v[0]) < 1e-3 * v0); /* still rolling */
+    }
+    assert_int_equal(hf_dem_run(&s, (long)(1.5 * t_stop / s.dt) - s.step, &diag), HF_OK);
+    const double x_stop = s.p.x[0];
+    printf("rolling friction: stopped at x = %.6f m (v0^2/(2a) = %.6f m), v = %.2e m/s\n", x_stop,
+           v0 * v0 / (2.0 * a), s.p.v[0]);
+    assert_true(fabs(s.p.v[0]) < 1e-3 * v0);
+    assert_true(fabs(x_stop - v0 * v0 / (2.0 * a)) < 2e-3 * v0 * v0 / (2.0 * a));
+    assert_int_equal(hf_dem_run(&s, (long)(0.5 * t_stop / s.dt), &diag), HF_OK);
+    assert_true(fabs(s.p.x[0] - x_stop) < 1e-4 * R); /* at rest: no creep, no chatter */
+    hf_dem_free(&s);
+    hf_diag_free(&diag);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_chung_ooi_stick),
         cmocka_unit_test(test_chung_ooi_sliding),
         cmocka_unit_test(test_sliding_to_rolling),
+        cmocka_unit_test(test_rolling_friction),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
