@@ -10,7 +10,9 @@
  * the plugged base, at a solid fraction of about 0.3, enough of them for a bed of height H at
  * fill.solid_fraction; they fall and settle under gravity until the kinetic energy per
  * particle is below fill.settle_energy m g d. Particles whose centre lies above H are then
- * removed and the bed settles again: a packed bed of height H.
+ * removed and the bed settles again: a packed bed of height H. The fill's step is
+ * fill.dt_fraction t_c (default 0.02, as the discharge's): at 0.05 t_c a bed with e = 0.3 kept
+ * a kinetic energy above 1e-4 m g d and never counted as settled (not understood yet).
  *
  * Discharge and measurement: the plug is removed at t = 0. Every measure.sample_interval:
  *   - the net mass through the horizontal plane z = -plane_depth (each particle is flagged by

@@ -59,7 +59,7 @@ const hf_cfg_key hf_cfg_keys[] = {
      "seed of the random placement (an integer)", NULL},
     {"fill", "max_time", HF_CFG_REAL_AUTO, F(fill.max_time), "auto", "s", POS, 0,
      "simulated time allowed for filling and settling, or auto (30 sqrt(H/g))", NULL},
-    {"fill", "dt_fraction", HF_CFG_REAL, F(fill.dt_fraction), "0.05", "", 0.0, 0.2, 0, 1, 0,
+    {"fill", "dt_fraction", HF_CFG_REAL, F(fill.dt_fraction), "0.02", "", 0.0, 0.2, 0, 1, 0,
      "time step of the fill as a fraction of the contact time (the fill only makes the bed)",
      NULL},
     {"measure", "sample_interval", HF_CFG_REAL_AUTO, F(measure.sample_interval), "auto", "s",
