@@ -70,23 +70,6 @@ static double wall_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int make_dirs(const char *dir)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s", dir);
-    for (char *p = buf + 1; *p; p++) {
-        if (*p != '/')
-            continue;
-        *p = '\0';
-        if (mkdir(buf, 0777) && errno != EEXIST)
-            return -1;
-        *p = '/';
-    }
-    if (mkdir(buf, 0777) && errno != EEXIST)
-        return -1;
-    return 0;
-}
-
 static void flush_diag(hf_diag *d)
 {
     if (d->text)
@@ -212,7 +195,7 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     snprintf(h->out, sizeof h->out, "%s", out);
     char vtkdir[3100];
     snprintf(vtkdir, sizeof vtkdir, "%s/vtk", out);
-    if (cfg->output.vtk && make_dirs(vtkdir)) {
+    if (cfg->output.vtk && hf_cli_make_dirs(vtkdir)) {
         fprintf(stderr, "error: %s: cannot create (%s)\n", vtkdir, strerror(errno));
         hf_hopper_free(h);
         free(h);
@@ -454,7 +437,7 @@ int hf_cmd_run(int argc, char **argv)
         snprintf(def_out, sizeof def_out, "out/%.*s", (int)len, base);
         out = def_out;
     }
-    if (make_dirs(out)) {
+    if (hf_cli_make_dirs(out)) {
         fprintf(stderr, "error: %s: cannot create the output directory (%s)\n", out,
                 strerror(errno));
         return 2;

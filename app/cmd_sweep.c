@@ -337,8 +337,7 @@ int hf_cmd_sweep(int argc, char **argv)
                 a.file);
         return 2;
     }
-    mkdir(out, 0777);
-    if (!exists(out)) {
+    if (hf_cli_make_dirs(out)) {
         fprintf(stderr, "error: %s: cannot create (%s)\n", out, strerror(errno));
         return 2;
     }

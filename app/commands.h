@@ -15,6 +15,8 @@ typedef struct hf_cli_config {
 /* Consume argv[*i] (and its argument) if it is a common option or the FILE:
  * 1 consumed, 0 not ours, -1 malformed (message printed). */
 int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i);
+/* mkdir -p: 0 on success. */
+int hf_cli_make_dirs(const char *dir);
 /* Defaults, FILE, --set, --scale, validation; diagnostics to stderr. 0 or exit status 2. */
 int hf_cli_load(const hf_cli_config *cc, hf_config *cfg);
 

@@ -182,9 +182,12 @@ static void report(const hf_run_control *ctl, const char *phase, const hf_hopper
 {
     if (!ctl || !ctl->progress)
         return;
-    hf_progress_info info = {phase,   sim_time,         end_time,
-                             fraction, wall_now() - t_wall0, h->dem.step,
-                             h->dem.p.n, q,               rel};
+    /* wall time of the whole run (earlier phases and sessions included): monotonic */
+    hf_progress_info info = {phase,    sim_time,
+                             end_time, fraction,
+                             h->wall_seconds + (wall_now() - t_wall0),
+                             h->dem.step, h->dem.p.n,
+                             q,        rel};
     ctl->progress(ctl->user, &info);
 }
 
@@ -971,7 +974,7 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_string(&j, "stop_reason", h->stop_reason ? h->stop_reason : "");
     hf_json_number(&j, "flow_rate", Q);
     hf_json_number(&j, "flow_rate_stderr", Qerr);
-    hf_json_number(&j, "flow_rate_rel_err", Q == Q ? Qerr / Q : NAN);
+    hf_json_number(&j, "flow_rate_rel_err", Qerr / Q);
     hf_json_number(&j, "steady_start", h->have_steady ? h->t[h->steady.start - 1] : NAN);
     hf_json_number(&j, "steady_end", h->have_steady ? h->t[h->steady.end - 1] : NAN);
     hf_json_int(&j, "steady_samples", h->have_steady ? (long long)(h->steady.end - h->steady.start) : 0);

@@ -8,11 +8,11 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
-"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/sw" >"$tmp/out" 2>"$tmp/err" && ok || { bad "sweep failed"; tail -5 "$tmp/err"; }
+"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/nested/sw" >"$tmp/out" 2>"$tmp/err" && ok || { bad "sweep failed"; tail -5 "$tmp/err"; }
 for f in sweep.csv base.ini bed/bed.chk fig6a.png fig6b.png fig7.png fig3.png; do
-  [[ -s $tmp/sw/$f ]] && ok || bad "$f missing"
+  [[ -s $tmp/nested/sw/$f ]] && ok || bad "$f missing"
 done
-/usr/bin/python3 - "$tmp/sw/sweep.csv" <<'PY' && ok || bad "sweep.csv content"
+/usr/bin/python3 - "$tmp/nested/sw/sweep.csv" <<'PY' && ok || bad "sweep.csv content"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 assert len(rows) == 2, rows
@@ -27,7 +27,7 @@ qa, qb = float(a["flow_rate"]), float(b["flow_rate"]) / s ** 2.5
 ea, eb = float(a["flow_rate_stderr"]), float(b["flow_rate_stderr"]) / s ** 2.5
 assert abs(qa - qb) < 3 * math.hypot(ea, eb), (qa, qb, ea, eb)
 PY
-"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/sw" >/dev/null 2>"$tmp/err2" && grep -q "2 runs, 2 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
+"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/nested/sw" >/dev/null 2>"$tmp/err2" && grep -q "2 runs, 2 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
 out=$("$HF" sweep --preset nosuch --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "allowed quick, paper, tiny" <<<"$out" && ok || bad "bad preset rc=$rc"
 echo "$passes passed, $fails failed"
