@@ -41,6 +41,7 @@
  *    (the voidage the gas sees); Ergun uses bed_voidage and bed_height.
  */
 #include "cases/gas_cases.h"
+#include "cases/packing.h"
 
 #include "dem/dem.h"
 #include "io/csv.h"
@@ -52,59 +53,33 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Random sequential addition of n spheres of diameter d in [0, W0] x [0, W1] x [0, ztop]. */
+/* Random sequential addition (src/cases/packing.c) of n spheres of diameter d in
+ * [0, W0] x [0, W1] x [0, ztop]. */
 static hf_status place(hf_dem *s, long n, double d, double rho_p, const double W[2],
                        double ztop, unsigned long seed, hf_diag *diag)
 {
-    const int nx = (int)ceil(W[0] / d) + 1, ny = (int)ceil(W[1] / d) + 1;
-    const int nz = (int)ceil(ztop / d) + 1;
-    const size_t ncell = (size_t)nx * ny * nz;
-    long *head = malloc(ncell * sizeof *head), *next = malloc((size_t)n * sizeof *next);
-    double *pos = malloc(3 * (size_t)n * sizeof *pos);
+    const double r = 0.5 * d * 1.001, d2 = d * d * 1.0001;
+    const double lo[3] = {r, r, r}, hi[3] = {W[0] - r, W[1] - r, ztop - r};
+    hf_rsa grid;
+    if (hf_rsa_init(&grid, lo, hi, d, n, d2) != HF_OK)
+        return HF_ENOMEM;
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
-    if (!head || !next || !pos || !rng) {
-        free(head);
-        free(next);
-        free(pos);
-        if (rng)
-            gsl_rng_free(rng);
+    if (!rng) {
+        hf_rsa_free(&grid);
         return HF_ENOMEM;
     }
-    for (size_t c = 0; c < ncell; c++)
-        head[c] = -1;
     gsl_rng_set(rng, seed);
-    const double r = 0.5 * d * 1.001, d2 = d * d * 1.0001;
-    long placed = 0, tries = 0;
-    while (placed < n && tries < 1000 * n + 100000) {
+    long tries = 0;
+    while (grid.placed < n && tries < 1000 * n + 100000) {
         tries++;
         double p[3];
         p[0] = r + gsl_rng_uniform(rng) * (W[0] - 2.0 * r);
         p[1] = r + gsl_rng_uniform(rng) * (W[1] - 2.0 * r);
         p[2] = r + gsl_rng_uniform(rng) * (ztop - 2.0 * r);
-        const int cx = (int)(p[0] / d), cy = (int)(p[1] / d), cz = (int)(p[2] / d);
-        int clash = 0;
-        for (int a = cx - 1; a <= cx + 1 && !clash; a++)
-            for (int b = cy - 1; b <= cy + 1 && !clash; b++)
-                for (int c = cz - 1; c <= cz + 1 && !clash; c++) {
-                    if (a < 0 || b < 0 || c < 0 || a >= nx || b >= ny || c >= nz)
-                        continue;
-                    for (long q = head[((size_t)c * ny + b) * nx + a]; q >= 0; q = next[q]) {
-                        const double dx = pos[3 * q] - p[0], dy = pos[3 * q + 1] - p[1],
-                                     dz = pos[3 * q + 2] - p[2];
-                        if (dx * dx + dy * dy + dz * dz < d2) {
-                            clash = 1;
-                            break;
-                        }
-                    }
-                }
-        if (clash)
-            continue;
-        const size_t cell = ((size_t)cz * ny + cy) * nx + cx;
-        memcpy(pos + 3 * placed, p, sizeof p);
-        next[placed] = head[cell];
-        head[cell] = placed;
-        placed++;
+        hf_rsa_try(&grid, p);
     }
+    const long placed = grid.placed;
+    const double *pos = grid.pos;
     gsl_rng_free(rng);
     hf_status st = HF_OK;
     if (placed < n) {
@@ -114,9 +89,7 @@ static hf_status place(hf_dem *s, long n, double d, double rho_p, const double W
     const double zero[3] = {0.0, 0.0, 0.0};
     for (long i = 0; i < placed && st == HF_OK; i++)
         st = hf_dem_add_particle(s, pos + 3 * i, zero, zero, d, rho_p, NULL);
-    free(head);
-    free(next);
-    free(pos);
+    hf_rsa_free(&grid);
     return st;
 }
 

@@ -36,6 +36,7 @@
 #include "cases/hopper.h"
 
 #include "cases/measure.h"
+#include "cases/packing.h"
 #include "core/config_table.h"
 #include "io/checkpoint.h"
 #include "io/csv.h"
@@ -196,8 +197,8 @@ static int stop_requested(const hf_run_control *ctl) { return ctl && ctl->stop &
 static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
                                   hf_diag *diag);
 
-/* Random sequential addition in the column r <= D/2 - d/2, z in [d/2, ztop]. A cell grid of
- * edge d makes each overlap test look at 27 cells. */
+/* Random sequential addition (src/cases/packing.c) in the column r <= D/2 - d/2,
+ * z in [d/2, ztop]. */
 static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
 {
     const hf_hopper_geom *g = &h->geo;
@@ -211,24 +212,15 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
         h->dem.walls[0].zhi = ztop + g->d;
         h->dem.kill_hi[2] = ztop + 2.0 * g->d;
     }
-    const int nx = (int)ceil(g->D / g->d) + 2, nz = (int)ceil((ztop - zlo) / g->d) + 2;
-    const size_t ncell = (size_t)nx * nx * nz;
-    long *head = malloc(ncell * sizeof *head), *next = malloc((size_t)n * sizeof *next);
-    double *pos = malloc(3 * (size_t)n * sizeof *pos);
-    if (!head || !next || !pos) {
-        free(head);
-        free(next);
-        free(pos);
+    hf_rsa grid;
+    const double lo[3] = {-rmax, -rmax, zlo}, hi[3] = {rmax, rmax, ztop};
+    if (hf_rsa_init(&grid, lo, hi, g->d, n, g->d * g->d * 1.0001) != HF_OK)
         return HF_ENOMEM;
-    }
-    for (size_t c = 0; c < ncell; c++)
-        head[c] = -1;
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     gsl_rng_set(rng, (unsigned long)h->cfg.fill.seed);
-    const double x0 = -0.5 * g->D - g->d, d2 = g->d * g->d;
-    long placed = 0, tries = 0;
+    long tries = 0;
     const long max_tries = 1000 * n + 100000;
-    while (placed < n && tries < max_tries) {
+    while (grid.placed < n && tries < max_tries) {
         tries++;
         double p[3];
         do {
@@ -236,31 +228,10 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
             p[1] = (2.0 * gsl_rng_uniform(rng) - 1.0) * rmax;
         } while (p[0] * p[0] + p[1] * p[1] > rmax * rmax);
         p[2] = zlo + gsl_rng_uniform(rng) * (ztop - zlo);
-        const int cx = (int)((p[0] - x0) / g->d), cy = (int)((p[1] - x0) / g->d);
-        const int cz = (int)((p[2] - zlo) / g->d) + 1;
-        int clash = 0;
-        for (int a = cx - 1; a <= cx + 1 && !clash; a++)
-            for (int b = cy - 1; b <= cy + 1 && !clash; b++)
-                for (int c = cz - 1; c <= cz + 1 && !clash; c++) {
-                    if (a < 0 || b < 0 || c < 0 || a >= nx || b >= nx || c >= nz)
-                        continue;
-                    for (long q = head[((size_t)c * nx + b) * nx + a]; q >= 0; q = next[q]) {
-                        const double dx = pos[3 * q] - p[0], dy = pos[3 * q + 1] - p[1],
-                                     dz = pos[3 * q + 2] - p[2];
-                        if (dx * dx + dy * dy + dz * dz < d2 * 1.0001) {
-                            clash = 1;
-                            break;
-                        }
-                    }
-                }
-        if (clash)
-            continue;
-        const size_t cell = ((size_t)cz * nx + cy) * nx + cx;
-        memcpy(pos + 3 * placed, p, sizeof p);
-        next[placed] = head[cell];
-        head[cell] = placed;
-        placed++;
+        hf_rsa_try(&grid, p);
     }
+    const long placed = grid.placed;
+    const double *pos = grid.pos;
     gsl_rng_free(rng);
     hf_status st = HF_OK;
     if (placed < n) {
@@ -273,9 +244,7 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
         int64_t id;
         st = hf_dem_add_particle(&h->dem, pos + 3 * i, zero, zero, g->d, g->rho_p, &id);
     }
-    free(head);
-    free(next);
-    free(pos);
+    hf_rsa_free(&grid);
     h->n_placed = placed;
     return st;
 }

@@ -1,0 +1,28 @@
+/* Internal: random sequential addition of equal spheres (src/cases/packing.c), shared by the
+ * cases that pour a bed (hopper, fixed_bed). */
+#ifndef HF_CASES_PACKING_H
+#define HF_CASES_PACKING_H
+
+#include "hopperflow.h"
+
+typedef struct hf_rsa {
+    double lo[3];   /* grid origin, one cell below the region, m */
+    double cell;    /* cell edge (>= the exclusion distance), m */
+    int n[3];       /* cells per axis */
+    long *head;     /* first sphere of each cell, -1 if none */
+    long *next;     /* next sphere in the same cell */
+    double *pos;    /* centres placed, 3 per sphere, m */
+    long placed;    /* spheres placed */
+    long cap;       /* spheres that fit in pos */
+    double d2;      /* squared exclusion distance between centres, m^2 */
+} hf_rsa;
+
+/* Room for cap spheres with centres in [lo, hi], none closer than sqrt(d2) <= cell. */
+hf_status hf_rsa_init(hf_rsa *g, const double lo[3], const double hi[3], double cell, long cap,
+                      double d2);
+/* Place a sphere at p unless it comes closer than sqrt(d2) to one already placed (or the
+ * set is full): 1 placed, 0 refused. */
+int hf_rsa_try(hf_rsa *g, const double p[3]);
+void hf_rsa_free(hf_rsa *g);
+
+#endif
