@@ -20,6 +20,7 @@
 #include "cases/box.h"
 #include "cases/gas_cases.h"
 #include "cases/hopper.h"
+#include "cases/hopper_gas.h"
 #include "io/csv.h"
 #include "io/json.h"
 
@@ -288,6 +289,22 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
                    Q / norm, dQ / norm, M_PI / 5.0);
             printf("theory           Eq. (14) with the measured rho_b: Q = %.5g kg/s\n",
                    hf_theory_beverloo(M_PI / 5.0, rho_b, g->g, g->DB));
+            hf_theory_result tr;
+            if (h->gas && hf_hopper_theory(h, &tr) == HF_OK) {
+                size_t k0, k1;
+                double t0, t1;
+                hf_hopper_window(h, &k0, &k1, &t0, &t1);
+                hf_hopper_gas_window gw;
+                hf_hopper_gas_means(h->gas, k0, k1, t0, t1, &gw);
+                const double qs = (h->vout[k1 - 1] - h->vout[k0]) / (t1 - t0);
+                printf("gas theory       St = %.4g; Eq. (25) with the measured rho_b: Q = %.5g "
+                       "kg/s (measured / Eq. 25 = %.3f)\n",
+                       tr.stokes, tr.Q_gas, Q / tr.Q_gas);
+                printf("gas              up through the outlet %.4g m^3/s against solids down "
+                       "%.4g m^3/s (ratio %.3f); bed pressure drop %.4g Pa\n",
+                       gw.volume_flux_outlet, qs, gw.volume_flux_outlet / qs,
+                       gw.bed_pressure_drop);
+            }
         } else {
             printf("flow rate        no steady window found (%zu samples): %s\n", h->ns,
                    h->stop_reason);
@@ -299,7 +316,9 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
                h->stop_reason, h->t[h->ns - 1], h->wall_seconds);
         printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,
                cfg->output.vtk ? ", hopper.pvd (ParaView)" : "",
-               cfg->output.plots ? ", discharge.png, profile.png, slice.png" : "");
+               cfg->output.plots ? (h->gas ? ", discharge.png, profile.png, slice.png, gas.png"
+                                           : ", discharge.png, profile.png, slice.png")
+                                 : "");
     }
     hf_hopper_free(h);
     free(h);

@@ -45,7 +45,7 @@ static const char sweep_help[] =
     "         1e-3, 5e-4, 2.5e-4, 1e-4 (St from about 90 to below 0.1): about an hour on 2 cores\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
-    "  tiny   a small soft hopper at s = 1 and 0.01, for tests\n"
+    "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
     "FILE replaces the preset's case file; --scales its list. Each run has its folder\n"
     "DIR/s<scale>_<vacuum|gas> (default DIR: out/sweep); running the same command again skips\n"
     "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1),\n"
@@ -54,7 +54,7 @@ static const char sweep_help[] =
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
 static const double quick_scales[] = {1.0, 1e-2, 2.5e-3, 1e-3, 5e-4, 2.5e-4, 1e-4};
-static const double tiny_scales[] = {1.0, 1e-2};
+static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
     "particles.max_overlap=0.01", "measure.target_error=0.05"};

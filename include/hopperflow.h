@@ -143,6 +143,8 @@ typedef struct hf_config {
         double cell_size; /* gas cell side, m (scaled by run.scale); 0 = auto (3.2 d) */
         double steps_per_gas_step; /* DEM steps per gas step (an integer); 0 = auto (the gas
                                       solver's stable dt over the DEM dt, re-evaluated) */
+        double depth_below; /* hopper: gas domain depth under the base, m (scaled by
+                               run.scale); 0 = auto (6 D0) */
         double superficial_velocity; /* fixed_bed: superficial gas velocity U, m/s, 0.01 */
         double pressure;  /* pressure at the open boundary, Pa, gauge (default 0): the gas is
                              incompressible, only differences act */

@@ -6,12 +6,16 @@
 Reads DIR/summary.json, DIR/timeseries.csv, DIR/profile.csv and DIR/slice.csv and writes
   DIR/discharge.png  discharged mass against time, the fitted steady window and its rate;
   DIR/profile.png    mean vertical velocity in the outlet plane against radius, with Eq. (13);
-  DIR/slice.png      a thin central slice of the hopper, particles coloured by speed (Fig. 4).
+  DIR/slice.png      a thin central slice of the hopper, particles coloured by speed (Fig. 4);
+  DIR/gas.png        with the gas on: gas streamlines near the outlet on the central plane,
+                     shaded by speed, over the particles of the slice (the paper's Fig. 5).
 
 File formats (SI units; written by src/cases/hopper.c):
   timeseries.csv  t, discharged_mass, rate, particles_in_hopper, bed_height
   profile.csv     r, r_over_RB, vz_mean, vz_stderr, samples, vz_eq13
   slice.csv       x, z, speed, diameter      (particles with |y| < d at one instant)
+  gas_slice.csv   x, z, ux, uz, speed, solid (interstitial gas velocity on the plane y = 0 at
+                  the gas grid's vertices, mean over the steady window; solid: held at 0)
   summary.json    flow_rate, flow_rate_stderr, steady_start, steady_end, outlet_diameter,
                   hopper_diameter, fill_height, plane_depth, beverloo_C, Q_beverloo, ...
 Needs Debian's python3-matplotlib (scripts/install-deps installs it).
@@ -125,6 +129,57 @@ def plot_slice(d, s, sl):
     return path
 
 
+def plot_gas(d, s, gs, sl):
+    import numpy as np
+
+    xs = sorted(set(r["x"] for r in gs))
+    zs = sorted(set(r["z"] for r in gs))
+    ix = {x: i for i, x in enumerate(xs)}
+    iz = {z: k for k, z in enumerate(zs)}
+    ux = np.zeros((len(zs), len(xs)))
+    uz = np.zeros_like(ux)
+    for r in gs:
+        ux[iz[r["z"]], ix[r["x"]]] = r["ux"]
+        uz[iz[r["z"]], ix[r["x"]]] = r["uz"]
+    D, D0 = s["hopper_diameter"], s["outlet_diameter"]
+    zlo, zhi = -2.5 * D0, min(2.5 * D0, s.get("lid_height", 3 * D0))
+    keep = [(zlo - 1e-9) <= z <= (zhi + 1e-9) for z in zs]
+    zk = np.array(zs)[keep]
+    ux, uz = ux[keep], uz[keep]
+    speed = np.hypot(ux, uz)
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    circles = [Circle((r["x"], r["z"]), r["diameter"] / 2) for r in sl if zlo <= r["z"] <= zhi]
+    ax.add_collection(PatchCollection(circles, facecolor="0.8", edgecolor="0.6", linewidths=0.3))
+    # streamplot wants an evenly spaced grid: the gas vertices are
+    strm = ax.streamplot(np.array(xs), zk, ux, uz, color=speed, cmap="plasma", density=1.6,
+                         linewidth=1.2, arrowsize=0.9)
+    cb = fig.colorbar(strm.lines, ax=ax, shrink=0.8)
+    cb.set_label("gas speed (m/s, interstitial)")
+    wall = dict(color="k", lw=3)
+    ax.plot([-D / 2, -D0 / 2], [0, 0], **wall)
+    ax.plot([D0 / 2, D / 2], [0, 0], **wall)
+    # the base plate as the gas grid has it: one cell thick, open over the orifice cells
+    from matplotlib.patches import Rectangle
+    h = s.get("gas_cell_size", 0.0)
+    half = 0.5 * h * s.get("gas_orifice_cells", 0) ** 0.5
+    for x0, x1 in ((min(xs), -half), (half, max(xs))):
+        ax.add_patch(Rectangle((x0, -h), x1 - x0, h, facecolor="none", edgecolor="0.3",
+                               hatch="///", lw=0.8))
+    ax.plot([-D / 2, -D / 2], [0, zhi], **wall)
+    ax.plot([D / 2, D / 2], [0, zhi], **wall)
+    ax.set_aspect("equal")
+    ax.set_xlim(min(xs), max(xs))
+    ax.set_ylim(zlo, zhi)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_title("Gas streamlines near the outlet (steady-window mean, y = 0)")
+    fig.tight_layout()
+    path = os.path.join(d, "gas.png")
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -136,6 +191,9 @@ def main():
         out.append(plot_profile(d, s, read_csv(os.path.join(d, "profile.csv"))))
     if os.path.exists(os.path.join(d, "slice.csv")):
         out.append(plot_slice(d, s, read_csv(os.path.join(d, "slice.csv"))))
+    if os.path.exists(os.path.join(d, "gas_slice.csv")):
+        sl = read_csv(os.path.join(d, "slice.csv"))
+        out.append(plot_gas(d, s, read_csv(os.path.join(d, "gas_slice.csv")), sl))
     for p in out:
         print("wrote", p)
 

@@ -22,8 +22,11 @@ long hf_gascase_steps_per_gas_step(const hf_config *cfg, const hf_gas *gas, doub
                                    double vmax, long left);
 /* Advance the gas by T (s) in as many equal steps as its stable dt needs (a DEM step can be
  * longer than the gas's viscous limit for small cells); *substeps (may be NULL) is increased
- * by the number taken. The voidage change and the forces set before apply to the first. */
-hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps);
+ * by the number taken. The voidage change and the forces set before apply to the first.
+ * after (may be NULL) is called after each step with its length (for flux integrals). */
+hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps,
+                                 void (*after)(void *ctx, const hf_gas *gas, double dt),
+                                 void *ctx);
 
 /* ---- settling: one sphere falling from rest in still gas in a closed box ---------------- */
 typedef struct hf_settling_result {

@@ -56,7 +56,9 @@ long hf_gascase_steps_per_gas_step(const hf_config *cfg, const hf_gas *gas, doub
     return (long)n;
 }
 
-hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps)
+hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps,
+                                 void (*after)(void *ctx, const hf_gas *gas, double dt),
+                                 void *ctx)
 {
     const double sdt = hf_gas_stable_dt(gas);
     long m = 1;
@@ -68,6 +70,8 @@ hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps)
             return st;
         if (substeps)
             (*substeps)++;
+        if (after)
+            after(ctx, gas, T / (double)m);
     }
     return HF_OK;
 }

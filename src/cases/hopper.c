@@ -35,6 +35,7 @@
  */
 #include "cases/hopper.h"
 
+#include "cases/hopper_gas.h"
 #include "cases/measure.h"
 #include "cases/packing.h"
 #include "core/config_table.h"
@@ -81,12 +82,6 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
                          fmin(g->D, fmax(g->D0, 0.5 * g->H)));
     g->rho_p = cfg->particles.density;
     g->g = hf_config_gravity_magnitude(cfg);
-    if (cfg->gas.enabled) {
-        hf_diag_error(diag, "gas.enabled = yes: the hopper case does not couple the gas yet "
-                            "(the gas solver and the coupling exist; the coupled hopper is the "
-                            "next step); run it with gas.enabled = no");
-        return HF_EINVAL;
-    }
     if (!(g->g > 0.0)) {
         hf_diag_error(diag, "run.gravity: the hopper case needs gravity (|g| > 0)");
         return HF_EINVAL;
@@ -171,6 +166,13 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         h->steps_per_sample = 1;
     h->sample_dt = h->steps_per_sample * dt;
     h->next_checkpoint = cfg->output.checkpoint_interval;
+    if (cfg->gas.enabled) {
+        /* the fastest particles: free fall from the outlet to the removal plane */
+        const double v_bound = sqrt(2.0 * g->g * (g->D0 - g->kill_z));
+        hf_status st = hf_hopper_gas_init(&h->gas, cfg, g, dt, v_bound, 0, diag);
+        if (st != HF_OK)
+            return st;
+    }
     return HF_OK;
 }
 
@@ -365,7 +367,7 @@ static int grow_samples(hf_hopper *h)
     if (h->ns < h->cap)
         return 1;
     size_t cap = h->cap ? 2 * h->cap : 1024;
-    double **arrays[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed};
+    double **arrays[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed, &h->vout};
     for (size_t a = 0; a < sizeof arrays / sizeof arrays[0]; a++) {
         double *p = realloc(*arrays[a], cap * sizeof(double));
         if (!p)
@@ -390,20 +392,32 @@ static hf_status sample(hf_hopper *h)
     const hf_hopper_geom *g = &h->geo;
     if (!grow_samples(h))
         return HF_ENOMEM;
-    /* plane crossings, by global id; ids of removed particles keep their flag */
+    /* plane and outlet crossings, by global id; ids of removed particles keep their flags */
     for (size_t i = 0; i < p->n; i++) {
         const size_t id = (size_t)p->id[i];
-        const int under = p->x[3 * i + 2] < g->plane_z;
-        if (under != h->below[id]) {
-            h->below[id] = (unsigned char)under;
-            h->mass_through += under ? p->mass[i] : -p->mass[i];
-            h->n_through += under ? 1 : -1;
+        const double z = p->x[3 * i + 2];
+        const unsigned char flags = (unsigned char)((z < g->plane_z) | (z < 0.0) << 1);
+        const unsigned char changed = flags ^ h->below[id];
+        if (changed & 1) {
+            h->mass_through += (flags & 1) ? p->mass[i] : -p->mass[i];
+            h->n_through += (flags & 1) ? 1 : -1;
         }
+        if (changed & 2) {
+            const double a = p->radius[i], v = 4.0 / 3.0 * M_PI * a * a * a;
+            h->volume_out += (flags & 2) ? v : -v;
+        }
+        h->below[id] = flags;
     }
     const size_t k = h->ns;
     h->t[k] = h->dem.time - h->t_open;
     h->m[k] = h->mass_through;
     h->q[k] = k ? (h->m[k] - h->m[k - 1]) / (h->t[k] - h->t[k - 1]) : 0.0;
+    h->vout[k] = h->volume_out;
+    if (h->gas) {
+        hf_status st = hf_hopper_gas_sample(h->gas, k);
+        if (st != HF_OK)
+            return st;
+    }
     /* hemisphere, outlet slab, bed height */
     const double c[3] = {0.0, 0.0, 0.0}, R0 = 0.5 * g->D0, half = 0.5 * g->d;
     double vol = 0.0;
@@ -431,6 +445,27 @@ static hf_status sample(hf_hopper *h)
     h->bed[k] = g->H * (double)n_in / (double)h->n_initial;
     h->ns++;
     return HF_OK;
+}
+
+void hf_hopper_window(const hf_hopper *h, size_t *k0, size_t *k1, double *t0, double *t1)
+{
+    *k0 = h->have_steady ? h->steady.start - 1 : 0;
+    *k1 = h->have_steady ? h->steady.end : h->ns;
+    *t0 = h->ns ? h->t[*k0] : 0.0;
+    *t1 = h->ns ? h->t[*k1 - 1] : 0.0;
+}
+
+hf_status hf_hopper_theory(const hf_hopper *h, hf_theory_result *r)
+{
+    hf_config tc = h->cfg;
+    const double rho_b = h->phi_hemi * h->geo.rho_p;
+    if (rho_b > 0.0) {
+        tc.theory.bulk_density = rho_b;
+        tc.theory.voidage = 1.0 - h->phi_hemi;
+    }
+    hf_theory_params tp;
+    hf_theory_params_from_config(&tc, &tp);
+    return hf_theory_evaluate(&tp, r);
 }
 
 void hf_hopper_analyse(hf_hopper *h)
@@ -497,7 +532,15 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         h->t_open = h->dem.time;
         h->discharge_steps = 0;
         h->next_vtk = 0.0;
-        st = sample(h);
+        if (h->gas) {
+            hf_coupling_set_threads(h->gas->cpl, h->dem.threads);
+            st = hf_hopper_gas_start(h->gas, &h->dem);
+        }
+        if (st == HF_OK)
+            st = sample(h);
+    } else if (h->gas) {
+        hf_coupling_set_threads(h->gas->cpl, h->dem.threads);
+        hf_hopper_gas_attach(h->gas, &h->dem);
     }
     const long steps0 = h->dem.step - h->discharge_steps;
     h->next_checkpoint = h->wall_seconds + h->cfg.output.checkpoint_interval;
@@ -518,7 +561,8 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             h->stop_reason = "the bed fell below measure.min_bed_height";
             break;
         }
-        st = hf_dem_run(&h->dem, h->steps_per_sample, diag);
+        st = h->gas ? hf_hopper_gas_advance(h->gas, &h->dem, &h->cfg, h->steps_per_sample, diag)
+                    : hf_dem_run(&h->dem, h->steps_per_sample, diag);
         if (st != HF_OK)
             break;
         h->discharge_steps = h->dem.step - steps0;
@@ -560,7 +604,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
 /* ------------------------------------------------------------------------------------------ */
 /* Checkpoint, restart and bed files                                                          */
 
-#define HOPPER_CKPT_LAYOUT 1
+#define HOPPER_CKPT_LAYOUT 2
 
 /* Scalars of the case, in one record. */
 typedef struct hopper_state {
@@ -569,8 +613,9 @@ typedef struct hopper_state {
     double lid_z, cyl_zhi, kill_hi_z;
     long n_placed, n_initial, fill_steps, discharge_steps, n_frames, n_through;
     double fill_sim_time, fill_max_overlap, bed_solid_fraction, t_open, mass_through;
-    double discharge_max_overlap, next_vtk, wall_seconds;
+    double discharge_max_overlap, next_vtk, wall_seconds, volume_out;
     uint64_t n_ids, ns, n_entries;
+    int gas;
 } hopper_state;
 
 /* The configuration as text, minus what may change on a restart (output, duration, target
@@ -601,8 +646,8 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
                       h->n_placed, h->n_initial, h->fill_steps, h->discharge_steps, h->n_frames,
                       h->n_through, h->fill_sim_time, h->fill_max_overlap,
                       h->bed_solid_fraction, h->t_open, h->mass_through,
-                      h->discharge_max_overlap, h->next_vtk, h->wall_seconds, h->n_ids, h->ns,
-                      h->n_entries};
+                      h->discharge_max_overlap, h->next_vtk, h->wall_seconds, h->volume_out,
+                      h->n_ids, h->ns, h->n_entries, h->gas != NULL};
     static char fp[32768];
     config_fingerprint(&h->cfg, fp, sizeof fp);
     const size_t nb = h->ns * (size_t)h->nbins;
@@ -621,12 +666,15 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
                   {"hopper.q", h->q, h->ns * sizeof(double)},
                   {"hopper.phi", h->phi, h->ns * sizeof(double)},
                   {"hopper.bed", h->bed, h->ns * sizeof(double)},
+                  {"hopper.vout", h->vout, h->ns * sizeof(double)},
                   {"hopper.prof_sum", h->prof_sum, nb * sizeof(double)},
                   {"hopper.prof_sum2", h->prof_sum2, nb * sizeof(double)},
                   {"hopper.prof_n", h->prof_n, nb * sizeof(double)},
                   {"hopper.frames", h->frames, h->n_entries * sizeof(hf_pvd_entry)}};
     for (size_t a = 0; a < sizeof arrays / sizeof arrays[0] && st == HF_OK; a++)
         st = hf_ckpt_put(c, arrays[a].name, arrays[a].p, arrays[a].bytes);
+    if (st == HF_OK && h->gas)
+        st = hf_hopper_gas_save(h->gas, h->ns, c);
     if (st == HF_OK)
         st = hf_ckpt_write(c, path, diag);
     hf_ckpt_free(c);
@@ -703,6 +751,7 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->bed_solid_fraction = s.bed_solid_fraction;
         h->t_open = s.t_open;
         h->mass_through = s.mass_through;
+        h->volume_out = s.volume_out;
         h->discharge_max_overlap = s.discharge_max_overlap;
         h->next_vtk = s.next_vtk;
         h->wall_seconds = s.wall_seconds;
@@ -714,9 +763,10 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->below = malloc(h->n_ids ? h->n_ids : 1);
         st = h->below ? hf_ckpt_get_exact(c, "hopper.below", h->below, h->n_ids, diag)
                       : HF_ENOMEM;
-        double **a1[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed};
-        const char *n1[] = {"hopper.t", "hopper.m", "hopper.q", "hopper.phi", "hopper.bed"};
-        for (int k = 0; k < 5 && st == HF_OK; k++)
+        double **a1[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed, &h->vout};
+        const char *n1[] = {"hopper.t", "hopper.m",   "hopper.q",
+                            "hopper.phi", "hopper.bed", "hopper.vout"};
+        for (int k = 0; k < 6 && st == HF_OK; k++)
             st = get_array(c, n1[k], a1[k], h->ns, diag);
         double **a2[] = {&h->prof_sum, &h->prof_sum2, &h->prof_n};
         const char *n2[] = {"hopper.prof_sum", "hopper.prof_sum2", "hopper.prof_n"};
@@ -729,6 +779,10 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
                                                 h->n_entries * sizeof(hf_pvd_entry), diag)
                            : HF_ENOMEM;
         }
+        if (st == HF_OK && (s.gas != 0) != (h->gas != NULL))
+            st = HF_ECORRUPT;
+        if (st == HF_OK && h->gas)
+            st = hf_hopper_gas_load(h->gas, h->ns, c, diag);
         h->resumed = 1;
     }
     hf_ckpt_free(c);
@@ -857,6 +911,13 @@ static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag)
         st = add_entry(h, t, 0, name);
     if (st == HF_OK)
         st = add_entry(h, t, 1, "walls.vtp");
+    if (st == HF_OK && h->gas) {
+        snprintf(name, sizeof name, "vtk/gas_%06ld.vti", h->n_frames);
+        snprintf(path, sizeof path, "%s/%s", h->out, name);
+        st = hf_hopper_gas_write_vtk(h->gas, path, diag);
+        if (st == HF_OK)
+            st = add_entry(h, t, 2, name);
+    }
     h->n_frames++;
     snprintf(path, sizeof path, "%s/hopper.pvd", h->out);
     if (st == HF_OK)
@@ -991,8 +1052,34 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_number(&j, "friction", h->cfg.particles.friction);
     hf_json_number(&j, "slice_time", h->ns ? h->t[h->ns - 1] : 0.0);
     hf_json_int(&j, "vtk_frames", h->n_frames);
+    /* the outlet's volume fluxes over the steady window (the gas's sign: up is positive) */
+    size_t w0, w1;
+    double t0, t1;
+    hf_hopper_window(h, &w0, &w1, &t0, &t1);
+    const double qs = t1 > t0 ? (h->vout[w1 - 1] - h->vout[w0]) / (t1 - t0) : NAN;
+    hf_json_number(&j, "solid_volume_flux_outlet", qs);
+    hf_theory_result tr;
+    const int tok = hf_hopper_theory(h, &tr) == HF_OK;
+    hf_json_number(&j, "stokes_number", tok ? tr.stokes : NAN);
+    hf_json_number(&j, "Q_gas_theory", tok ? tr.Q_gas : NAN);
+    hf_json_number(&j, "Q_terminal_theory", tok ? tr.Q_terminal : NAN);
+    hf_json_bool(&j, "gas", h->gas != NULL);
+    if (h->gas) {
+        hf_hopper_gas_window gm;
+        hf_hopper_gas_means(h->gas, w0, w1, t0, t1, &gm);
+        hf_json_number(&j, "gas_volume_flux_outlet", gm.volume_flux_outlet);
+        hf_json_number(&j, "gas_solid_flux_ratio", -gm.volume_flux_outlet / qs);
+        hf_json_number(&j, "pressure_headspace", gm.p_head);
+        hf_json_number(&j, "pressure_outlet", gm.p_outlet);
+        hf_json_number(&j, "bed_pressure_drop", gm.bed_pressure_drop);
+        hf_hopper_gas_summary(h->gas, &j);
+    }
     hf_json_end_object(&j);
     fclose(f);
+    if (h->gas) {
+        snprintf(path, sizeof path, "%s/gas_slice.csv", h->out);
+        return hf_hopper_gas_write_slice(h->gas, w0, w1, path, diag);
+    }
     return HF_OK;
 }
 
@@ -1009,5 +1096,7 @@ void hf_hopper_free(hf_hopper *h)
     free(h->prof_sum2);
     free(h->prof_n);
     free(h->frames);
+    free(h->vout);
+    hf_hopper_gas_free(h->gas);
     memset(h, 0, sizeof *h);
 }

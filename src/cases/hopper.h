@@ -48,7 +48,9 @@ typedef struct hf_hopper {
     double t_open;          /* DEM time at which the plug was removed, s */
     double sample_dt;       /* time between samples, s */
     long steps_per_sample;  /* DEM steps between samples */
-    unsigned char *below;   /* per global id: 1 once below the plane */
+    unsigned char *below;   /* per global id: bit 0 below the plane, bit 1 below the outlet
+                               (z < 0) */
+    double volume_out;      /* net solid volume down through the outlet plane z = 0, m^3 */
     size_t n_ids;           /* ids covered by below */
     double mass_through;    /* net mass through the plane so far, kg */
     long n_through;         /* net number of particles through the plane */
@@ -57,6 +59,7 @@ typedef struct hf_hopper {
     double *t, *m, *q;      /* time since opening, mass through, rate over the last interval */
     double *phi;            /* solid fraction in the hemisphere */
     double *bed;            /* bed height, m */
+    double *vout;           /* volume_out at the sample, m^3 */
     double *prof_sum;       /* per sample and ring: sum of v_z in the outlet slab, m/s */
     double *prof_sum2;      /* ... of v_z^2 */
     double *prof_n;         /* ... number of particles */
@@ -76,6 +79,8 @@ typedef struct hf_hopper {
     hf_pvd_entry *frames; /* files of the .pvd collection */
     size_t n_entries, cap_entries;
     double wall_seconds;  /* wall time of fill and discharge, s */
+
+    struct hf_hopper_gas *gas; /* the gas (gas.enabled), or NULL: vacuum */
 } hf_hopper;
 
 /* Geometry, contact law, walls and time step from a validated configuration. */
@@ -86,6 +91,12 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag);
 /* Steady window, flow rate, hemisphere density (from the samples so far). */
 void hf_hopper_analyse(hf_hopper *h);
+/* The steady window as samples [k0, k1) spanning times t0..t1 since the opening (all samples
+ * when there is no window). */
+void hf_hopper_window(const hf_hopper *h, size_t *k0, size_t *k1, double *t0, double *t1);
+/* The theory (Eqs. 14, 25, 28 and the older models) at this geometry and scale with the
+ * bulk density measured in the hemisphere (the configured one before there is a measurement). */
+hf_status hf_hopper_theory(const hf_hopper *h, hf_theory_result *r);
 /* Write the whole state to path atomically (DEM, measurements, output book-keeping). */
 hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *diag);
 /* Resume from a checkpoint into h, set up from the same configuration by hf_hopper_setup;

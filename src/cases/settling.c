@@ -236,7 +236,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         if (st == HF_OK)
             st = hf_coupling_update_gas_forces(cpl, gas);
         if (st == HF_OK)
-            st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps);
+            st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps, NULL, NULL);
         if (st != HF_OK) {
             hf_diag_error(diag, "settling: gas step %ld failed at t = %g s (%s)", r->gas_steps,
                           s.time, hf_status_message(st));

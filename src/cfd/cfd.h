@@ -141,6 +141,14 @@ hf_status hf_gas_step(hf_gas *gas, double dt);
 double hf_gas_stable_dt(const hf_gas *gas);
 
 const hf_gas_stats *hf_gas_get_stats(const hf_gas *gas);
+
+/* Checkpoint (gas_io.c, records "gas.*" of src/io/checkpoint.h): the state a step carries to
+ * the next, so that a restored gas continues bit for bit. load wants gas made by hf_gas_init
+ * from the same grid and parameters and refuses (HF_ECORRUPT, diag) another size or solid
+ * mask; a failed load leaves gas unchanged. */
+struct hf_ckpt;
+hf_status hf_gas_save(const hf_gas *gas, struct hf_ckpt *ck);
+hf_status hf_gas_load(hf_gas *gas, const struct hf_ckpt *ck, hf_diag *diag);
 const hf_cfd_grid *hf_gas_grid(const hf_gas *gas);
 double hf_gas_time(const hf_gas *gas);
 

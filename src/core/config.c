@@ -121,6 +121,10 @@ const hf_cfg_key hf_cfg_keys[] = {
      POS, 0, "fixed_bed: superficial gas velocity U driven up through the bed", NULL},
     {"gas", "pressure", HF_CFG_REAL, F(gas.pressure), "0", "Pa", ANY, 0,
      "gauge pressure at the open boundary (incompressible gas: only differences act)", NULL},
+    {"gas", "depth_below", HF_CFG_REAL_AUTO, F(gas.depth_below), "auto", "m", POS,
+     HF_CFG_LENGTH,
+     "hopper: depth of the gas domain under the base, to its open bottom, or auto (6 D0, the "
+     "paper's grid)", NULL},
     {"gas", "solver_tolerance", HF_CFG_REAL, F(gas.solver_tolerance), "1e-8", "", OPEN01, 0,
      "pressure solve: relative residual |b - A p| / |b| reached every gas step", NULL},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,

@@ -266,6 +266,8 @@ hf_status hf_coupling_update_gas_forces(hf_coupling *c, hf_gas *gas);
 double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k);
 
 const hf_coupling_stats *hf_coupling_get_stats(const hf_coupling *c);
+/* OpenMP threads of the particle loops (0: the OpenMP default); results do not depend on it. */
+void hf_coupling_set_threads(hf_coupling *c, int threads);
 void hf_coupling_reset_stats(hf_coupling *c);
 
 #endif

@@ -559,6 +559,8 @@ void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, doubl
     all_torques(c, p, torque, first, torque, 1);
 }
 
+void hf_coupling_set_threads(hf_coupling *c, int threads) { c->par.threads = threads; }
+
 int hf_coupling_step_warning(const hf_coupling *c)
 {
     return c->stats.neither > 0 || c->stats.rot_neither > 0;

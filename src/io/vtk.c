@@ -1,6 +1,7 @@
 /*
  * VTK XML output for ParaView: particles as PolyData points (.vtp) with named point arrays,
- * triangulated wall surfaces (.vtp) and a time collection (.pvd).
+ * triangulated wall surfaces (.vtp), uniform grids (.vti, the gas) and a time collection
+ * (.pvd).
  *
  * Binary data go in one <AppendedData encoding="raw"> block (header_type UInt64: each array is
  * preceded by its byte count), which ParaView and VTK's readers take directly; this is about
@@ -52,6 +53,28 @@ static void raw_block(FILE *f, const void *data, uint64_t bytes)
 static const char *type_name(const hf_vtk_array *a) { return a->i64 ? "Int64" : "Float64"; }
 static size_t elem_bytes(const hf_vtk_array *a) { return a->i64 ? 8 : 8; }
 
+static uint64_t write_array_headers(FILE *f, const hf_vtk_array *arrays, int n_arrays,
+                                    size_t n, uint64_t offset)
+{
+    for (int a = 0; a < n_arrays; a++) {
+        fprintf(f,
+                "<DataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\" "
+                "format=\"appended\" offset=\"%llu\"/>\n",
+                type_name(&arrays[a]), arrays[a].name, arrays[a].ncomp,
+                (unsigned long long)offset);
+        offset += 8 + (uint64_t)n * arrays[a].ncomp * elem_bytes(&arrays[a]);
+    }
+    return offset;
+}
+
+static void write_array_blocks(FILE *f, const hf_vtk_array *arrays, int n_arrays, size_t n)
+{
+    for (int a = 0; a < n_arrays; a++) {
+        const void *d = arrays[a].i64 ? (const void *)arrays[a].i64 : (const void *)arrays[a].d;
+        raw_block(f, d, (uint64_t)n * arrays[a].ncomp * elem_bytes(&arrays[a]));
+    }
+}
+
 hf_status hf_vtk_write_points(const char *path, size_t n, const double *x,
                               const hf_vtk_array *arrays, int n_arrays, hf_diag *diag)
 {
@@ -68,14 +91,7 @@ hf_status hf_vtk_write_points(const char *path, size_t n, const double *x,
                "NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n",
             n, n);
     fprintf(f, "<PointData>\n");
-    for (int a = 0; a < n_arrays; a++) {
-        fprintf(f,
-                "<DataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\" "
-                "format=\"appended\" offset=\"%llu\"/>\n",
-                type_name(&arrays[a]), arrays[a].name, arrays[a].ncomp,
-                (unsigned long long)offset);
-        offset += 8 + (uint64_t)n * arrays[a].ncomp * elem_bytes(&arrays[a]);
-    }
+    offset = write_array_headers(f, arrays, n_arrays, n, offset);
     fprintf(f, "</PointData>\n<Points>\n"
                "<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" "
                "offset=\"%llu\"/>\n</Points>\n",
@@ -89,10 +105,7 @@ hf_status hf_vtk_write_points(const char *path, size_t n, const double *x,
                "offset=\"%llu\"/>\n</Verts>\n",
             (unsigned long long)offset);
     fprintf(f, "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_");
-    for (int a = 0; a < n_arrays; a++) {
-        const void *d = arrays[a].i64 ? (const void *)arrays[a].i64 : (const void *)arrays[a].d;
-        raw_block(f, d, (uint64_t)n * arrays[a].ncomp * elem_bytes(&arrays[a]));
-    }
+    write_array_blocks(f, arrays, n_arrays, n);
     raw_block(f, x, (uint64_t)n * 24);
     /* connectivity 0..n-1 and offsets 1..n, written in chunks */
     for (int pass = 0; pass < 2; pass++) {
@@ -256,5 +269,36 @@ hf_status hf_vtk_write_pvd(const char *path, const hf_pvd_entry *e, size_t n, hf
         fprintf(f, "<DataSet timestep=\"%.17g\" part=\"%d\" file=\"%s\"/>\n", e[i].time,
                 e[i].part, e[i].file);
     fprintf(f, "</Collection>\n</VTKFile>\n");
+    return close_rename(f, tmp, path, diag);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Uniform grids                                                                              */
+
+hf_status hf_vtk_write_image(const char *path, const int n[3], const double lo[3], double h,
+                             const hf_vtk_array *point_arrays, int n_point,
+                             const hf_vtk_array *cell_arrays, int n_cell, hf_diag *diag)
+{
+    char tmp[4200];
+    FILE *f = open_tmp(path, tmp, sizeof tmp, diag);
+    if (!f)
+        return HF_EIO;
+    const size_t np = (size_t)(n[0] + 1) * (size_t)(n[1] + 1) * (size_t)(n[2] + 1);
+    const size_t nc = (size_t)n[0] * (size_t)n[1] * (size_t)n[2];
+    fprintf(f, "<?xml version=\"1.0\"?>\n"
+               "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"%s\" "
+               "header_type=\"UInt64\">\n",
+            little_endian() ? "LittleEndian" : "BigEndian");
+    fprintf(f, "<ImageData WholeExtent=\"0 %d 0 %d 0 %d\" Origin=\"%.17g %.17g %.17g\" "
+               "Spacing=\"%.17g %.17g %.17g\">\n<Piece Extent=\"0 %d 0 %d 0 %d\">\n",
+            n[0], n[1], n[2], lo[0], lo[1], lo[2], h, h, h, n[0], n[1], n[2]);
+    fprintf(f, "<PointData>\n");
+    uint64_t offset = write_array_headers(f, point_arrays, n_point, np, 0);
+    fprintf(f, "</PointData>\n<CellData>\n");
+    write_array_headers(f, cell_arrays, n_cell, nc, offset);
+    fprintf(f, "</CellData>\n</Piece>\n</ImageData>\n<AppendedData encoding=\"raw\">\n_");
+    write_array_blocks(f, point_arrays, n_point, np);
+    write_array_blocks(f, cell_arrays, n_cell, nc);
+    fprintf(f, "\n</AppendedData>\n</VTKFile>\n");
     return close_rename(f, tmp, path, diag);
 }

@@ -37,6 +37,12 @@ hf_status hf_mesh_cylinder(hf_mesh *m, double cx, double cy, double r, double zl
                            int segments);
 hf_status hf_vtk_write_mesh(const char *path, const hf_mesh *m, hf_diag *diag);
 
+/* A uniform grid (.vti ImageData) of n cells of side h from lo: point arrays on the
+ * (n+1)^3 vertices and cell arrays on the cells, both x fastest (the gas grid's layout). */
+hf_status hf_vtk_write_image(const char *path, const int n[3], const double lo[3], double h,
+                             const hf_vtk_array *point_arrays, int n_point,
+                             const hf_vtk_array *cell_arrays, int n_cell, hf_diag *diag);
+
 /* A .pvd collection: one entry per file and time. */
 typedef struct hf_pvd_entry {
     double time;    /* simulated time, s */

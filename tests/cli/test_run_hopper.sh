@@ -55,8 +55,5 @@ out=$("$HF" run --set hopper.lid_height=0.5 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "lid_height = 0.5 m must exceed" <<<"$out" && ok || bad "lid below the bed: rc=$rc $out"
 out=$("$HF" run --set measure.target_error=0 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "measure.target_error = 0 is out of range" <<<"$out" && ok || bad "target_error 0: rc=$rc"
-# the hopper with gas is not coupled yet: refused, never silently run in vacuum
-out=$("$HF" run --set gas.enabled=yes --out "$tmp/x" 2>&1); rc=$?
-[[ $rc -eq 2 ]] && grep -q "gas.enabled = yes: the hopper case does not couple the gas yet" <<<"$out" && ok || bad "gas refused: rc=$rc"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]

@@ -1,33 +1,39 @@
 #!/usr/bin/env bash
-# `hopperflow sweep --preset tiny`: the bed, two scales, sweep.csv with finite positive numbers,
-# the figures, Froude similarity of the vacuum runs, and a rerun that skips what is done.
-# (Vacuum only until the hopper runs with gas.)
+# `hopperflow sweep --preset tiny`: the bed, two scales (1 and 1e-3) in vacuum and in gas,
+# sweep.csv with finite positive numbers, the figures, Froude similarity of the vacuum runs,
+# the gas slowing the discharge at 1e-3 (St about 5), and a rerun that skips what is done.
 set -u
 HF=${1:?usage: test_sweep.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
-"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/nested/sw" >"$tmp/out" 2>"$tmp/err" && ok || { bad "sweep failed"; tail -5 "$tmp/err"; }
+"$HF" sweep --preset tiny --gas both --jobs 2 --threads 1 --out "$tmp/nested/sw" >"$tmp/out" 2>"$tmp/err" && ok || { bad "sweep failed"; tail -5 "$tmp/err"; }
 for f in sweep.csv base.ini bed/bed.chk fig6a.png fig6b.png fig7.png fig3.png; do
   [[ -s $tmp/nested/sw/$f ]] && ok || bad "$f missing"
 done
 /usr/bin/python3 - "$tmp/nested/sw/sweep.csv" <<'PY' && ok || bad "sweep.csv content"
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
-assert len(rows) == 2, rows
+assert len(rows) == 4, rows
 for r in rows:
     for k in ["scale", "d", "St", "flow_rate", "flow_rate_stderr", "bulk_density_hemisphere",
               "Q_beverloo", "Q_gas", "wall_seconds"]:
         v = float(r[k]); assert math.isfinite(v) and v > 0, (k, v)
-a, b = sorted(rows, key=lambda r: -float(r["scale"]))
+vac = [r for r in rows if r["gas"] == "0"]
+gas = {float(r["scale"]): r for r in rows if r["gas"] == "1"}
+a, b = sorted(vac, key=lambda r: -float(r["scale"]))
 s = float(b["scale"]) / float(a["scale"])
 # the same bed at both scales: Q ~ s^(5/2) within the two error bars (Froude similarity)
 qa, qb = float(a["flow_rate"]), float(b["flow_rate"]) / s ** 2.5
 ea, eb = float(a["flow_rate_stderr"]), float(b["flow_rate_stderr"]) / s ** 2.5
 assert abs(qa - qb) < 3 * math.hypot(ea, eb), (qa, qb, ea, eb)
+# in gas at s = 1e-3 the discharge is slower than in vacuum at the same scale
+g = gas[float(b["scale"])]
+assert float(g["flow_rate"]) + 3 * float(g["flow_rate_stderr"]) < float(b["flow_rate"]), (g, b)
+assert float(g["Q_gas"]) < float(g["Q_beverloo"])
 PY
-"$HF" sweep --preset tiny --gas off --threads 1 --out "$tmp/nested/sw" >/dev/null 2>"$tmp/err2" && grep -q "2 runs, 2 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
+"$HF" sweep --preset tiny --gas both --threads 1 --out "$tmp/nested/sw" >/dev/null 2>"$tmp/err2" && grep -q "4 runs, 4 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
 out=$("$HF" sweep --preset nosuch --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "allowed quick, paper, tiny" <<<"$out" && ok || bad "bad preset rc=$rc"
 echo "$passes passed, $fails failed"

@@ -9,7 +9,9 @@
  *     (and Jacobi-PCG for comparison);
  *   - a closed box with a solid block: no velocity at solid vertices, no flux into solid cells,
  *     every fluid cell divergence-free to the solver bound;
- *   - point probes: exact for fields the trilinear interpolant represents exactly.
+ *   - point probes: exact for fields the trilinear interpolant represents exactly;
+ *   - checkpoint: N + M steps equal N steps, save, load into a fresh gas, M steps, bit for
+ *     bit; another grid is refused.
  * Each tolerance is derived in the comment above its assertion. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -19,6 +21,7 @@
 #include <cmocka.h>
 
 #include "cfd/cfd.h"
+#include "io/checkpoint.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -429,6 +432,62 @@ static void run_blob(int steps, int project_stages, int exact_source, double *u)
     free(de);
     hf_gas_free(g);
     hf_cfd_grid_free(&grid);
+}
+
+/* Checkpoint: a gas driven by a changing voidage and a force, saved after N steps and loaded
+ * into a fresh gas, continues bit for bit; a gas on another grid refuses the records. */
+static void blob_run(hf_gas *g, hf_cfd_grid *grid, int s0, int s1, double dt, double *eps,
+                     double *de, double *f)
+{
+    for (int s = s0; s < s1; s++) {
+        smooth_blob(grid, (s + 1) * dt, eps, de);
+        assert_int_equal(hf_gas_set_voidage(g, eps, NULL), HF_OK);
+        assert_int_equal(hf_gas_set_forces(g, f, NULL), HF_OK);
+        assert_int_equal(hf_gas_step(g, dt), HF_OK);
+    }
+}
+
+static void test_checkpoint(void **state)
+{
+    (void)state;
+    const int N = 8, n[3] = {N, N, N}, n2[3] = {N, N, N + 1};
+    const double lo[3] = {0, 0, 0}, dt = 1e-3;
+    hf_cfd_bc bc[6] = {{HF_CFD_BC_WALL, 0}, {HF_CFD_BC_WALL, 0}, {HF_CFD_BC_WALL, 0},
+                       {HF_CFD_BC_WALL, 0}, {HF_CFD_BC_WALL, 0}, {HF_CFD_BC_OPEN, 0}};
+    hf_cfd_grid grid, grid2, grid3;
+    hf_gas *a = make_gas(&grid, n, lo, 1.0 / N, bc, NULL, NULL, NULL);
+    hf_gas *b = make_gas(&grid2, n, lo, 1.0 / N, bc, NULL, NULL, NULL);
+    hf_gas *c = make_gas(&grid3, n2, lo, 1.0 / N, bc, NULL, NULL, NULL);
+    double *eps = malloc(grid.n_cells * sizeof *eps), *de = malloc(grid.n_cells * sizeof *de);
+    double *f = malloc(3 * grid.n_vertices * sizeof *f);
+    for (size_t v = 0; v < 3 * grid.n_vertices; v++)
+        f[v] = 0.5 * sin(0.37 * (double)v);
+    smooth_blob(&grid, 0.0, eps, de);
+    assert_int_equal(hf_gas_set_voidage(a, eps, NULL), HF_OK);
+    blob_run(a, &grid, 0, 7, dt, eps, de, f);
+    hf_ckpt *ck = hf_ckpt_create();
+    assert_int_equal(hf_gas_save(a, ck), HF_OK);
+    hf_diag diag;
+    hf_diag_init(&diag);
+    assert_int_equal(hf_gas_load(b, ck, &diag), HF_OK);
+    assert_int_equal(hf_gas_load(c, ck, &diag), HF_ECORRUPT);
+    blob_run(a, &grid, 7, 12, dt, eps, de, f);
+    blob_run(b, &grid2, 7, 12, dt, eps, de, f);
+    double *ua = malloc(3 * grid.n_vertices * sizeof *ua), *ub = malloc(3 * grid.n_vertices * sizeof *ub);
+    double *pa = malloc(grid.n_cells * sizeof *pa), *pb = malloc(grid.n_cells * sizeof *pb);
+    hf_gas_copy_velocity(a, ua);
+    hf_gas_copy_velocity(b, ub);
+    hf_gas_copy_pressure(a, pa);
+    hf_gas_copy_pressure(b, pb);
+    assert_memory_equal(ua, ub, 3 * grid.n_vertices * sizeof *ua);
+    assert_memory_equal(pa, pb, grid.n_cells * sizeof *pa);
+    assert_true(hf_gas_time(a) == hf_gas_time(b));
+    assert_int_equal(hf_gas_get_stats(a)->steps, hf_gas_get_stats(b)->steps);
+    hf_diag_free(&diag);
+    hf_ckpt_free(ck);
+    free(ua); free(ub); free(pa); free(pb); free(eps); free(de); free(f);
+    hf_gas_free(a); hf_gas_free(b); hf_gas_free(c);
+    hf_cfd_grid_free(&grid); hf_cfd_grid_free(&grid2); hf_cfd_grid_free(&grid3);
 }
 
 static void test_time_convergence(void **state)
@@ -860,6 +919,7 @@ int main(void)
         cmocka_unit_test(test_pressure_solver),
         cmocka_unit_test(test_closed_box_solid),
         cmocka_unit_test(test_sealed_pocket),
+        cmocka_unit_test(test_checkpoint),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,579 @@
+/*
+ * The interstitial gas of the hopper case (issue 5): the gas grid over the hopper and the
+ * region under it, the coupled stepping, and what the case measures of the gas.
+ *
+ * Grid. Cubic cells of side h = gas.cell_size (auto 3.2 d, the paper's ratio). Across: the
+ * smallest square of cells that holds the cylinder, with the axis on a vertex line or through
+ * cell centres, whichever makes the open area of the orifice closest to pi D0^2/4. Up: below
+ * the base, gas.depth_below (auto 6 D0: the paper's 16 x 62 x 16 grid reaches about 6 m under
+ * its D0 = 1 m outlet) of open domain, then one cell layer for the base plate (z in [-h, 0]),
+ * then the hopper up to the lid, rounded up to whole cells. The top of the hopper interior is
+ * therefore exact (z = 0 is a grid plane and the plate hangs under it); the plate is one cell
+ * thick.
+ *   Solid cells (no-slip: their vertices hold u' = 0, the paper's "cells intersecting solid
+ * boundaries"): a cell is solid when less than half of it is fluid (sub-cell sampling), fluid
+ * meaning inside the cylinder and under the lid for z > 0, anywhere in the box under the
+ * plate, and, in the plate layer, the cells whose centre lies inside the orifice. The other
+ * cells are whole fluid cells: the voidage is eps = 1 - V_s / h^3, and particle volume over
+ * solid cells is moved to the fluid cells of its kernel (hf_voidage_solid_volume), so none is
+ * lost. Departure considered and rejected: the voidage of the fluid part of a cut cell,
+ * 1 - V_s / (phi h^3), is closer at the wall, but the gas solver's continuity counts a cell as
+ * h^3 of volume, so the gas would then replace a particle leaving a cut cell by 1/phi of its
+ * volume: on the test hopper the gas inflow came out 11 % above the solid outflow. With whole
+ * cells the two balance exactly, as in a sealed hopper they must (alpha = -1); the wall cells
+ * lie in the stagnant zone, where the drag does not set the flow rate.
+ *   Boundaries: the four sides and the top are walls; the bottom face is open at the fixed
+ * pressure gas.pressure (hydrostatic along it), so gas enters and leaves the region under the
+ * hopper there, and enters the closed hopper only through the orifice, as the paper requires.
+ *
+ * Stepping. As in the verification cases (src/cases/gas_common.c): map the voidage, hand the
+ * gas the mean drag since the last gas step, advance the gas by N DEM steps (sub-stepped to its
+ * stable dt), then run N DEM steps against it, the particles feeling the drag (Di Felice,
+ * exponential update over each DEM step), -V grad p and the rotational drag through the DEM
+ * hooks. N = gas.steps_per_gas_step, or auto: the gas's stable dt and half a cell of travel
+ * at the particle speed bound (the free-fall speed at the removal plane), over the DEM dt.
+ * The fill runs without the gas (the bed it makes is at rest, where the gas exerts only
+ * buoyancy); the gas starts at rest with the bed's voidage when the orifice opens.
+ *
+ * Measurements, every sample: the time integral of the gas volume flux up through the plane
+ * z = 0 (the orifice faces of the first fluid layer), the dynamic pressure p - rho_g g.x under
+ * the lid and in the orifice, and the interstitial gas velocity on the central plane y = 0
+ * (for the streamline picture). After every gas step the gas volume sum(eps h^3) is compared
+ * with its start minus the time integral of the net boundary outflow (Eq. 39 summed over the
+ * domain): the largest difference is reported.
+ */
+#include "cases/hopper_gas.h"
+
+#include "cases/gas_cases.h"
+#include "cases/hopper.h"
+#include "io/checkpoint.h"
+#include "io/json.h"
+#include "io/vtk.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct fluid_ctx {
+    double lo[3], h, R, R0, lid;
+} fluid_ctx;
+
+/* Is x fluid (inside the hopper, under the plate, or in an orifice cell of the plate)? */
+static int fluid_at(const double x[3], void *ctx)
+{
+    const fluid_ctx *f = ctx;
+    const double z = x[2];
+    if (z < -f->h)
+        return 1;
+    if (z < 0.0) {
+        /* the plate layer: fluid in the cells whose centre is inside the orifice */
+        const double cx = f->lo[0] + (floor((x[0] - f->lo[0]) / f->h) + 0.5) * f->h;
+        const double cy = f->lo[1] + (floor((x[1] - f->lo[1]) / f->h) + 0.5) * f->h;
+        return cx * cx + cy * cy < f->R0 * f->R0;
+    }
+    return z < f->lid && x[0] * x[0] + x[1] * x[1] < f->R * f->R;
+}
+
+/* Cells of a square of nx cells (centred on the axis) whose centre lies within R0. */
+static long orifice_count(int nx, double h, double R0)
+{
+    long c = 0;
+    for (int j = 0; j < nx; j++)
+        for (int i = 0; i < nx; i++) {
+            const double x = (i + 0.5 - 0.5 * nx) * h, y = (j + 0.5 - 0.5 * nx) * h;
+            c += x * x + y * y < R0 * R0;
+        }
+    return c;
+}
+
+hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
+                             const struct hf_hopper_geom *g, double dt, double v_bound,
+                             int threads, hf_diag *diag)
+{
+    *out = NULL;
+    const double h = hf_gascase_cell_size(cfg);
+    const double R = 0.5 * g->D, R0 = 0.5 * g->D0;
+    const double below =
+        cfg->gas.depth_below > 0.0 ? hf_config_length(cfg, cfg->gas.depth_below) : 6.0 * g->D0;
+    if (below < -g->kill_z) {
+        hf_diag_error(diag, "gas.depth_below = %g m: the gas domain must reach below the "
+                            "particles' removal plane, %g m under the base (allowed: >= %g m "
+                            "or auto)",
+                      below, -g->kill_z, -g->kill_z);
+        return HF_EINVAL;
+    }
+    /* across: both parities, the one whose orifice area is closer to pi R0^2 */
+    int nx = (int)ceil(g->D / h - 1e-9);
+    const int nx_other = nx + 1;
+    const double a_disc = M_PI * R0 * R0;
+    const long c0 = orifice_count(nx, h, R0), c1 = orifice_count(nx_other, h, R0);
+    long cells = c0;
+    if (fabs(c1 * h * h - a_disc) < fabs(c0 * h * h - a_disc)) {
+        nx = nx_other;
+        cells = c1;
+    }
+    if (cells == 0) {
+        hf_diag_error(diag, "gas.cell_size = %g m: no gas cell fits in the orifice "
+                            "(D0 = %g m); use cells smaller than about D0 / 1.5",
+                      h, g->D0);
+        return HF_EINVAL;
+    }
+    const int n_below = (int)ceil(below / h - 1e-9);
+    const int n_in = (int)ceil(g->lid / h - 1e-9);
+    const int n[3] = {nx, nx, n_below + 1 + n_in};
+    if ((double)n[0] * n[1] * n[2] > 5e7) {
+        hf_diag_error(diag, "gas: %d x %d x %d cells is too many; raise gas.cell_size", n[0],
+                      n[1], n[2]);
+        return HF_EINVAL;
+    }
+    hf_hopper_gas *hg = calloc(1, sizeof *hg);
+    if (!hg)
+        return HF_ENOMEM;
+    hg->k_base = n_below + 1;
+    hg->axis_on_vertex = nx % 2 == 0;
+    hg->orifice_cells = cells;
+    hg->orifice_area = (double)cells * h * h;
+    hg->depth_below = n_below * h;
+    hg->v_bound = v_bound;
+    hg->rho_g = cfg->gas.density;
+    memcpy(hg->gvec, cfg->run.gravity, sizeof hg->gvec);
+
+    const double lo[3] = {-0.5 * nx * h, -0.5 * nx * h, -(double)hg->k_base * h};
+    hf_cfd_bc bc[6];
+    memset(bc, 0, sizeof bc);
+    bc[HF_CFD_FACE_ZLO].type = HF_CFD_BC_OPEN;
+    bc[HF_CFD_FACE_ZLO].p = cfg->gas.pressure;
+    hf_status st = hf_cfd_grid_init(&hg->grid, n, lo, h, bc, NULL, NULL);
+    if (st == HF_OK)
+        st = (hg->phi = malloc(hg->grid.n_cells * sizeof(double))) ? HF_OK : HF_ENOMEM;
+    fluid_ctx fc = {{lo[0], lo[1], lo[2]}, h, R, R0, g->lid};
+    if (st == HF_OK)
+        st = hf_voidage_fluid_fraction(&hg->grid, fluid_at, &fc, 8, hg->phi);
+    if (st == HF_OK)
+        for (size_t c = 0; c < hg->grid.n_cells; c++) {
+            hg->grid.solid[c] = hg->phi[c] < 0.5;
+            if (hg->grid.solid[c])
+                hg->phi[c] = 0.0;
+        }
+    hf_gas_params gp;
+    hf_gascase_gas_params(cfg, &gp);
+    if (st == HF_OK)
+        st = hf_gas_init(&hg->gas, &hg->grid, &gp);
+    hf_coupling_params cp;
+    hf_gascase_coupling_params(cfg, dt, &cp);
+    cp.threads = threads;
+    if (st == HF_OK)
+        st = hf_coupling_init(&hg->cpl, &hg->grid, &cp, NULL);
+    if (st != HF_OK) {
+        hf_diag_error(diag, "gas: cannot set up %d x %d x %d cells (%s)", n[0], n[1], n[2],
+                      hf_status_message(st));
+        hf_hopper_gas_free(hg);
+        return st;
+    }
+    hf_coupling_attach_gas(hg->cpl, hg->gas);
+    /* the central plane: vertex columns i = 0..nx, rows k = 0..nz */
+    hg->slice_n[0] = n[0] + 1;
+    hg->slice_n[1] = n[2] + 1;
+    *out = hg;
+    return HF_OK;
+}
+
+void hf_hopper_gas_free(hf_hopper_gas *hg)
+{
+    if (!hg)
+        return;
+    hf_coupling_free(hg->cpl);
+    hf_gas_free(hg->gas);
+    hf_cfd_grid_free(&hg->grid);
+    free(hg->phi);
+    free(hg->s_up);
+    free(hg->s_head);
+    free(hg->s_outlet);
+    free(hg->s_slice);
+    free(hg);
+}
+
+/* Gas volume sum(eps h^3) over the fluid cells, m^3. */
+static double gas_volume(const hf_hopper_gas *hg)
+{
+    const hf_cfd_grid *g = &hg->grid;
+    double v = 0.0;
+    for (int k = 0; k < g->n[2]; k++)
+        for (int j = 0; j < g->n[1]; j++)
+            for (int i = 0; i < g->n[0]; i++)
+                if (!g->solid[hf_cfd_cell_index(g, i, j, k)])
+                    v += hf_gas_cell_voidage(hg->gas, i, j, k);
+    return v * g->h * g->h * g->h;
+}
+
+void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem)
+{
+    dem->hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, hg->cpl};
+}
+
+hf_status hf_hopper_gas_start(hf_hopper_gas *hg, hf_dem *dem)
+{
+    hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
+    if (st != HF_OK)
+        return st;
+    hg->volume0 = gas_volume(hg);
+    hg->left = 0;
+    hf_hopper_gas_attach(hg, dem);
+    hf_coupling_restart(hg->cpl);
+    dem->ready = 0; /* the first forces again, with the gas */
+    return HF_OK;
+}
+
+/* After each gas solver step: the flux integrals. */
+static void after_step(void *ctx, const hf_gas *gas, double dt)
+{
+    hf_hopper_gas *hg = ctx;
+    const hf_cfd_grid *g = &hg->grid;
+    double fl[6];
+    const double out = hf_gas_boundary_flux(gas, fl);
+    hg->outflow += out * dt;
+    hg->flux_abs += fabs(out) * dt;
+    double up = 0.0;
+    for (int j = 0; j < g->n[1]; j++)
+        for (int i = 0; i < g->n[0]; i++)
+            up += hf_gas_face_flux(gas, 2, i, j, hg->k_base);
+    hg->up_outlet += up * dt;
+}
+
+static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config *cfg,
+                          hf_diag *diag)
+{
+    const long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
+                                                   fmax(hg->v_bound, dem->vmax), 1L << 40);
+    hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
+    if (st == HF_OK)
+        st = hf_coupling_update_gas_forces(hg->cpl, hg->gas);
+    if (st == HF_OK)
+        st = hf_gascase_gas_advance(hg->gas, (double)nst * dem->dt, &hg->substeps, after_step,
+                                    hg);
+    if (st != HF_OK) {
+        const hf_gas_stats *gs = hf_gas_get_stats(hg->gas);
+        hf_diag_error(diag,
+                      "gas step %ld failed at t = %g s (%s; last pressure solve: %d iterations, "
+                      "relative residual %g); hint: a smaller gas.steps_per_gas_step or "
+                      "run.dt",
+                      hg->gas_steps, dem->time, hf_status_message(st), gs->iterations,
+                      gs->residual);
+        return st;
+    }
+    const int it = hf_gas_get_stats(hg->gas)->iterations_max;
+    hg->pcg_max = it > hg->pcg_max ? it : hg->pcg_max;
+    const double bal = fabs(gas_volume(hg) - hg->volume0 + hg->outflow);
+    hg->balance_max = fmax(hg->balance_max, bal);
+    hg->gas_steps++;
+    hg->left = hg->interval = nst;
+    return HF_OK;
+}
+
+hf_status hf_hopper_gas_advance(hf_hopper_gas *hg, hf_dem *dem, const hf_config *cfg, long n,
+                                hf_diag *diag)
+{
+    while (n > 0) {
+        if (hg->left <= 0) {
+            hf_status st = gas_step(hg, dem, cfg, diag);
+            if (st != HF_OK)
+                return st;
+        }
+        const long m = hg->left < n ? hg->left : n;
+        hf_status st = hf_dem_run(dem, m, diag);
+        if (st != HF_OK)
+            return st;
+        hg->left -= m;
+        n -= m;
+    }
+    return HF_OK;
+}
+
+static int grow(hf_hopper_gas *hg, size_t need)
+{
+    if (need <= hg->cap)
+        return 1;
+    size_t cap = hg->cap ? hg->cap : 1024;
+    while (cap < need)
+        cap *= 2;
+    double **a[] = {&hg->s_up, &hg->s_head, &hg->s_outlet};
+    for (int i = 0; i < 3; i++) {
+        double *p = realloc(*a[i], cap * sizeof(double));
+        if (!p)
+            return 0;
+        *a[i] = p;
+    }
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    double *p = realloc(hg->s_slice, cap * per * sizeof(double));
+    if (!p)
+        return 0;
+    hg->s_slice = p;
+    hg->cap = cap;
+    return 1;
+}
+
+/* Mean dynamic pressure p - rho_g g.x over the fluid cells of layer k that pass keep. */
+static double layer_pressure(const hf_hopper_gas *hg, int k, int orifice_only)
+{
+    const hf_cfd_grid *g = &hg->grid;
+    double s = 0.0;
+    long n = 0;
+    for (int j = 0; j < g->n[1]; j++)
+        for (int i = 0; i < g->n[0]; i++) {
+            if (g->solid[hf_cfd_cell_index(g, i, j, k)])
+                continue;
+            const double x[3] = {g->lo[0] + (i + 0.5) * g->h, g->lo[1] + (j + 0.5) * g->h,
+                                 g->lo[2] + (k + 0.5) * g->h};
+            if (orifice_only && x[2] > 0.0)
+                continue;
+            s += hf_gas_cell_pressure(hg->gas, i, j, k) -
+                 hg->rho_g * (hg->gvec[0] * x[0] + hg->gvec[1] * x[1] + hg->gvec[2] * x[2]);
+            n++;
+        }
+    return n ? s / (double)n : NAN;
+}
+
+hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k)
+{
+    if (!grow(hg, k + 1))
+        return HF_ENOMEM;
+    const hf_cfd_grid *g = &hg->grid;
+    hg->s_up[k] = hg->up_outlet;
+    /* under the lid: the highest layer with a fluid cell */
+    int top = g->n[2] - 1;
+    for (; top > hg->k_base; top--) {
+        long f = 0;
+        for (int j = 0; j < g->n[1]; j++)
+            for (int i = 0; i < g->n[0]; i++)
+                f += !g->solid[hf_cfd_cell_index(g, i, j, top)];
+        if (f)
+            break;
+    }
+    hg->s_head[k] = layer_pressure(hg, top, 0);
+    hg->s_outlet[k] = layer_pressure(hg, hg->k_base - 1, 1);
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    double *s = hg->s_slice + k * per;
+    for (int kz = 0; kz < hg->slice_n[1]; kz++)
+        for (int i = 0; i < hg->slice_n[0]; i++) {
+            const double x[3] = {g->lo[0] + i * g->h, 0.0, g->lo[2] + kz * g->h};
+            double u[3] = {0.0, 0.0, 0.0};
+            hf_gas_interp_velocity(hg->gas, x, u);
+            const size_t q = 2 * ((size_t)kz * (size_t)hg->slice_n[0] + (size_t)i);
+            s[q] = u[0];
+            s[q + 1] = u[2];
+        }
+    return HF_OK;
+}
+
+static double mean_of(const double *a, size_t k0, size_t k1)
+{
+    double s = 0.0;
+    for (size_t k = k0; k < k1; k++)
+        s += a[k];
+    return k1 > k0 ? s / (double)(k1 - k0) : NAN;
+}
+
+void hf_hopper_gas_means(const hf_hopper_gas *hg, size_t k0, size_t k1, double t0, double t1,
+                         hf_hopper_gas_window *m)
+{
+    m->volume_flux_outlet =
+        (k1 > k0 && t1 > t0) ? (hg->s_up[k1 - 1] - hg->s_up[k0]) / (t1 - t0) : NAN;
+    m->p_head = mean_of(hg->s_head, k0, k1);
+    m->p_outlet = mean_of(hg->s_outlet, k0, k1);
+    m->bed_pressure_drop = m->p_outlet - m->p_head;
+}
+
+hf_status hf_hopper_gas_write_vtk(const hf_hopper_gas *hg, const char *path, hf_diag *diag)
+{
+    const hf_cfd_grid *g = &hg->grid;
+    const size_t nv = g->n_vertices, nc = g->n_cells;
+    double *us = malloc(3 * nv * sizeof(double)), *ui = malloc(3 * nv * sizeof(double));
+    double *p = malloc(nc * sizeof(double)), *eps = malloc(nc * sizeof(double));
+    double *sol = malloc(nc * sizeof(double));
+    hf_status st = (us && ui && p && eps && sol) ? HF_OK : HF_ENOMEM;
+    if (st == HF_OK) {
+        hf_gas_copy_velocity(hg->gas, us);
+        hf_gas_copy_pressure(hg->gas, p);
+        for (int k = 0; k <= g->n[2]; k++)
+            for (int j = 0; j <= g->n[1]; j++)
+                for (int i = 0; i <= g->n[0]; i++) {
+                    const double x[3] = {g->lo[0] + i * g->h, g->lo[1] + j * g->h,
+                                         g->lo[2] + k * g->h};
+                    double *u = ui + 3 * hf_cfd_vertex_index(g, i, j, k);
+                    u[0] = u[1] = u[2] = 0.0;
+                    hf_gas_interp_velocity(hg->gas, x, u);
+                }
+        for (int k = 0; k < g->n[2]; k++)
+            for (int j = 0; j < g->n[1]; j++)
+                for (int i = 0; i < g->n[0]; i++) {
+                    const size_t c = hf_cfd_cell_index(g, i, j, k);
+                    eps[c] = hf_gas_cell_voidage(hg->gas, i, j, k);
+                    sol[c] = g->solid[c];
+                }
+        const hf_vtk_array pa[] = {{"superficial_velocity", 3, us, NULL},
+                                   {"velocity", 3, ui, NULL}};
+        const hf_vtk_array ca[] = {{"voidage", 1, eps, NULL},
+                                   {"pressure", 1, p, NULL},
+                                   {"fluid_fraction", 1, hg->phi, NULL},
+                                   {"solid", 1, sol, NULL}};
+        st = hf_vtk_write_image(path, g->n, g->lo, g->h, pa, 2, ca, 4, diag);
+    }
+    free(us);
+    free(ui);
+    free(p);
+    free(eps);
+    free(sol);
+    return st;
+}
+
+hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k1,
+                                    const char *path, hf_diag *diag)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write: %s", path, strerror(errno));
+        return HF_EIO;
+    }
+    const hf_cfd_grid *g = &hg->grid;
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    fprintf(f, "x,z,ux,uz,speed,solid\n");
+    for (int kz = 0; kz < hg->slice_n[1]; kz++)
+        for (int i = 0; i < hg->slice_n[0]; i++) {
+            const size_t q = 2 * ((size_t)kz * (size_t)hg->slice_n[0] + (size_t)i);
+            double ux = 0.0, uz = 0.0;
+            for (size_t k = k0; k < k1; k++) {
+                ux += hg->s_slice[k * per + q];
+                uz += hg->s_slice[k * per + q + 1];
+            }
+            const double n = k1 > k0 ? (double)(k1 - k0) : 1.0;
+            ux /= n;
+            uz /= n;
+            /* a vertex is held still when a solid cell touches it (in the plane y = 0) */
+            int solid = 0;
+            const int jc = g->n[1] / 2, j0 = hg->axis_on_vertex ? jc - 1 : jc;
+            for (int dk = -1; dk <= 0; dk++)
+                for (int di = -1; di <= 0; di++)
+                    for (int j = j0; j <= jc; j++) {
+                        const int ci = i + di, ck = kz + dk;
+                        if (ci >= 0 && ci < g->n[0] && ck >= 0 && ck < g->n[2])
+                            solid |= g->solid[hf_cfd_cell_index(g, ci, j, ck)];
+                    }
+            fprintf(f, "%.7g,%.7g,%.7g,%.7g,%.7g,%d\n", g->lo[0] + i * g->h,
+                    g->lo[2] + kz * g->h, ux, uz, sqrt(ux * ux + uz * uz), solid);
+        }
+    const int bad = ferror(f);
+    if (fclose(f) != 0 || bad) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    return HF_OK;
+}
+
+void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
+{
+    const hf_cfd_grid *g = &hg->grid;
+    const hf_gas_stats *gs = hf_gas_get_stats(hg->gas);
+    const hf_coupling_stats *cs = hf_coupling_get_stats(hg->cpl);
+    hf_json_begin_array(j, "gas_cells");
+    for (int d = 0; d < 3; d++)
+        hf_json_int(j, NULL, g->n[d]);
+    hf_json_end_array(j);
+    hf_json_number(j, "gas_cell_size", g->h);
+    hf_json_number(j, "gas_depth_below", hg->depth_below);
+    hf_json_bool(j, "gas_axis_on_vertex", hg->axis_on_vertex);
+    hf_json_int(j, "gas_orifice_cells", hg->orifice_cells);
+    hf_json_number(j, "gas_orifice_area", hg->orifice_area);
+    hf_json_int(j, "gas_steps", hg->gas_steps);
+    hf_json_int(j, "gas_solver_steps", hg->substeps);
+    hf_json_int(j, "gas_steps_per_gas_step_last", hg->interval);
+    hf_json_int(j, "pcg_iterations_max", hg->pcg_max);
+    hf_json_number(j, "pcg_iterations_mean",
+                   gs->solves ? (double)gs->iterations_total / (double)gs->solves : NAN);
+    hf_json_number(j, "gas_volume_balance_max", hg->balance_max);
+    hf_json_number(j, "gas_volume_balance_rel",
+                   hg->flux_abs > 0.0 ? hg->balance_max / hg->flux_abs : NAN);
+    hf_json_number(j, "gas_boundary_outflow", hg->outflow);
+    hf_json_number(j, "drag_tau_min", cs->tau_min);
+    hf_json_number(j, "drag_tau_max", cs->tau_max);
+    const double pe = cs->particles > 0 ? (double)cs->particles : NAN;
+    hf_json_number(j, "drag_fraction_resolved", (double)cs->resolved / pe);
+    hf_json_number(j, "drag_fraction_equilibrium", (double)cs->equilibrium / pe);
+    hf_json_number(j, "drag_fraction_neither", (double)cs->neither / pe);
+}
+
+/* ---- checkpoint ------------------------------------------------------------------------- */
+
+typedef struct hgas_state {
+    long left, interval, gas_steps, substeps;
+    int pcg_max;
+    double volume0, outflow, up_outlet, balance_max, flux_abs;
+} hgas_state;
+
+hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
+{
+    hgas_state s;
+    memset(&s, 0, sizeof s);
+    s.left = hg->left;
+    s.interval = hg->interval;
+    s.gas_steps = hg->gas_steps;
+    s.substeps = hg->substeps;
+    s.pcg_max = hg->pcg_max;
+    s.volume0 = hg->volume0;
+    s.outflow = hg->outflow;
+    s.up_outlet = hg->up_outlet;
+    s.balance_max = hg->balance_max;
+    s.flux_abs = hg->flux_abs;
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    const size_t m = ns <= hg->cap ? ns : 0;
+    hf_status st = hf_ckpt_put(ck, "hgas.state", &s, sizeof s);
+    if (st == HF_OK)
+        st = hf_ckpt_put(ck, "hgas.up", hg->s_up, m * sizeof(double));
+    if (st == HF_OK)
+        st = hf_ckpt_put(ck, "hgas.head", hg->s_head, m * sizeof(double));
+    if (st == HF_OK)
+        st = hf_ckpt_put(ck, "hgas.outlet", hg->s_outlet, m * sizeof(double));
+    if (st == HF_OK)
+        st = hf_ckpt_put(ck, "hgas.slice", hg->s_slice, m * per * sizeof(double));
+    if (st == HF_OK)
+        st = hf_gas_save(hg->gas, ck);
+    if (st == HF_OK)
+        st = hf_coupling_save(hg->cpl, ck);
+    return st;
+}
+
+hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf_diag *diag)
+{
+    hgas_state s;
+    hf_status st = hf_ckpt_get_exact(ck, "hgas.state", &s, sizeof s, diag);
+    if (st != HF_OK)
+        return st;
+    if (!grow(hg, ns ? ns : 1))
+        return HF_ENOMEM;
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    st = hf_ckpt_get_exact(ck, "hgas.up", hg->s_up, ns * sizeof(double), diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(ck, "hgas.head", hg->s_head, ns * sizeof(double), diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(ck, "hgas.outlet", hg->s_outlet, ns * sizeof(double), diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(ck, "hgas.slice", hg->s_slice, ns * per * sizeof(double), diag);
+    if (st == HF_OK)
+        st = hf_gas_load(hg->gas, ck, diag);
+    if (st == HF_OK)
+        st = hf_coupling_load(hg->cpl, ck, diag);
+    if (st != HF_OK)
+        return st;
+    hg->left = s.left;
+    hg->interval = s.interval;
+    hg->gas_steps = s.gas_steps;
+    hg->substeps = s.substeps;
+    hg->pcg_max = s.pcg_max;
+    hg->volume0 = s.volume0;
+    hg->outflow = s.outflow;
+    hg->up_outlet = s.up_outlet;
+    hg->balance_max = s.balance_max;
+    hg->flux_abs = s.flux_abs;
+    return HF_OK;
+}
