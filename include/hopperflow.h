@@ -140,11 +140,15 @@ typedef struct hf_config {
         double viscosity; /* eta, Pa s, default 1.8e-5 */
         double density;   /* rho_g, kg/m^3, default 1.2 */
         int enabled;      /* gas phase on (1) or vacuum (0), default 0 (no) */
+        int pressure_gradient_force; /* -V grad p on the particles (Eq. 33), default 1 */
+        int rotational_drag;         /* rotational drag torque (Eq. 38), default 1 */
         double cell_size; /* gas cell side, m (scaled by run.scale); 0 = auto (3.2 d) */
         double steps_per_gas_step; /* DEM steps per gas step (an integer); 0 = auto (the gas
                                       solver's stable dt over the DEM dt, re-evaluated) */
         double depth_below; /* hopper: gas domain depth under the base, m (scaled by
                                run.scale); 0 = auto (6 D0) */
+        double force_interval; /* DEM steps a particle's gas force is held (an integer);
+                                  0 = auto (src/coupling/exchange.c) */
         double superficial_velocity; /* fixed_bed: superficial gas velocity U, m/s, 0.01 */
         double pressure;  /* pressure at the open boundary, Pa, gauge (default 0): the gas is
                              incompressible, only differences act */

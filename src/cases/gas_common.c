@@ -36,6 +36,9 @@ void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_par
     cp->eta = cfg->gas.viscosity;
     memcpy(cp->gravity, cfg->run.gravity, sizeof cp->gravity);
     cp->dt = dt;
+    cp->pressure_gradient = cfg->gas.pressure_gradient_force;
+    cp->rotational = cfg->gas.rotational_drag;
+    cp->hold = cfg->gas.force_interval > 0.0 ? (int)cfg->gas.force_interval : 0;
 }
 
 long hf_gascase_steps_per_gas_step(const hf_config *cfg, const hf_gas *gas, double dem_dt,

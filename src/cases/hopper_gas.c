@@ -495,6 +495,7 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
     hf_json_number(j, "gas_volume_balance_rel",
                    hg->flux_abs > 0.0 ? hg->balance_max / hg->flux_abs : NAN);
     hf_json_number(j, "gas_boundary_outflow", hg->outflow);
+    hf_json_int(j, "gas_force_evaluations", cs->calls);
     hf_json_number(j, "drag_tau_min", cs->tau_min);
     hf_json_number(j, "drag_tau_max", cs->tau_max);
     const double pe = cs->particles > 0 ? (double)cs->particles : NAN;

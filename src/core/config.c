@@ -112,10 +112,20 @@ const hf_cfg_key hf_cfg_keys[] = {
     {"gas", "enabled", HF_CFG_ENUM, F(gas.enabled), "no", "", ANY, 0,
      "interstitial gas on (yes) or vacuum (no); settling and fixed_bed always use the gas",
      "no yes"},
+    {"gas", "pressure_gradient_force", HF_CFG_ENUM, F(gas.pressure_gradient_force), "yes", "",
+     ANY, 0, "the force -V grad p on each particle (Eq. 33); no: drag alone (for studies)",
+     "no yes"},
+    {"gas", "rotational_drag", HF_CFG_ENUM, F(gas.rotational_drag), "yes", "", ANY, 0,
+     "the gas's torque on spinning particles (Eq. 38)", "no yes"},
     {"gas", "cell_size", HF_CFG_REAL_AUTO, F(gas.cell_size), "auto", "m", POS, HF_CFG_LENGTH,
      "side of the cubic gas cells, or auto (3.2 particles.diameter, the paper's grid)", NULL},
     {"gas", "steps_per_gas_step", HF_CFG_REAL_AUTO, F(gas.steps_per_gas_step), "auto", "", 1.0,
      1e9, 1, 1, 0, "DEM steps per gas step (an integer), or auto (from the gas's stable dt)",
+     NULL},
+    {"gas", "force_interval", HF_CFG_REAL_AUTO, F(gas.force_interval), "auto", "", 1.0, 1e6, 1,
+     1, 0,
+     "DEM steps a particle's gas force and torque are held (an integer; 1: every step), or "
+     "auto (1/20 of the drag relaxation time and of the cell crossing time)",
      NULL},
     {"gas", "superficial_velocity", HF_CFG_REAL, F(gas.superficial_velocity), "0.01", "m/s",
      POS, 0, "fixed_bed: superficial gas velocity U driven up through the bed", NULL},
@@ -761,6 +771,12 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
         hf_diag_error(diag,
                       "gas.steps_per_gas_step = %g (%s) must be auto or an integer in [1, 1e9]",
                       nsg, origin_of(cfg, "gas", "steps_per_gas_step"));
+        bad = 1;
+    }
+    const double nfi = cfg->gas.force_interval;
+    if (nfi > 0.0 && nfi != floor(nfi)) {
+        hf_diag_error(diag, "gas.force_interval = %g (%s) must be auto or an integer in [1, 1e6]",
+                      nfi, origin_of(cfg, "gas", "force_interval"));
         bad = 1;
     }
     if (cfg->case_.type == HF_CASE_BOX ||

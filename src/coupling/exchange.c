@@ -26,6 +26,17 @@
  * half-step velocities relax as exp(-dt/tau_p) whatever dt/tau_p, and the DEM is handed the
  * equivalent constant force. The same for the spin with tau_r = I / (pi eta d^3).
  *
+ * Held forces (par.hold != 1; as the coupling interval of CFD-DEM codes such as CFDEM). The
+ * gas force and torque of each particle are evaluated once and held for K DEM steps (K =
+ * par.hold, or auto: the largest K with K dt <= hold_fraction of both the shortest drag
+ * relaxation time and the time a particle needs to cross a cell at the largest speed, both
+ * from the previous evaluation; at most 1000), and evaluated afresh whenever the gas or the
+ * voidage changed. The exponential update then integrates the drag over the whole hold
+ * (T = K dt), so the held force is the one that relaxes the particle correctly over it for
+ * frozen contact forces. The gas receives, every DEM step, exactly the drag the particles
+ * receive that step (the held per-vertex rates times the step), so momentum is still
+ * exchanged exactly. Held values are stored by global particle id (the DEM re-sorts).
+ *
  * Departures from the paper, besides the exponential update: the force on the gas is spread
  * with the trilinear weights (transpose of the interpolation) instead of collocation, so the
  * exchange is exact and smooth; the gas receives the time average of the drag impulses the
@@ -62,6 +73,23 @@ struct hf_coupling {
     size_t scap;
     int started_f, started_t;
     hf_coupling_stats stats;
+    long eps_version;        /* voidage mappings so far */
+    /* held forces (par.hold != 1) */
+    struct hold_state {
+        long left;           /* DEM steps the current values still apply */
+        long k;              /* steps of the current hold */
+        double T;            /* interval the exponential update integrated over, s */
+        long gas_steps;      /* gas state (steps, time) and voidage version they were made at */
+        double gas_time;
+        long eps_version;
+        double tau_min;      /* shortest drag relaxation time at the last evaluation, s */
+        double v_max;        /* largest particle speed at the last evaluation, m/s */
+        int fresh;           /* evaluated this DEM step (the torque hook follows suit) */
+        long evaluations;    /* evaluations so far */
+    } hold;
+    double *fhold, *thold;   /* held force and torque per global id (3 per id) */
+    size_t hold_ids;         /* ids covered */
+    double *rate_f, *rate_b; /* per vertex: sum w F_d (3 nv) and sum w phi c / eps (nv) */
 };
 
 void hf_coupling_params_default(hf_coupling_params *par)
@@ -81,6 +109,8 @@ void hf_coupling_params_default(hf_coupling_params *par)
     par->regime_resolve = 0.2;
     par->regime_equil = 5.0;
     par->threads = 0;
+    par->hold = 1;
+    par->hold_fraction = 0.05;
 }
 
 void hf_coupling_reset_stats(hf_coupling *c)
@@ -106,6 +136,10 @@ void hf_coupling_free(hf_coupling *c)
     free(c->ucache);
     free(c->gcache);
     free(c->scr);
+    free(c->fhold);
+    free(c->thold);
+    free(c->rate_f);
+    free(c->rate_b);
     free(c);
 }
 
@@ -123,7 +157,8 @@ hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
         !(par->eps_min < 1.0) || !(par->dt >= 0.0) || (par->exponential && !(par->dt > 0.0)) ||
         (par->kernel != HF_KERNEL_CIC && par->kernel != HF_KERNEL_NGP) ||
         (par->cd_model != HF_CD_HOLZER && par->cd_model != HF_CD_STOKES) ||
-        grid->n_cells == 0 || !(grid->h > 0.0))
+        grid->n_cells == 0 || !(grid->h > 0.0) || par->hold < 0 ||
+        !(par->hold_fraction > 0.0 && par->hold_fraction <= 1.0))
         return HF_EINVAL;
     if (phi)
         for (size_t i = 0; i < grid->n_cells; i++)
@@ -142,6 +177,8 @@ hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
     ok &= (c->uvert = calloc(3 * nv, sizeof(double))) != NULL;
     ok &= (c->ucache = calloc(3 * nv, sizeof(double))) != NULL;
     ok &= (c->gcache = calloc(3 * nv, sizeof(double))) != NULL;
+    ok &= (c->rate_f = calloc(3 * nv, sizeof(double))) != NULL;
+    ok &= (c->rate_b = calloc(nv, sizeof(double))) != NULL;
     if (ok && phi) ok &= (c->phi = malloc(nc * sizeof(double))) != NULL;
     if (ok && par->fold_solid) ok &= (c->excl = calloc(nc, 1)) != NULL;
     if (!ok) {
@@ -177,6 +214,7 @@ hf_status hf_coupling_voidage(hf_coupling *c, const hf_particles *p, double *eps
 {
     hf_voidage_solid_volume(&c->grid, c->par.kernel, p, c->excl, c->vs, &c->stats.voidage);
     hf_voidage_from_volume(&c->grid, c->vs, c->phi, c->par.eps_min, c->eps, &c->stats.voidage);
+    c->eps_version++;
     for (size_t i = 0; i < c->grid.n_cells; i++)
         if (!isfinite(c->eps[i])) return HF_ENONFINITE;
     if (eps) memcpy(eps, c->eps, c->grid.n_cells * sizeof(double));
@@ -372,10 +410,10 @@ static void particle_force(const hf_coupling *c, const hf_particles *p, size_t i
     r[RES_B] = phi * cc / e;
 }
 
-static void count_regime(hf_coupling *c, double tau)
+static void count_regime(hf_coupling *c, double tau, double dt)
 {
-    if (!(c->par.dt > 0.0)) return;
-    hf_drag_regime r = hf_drag_step_regime(c->par.dt, tau, c->par.regime_resolve,
+    if (!(dt > 0.0)) return;
+    hf_drag_regime r = hf_drag_step_regime(dt, tau, c->par.regime_resolve,
                                            c->par.regime_equil);
     c->stats.resolved += r == HF_DRAG_RESOLVED;
     c->stats.equilibrium += r == HF_DRAG_EQUILIBRIUM;
@@ -392,7 +430,7 @@ static void scatter(hf_coupling *c, const double x[3], const double r[RES_N], do
         c->stats.outside++;
         return;
     }
-    count_regime(c, r[RES_TAU]);
+    count_regime(c, r[RES_TAU], c->par.dt);
     size_t vv[8];
     double w[8], t[3];
     vertex_weights(&c->grid, x, vv, w, t);
@@ -537,6 +575,137 @@ hf_status hf_coupling_particle_forces(hf_coupling *c, const hf_particles *p,
     return HF_OK;
 }
 
+/* ---- held forces ----------------------------------------------------------------------- */
+
+static int hold_grow(hf_coupling *c, const hf_particles *p)
+{
+    const size_t need = p->next_id > 0 ? (size_t)p->next_id : 1;
+    if (need <= c->hold_ids) return 1;
+    double *f = realloc(c->fhold, 3 * need * sizeof(double));
+    if (!f) return 0;
+    c->fhold = f;
+    double *t = realloc(c->thold, 3 * need * sizeof(double));
+    if (!t) return 0;
+    c->thold = t;
+    memset(c->fhold + 3 * c->hold_ids, 0, 3 * (need - c->hold_ids) * sizeof(double));
+    memset(c->thold + 3 * c->hold_ids, 0, 3 * (need - c->hold_ids) * sizeof(double));
+    c->hold_ids = need;
+    return 1;
+}
+
+/* Steps of the next hold. */
+static long hold_steps(const hf_coupling *c)
+{
+    if (c->par.hold > 0) return c->par.hold;
+    if (c->hold.evaluations == 0 || !(c->par.dt > 0.0)) return 1;
+    double t = c->par.hold_fraction * c->hold.tau_min;
+    if (c->hold.v_max > 0.0) t = fmin(t, c->par.hold_fraction * c->grid.h / c->hold.v_max);
+    const double k = floor(t / c->par.dt);
+    return k < 1.0 ? 1 : k > 1000.0 ? 1000 : (long)k;
+}
+
+/* Evaluate and hold the forces of all particles (fo: the contact forces). */
+static void hold_evaluate(hf_coupling *c, const hf_particles *p, const double *fo, int first)
+{
+    struct hold_state *h = &c->hold;
+    h->k = hold_steps(c);
+    h->T = ((double)h->k - (first ? 0.5 : 0.0)) * c->par.dt;
+    const size_t n = p->n, nv = c->grid.n_vertices;
+    c->stats.calls++;
+    double *sc = scratch(c, n);
+    const int nt = n_threads(c, n);
+    (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#endif
+    for (size_t i = 0; i < n; i++)
+        particle_force(c, p, i, fo ? fo + 3 * i : NULL, h->T, sc + RES_N * i);
+    memset(c->rate_f, 0, 3 * nv * sizeof(double));
+    memset(c->rate_b, 0, nv * sizeof(double));
+    double tau_min = INFINITY, v2max = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        const double *r = sc + RES_N * i, *v = p->v + 3 * i;
+        double *fh = c->fhold + 3 * (size_t)p->id[i];
+        for (int k = 0; k < 3; k++) fh[k] = r[RES_F + k] + r[RES_PG + k];
+        v2max = fmax(v2max, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        c->stats.particles++;
+        if (r[RES_IN] == 0.0) {
+            c->stats.outside++;
+            continue;
+        }
+        tau_min = fmin(tau_min, r[RES_TAU]);
+        count_regime(c, r[RES_TAU], (double)h->k * c->par.dt);
+        size_t vv[8];
+        double w[8], t[3];
+        vertex_weights(&c->grid, p->x + 3 * i, vv, w, t);
+        for (int q = 0; q < 8; q++) {
+            for (int k = 0; k < 3; k++) c->rate_f[3 * vv[q] + k] += w[q] * r[RES_F + k];
+            c->rate_b[vv[q]] += w[q] * r[RES_B];
+        }
+    }
+    h->tau_min = tau_min;
+    h->v_max = sqrt(v2max);
+    h->left = h->k;
+    h->gas_steps = hf_gas_get_stats(c->gas)->steps;
+    h->gas_time = hf_gas_time(c->gas);
+    h->eps_version = c->eps_version;
+    h->fresh = 1;
+    h->evaluations++;
+}
+
+static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int first)
+{
+    struct hold_state *h = &c->hold;
+    h->fresh = 0;
+    if (!hold_grow(c, p) || !scratch(c, p->n)) {
+        all_forces(c, p, f, first, NULL, NULL, f); /* no memory to hold: every step */
+        return;
+    }
+    if (first || h->left <= 0 || h->gas_steps != hf_gas_get_stats(c->gas)->steps ||
+        h->gas_time != hf_gas_time(c->gas) || h->eps_version != c->eps_version)
+        hold_evaluate(c, p, f, first);
+    for (size_t i = 0; i < p->n; i++) {
+        const double *fh = c->fhold + 3 * (size_t)p->id[i];
+        for (int k = 0; k < 3; k++) f[3 * i + k] += fh[k];
+    }
+    /* the gas gets this step's share: the held rates over the interval this force acts */
+    double T, wT;
+    intervals(c, first, &T, &wT);
+    const size_t nv = c->grid.n_vertices;
+    for (size_t v = 0; v < 3 * nv; v++) c->imp[v] += c->rate_f[v] * wT;
+    for (size_t v = 0; v < nv; v++) c->bsum[v] += c->rate_b[v] * wT;
+    c->t_acc += wT;
+    h->left--;
+}
+
+static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torque)
+{
+    if (!c->fhold) return;
+    if (c->hold.fresh) {
+        /* evaluated with the forces this step: the torques over the same interval */
+        const size_t n = p->n;
+        const int nt = n_threads(c, n);
+        const double res = c->par.regime_resolve, eq = c->par.regime_equil;
+        const double dtk = (double)c->hold.k * c->par.dt;
+        long neither = 0;
+        (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : neither) if (nt > 1)
+#endif
+        for (long i = 0; i < (long)n; i++) {
+            double *th = c->thold + 3 * (size_t)p->id[i];
+            const double tr = particle_torque(c, p, (size_t)i, torque + 3 * i, c->hold.T, th);
+            if (dtk > 0.0 && hf_drag_step_regime(dtk, tr, res, eq) == HF_DRAG_NEITHER) neither++;
+        }
+        c->stats.rot_neither += neither;
+        c->hold.fresh = 0;
+    }
+    for (size_t i = 0; i < p->n; i++) {
+        const double *th = c->thold + 3 * (size_t)p->id[i];
+        for (int k = 0; k < 3; k++) torque[3 * i + k] += th[k];
+    }
+}
+
 void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double *torque)
 {
     (void)torque;
@@ -546,7 +715,10 @@ void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double
     if (!c->gas || !cache_current(c)) return;
     /* f holds the contact forces on entry: the other forces of the exponential update; each
      * particle reads its own entry before adding to it */
-    all_forces(c, p, f, first, NULL, NULL, f);
+    if (c->par.hold != 1)
+        hold_force_hook(c, p, f, first);
+    else
+        all_forces(c, p, f, first, NULL, NULL, f);
 }
 
 void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, double *torque)
@@ -556,7 +728,10 @@ void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, doubl
     const int first = !c->started_t;
     c->started_t = 1;
     if (!c->gas || !c->par.rotational || !cache_current(c)) return;
-    all_torques(c, p, torque, first, torque, 1);
+    if (c->par.hold != 1)
+        hold_torque_hook(c, p, torque);
+    else
+        all_torques(c, p, torque, first, torque, 1);
 }
 
 void hf_coupling_set_threads(hf_coupling *c, int threads) { c->par.threads = threads; }
@@ -619,6 +794,13 @@ hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck)
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.imp", c->imp, 3 * nv * sizeof(double));
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.bsum", c->bsum, nv * sizeof(double));
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.stats", &c->stats, sizeof c->stats);
+    const double hs[2] = {(double)c->eps_version, (double)c->hold_ids};
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold_scalars", hs, sizeof hs);
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold", &c->hold, sizeof c->hold);
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.fhold", c->fhold, 3 * c->hold_ids * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.thold", c->thold, 3 * c->hold_ids * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.rate_f", c->rate_f, 3 * nv * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.rate_b", c->rate_b, nv * sizeof(double));
     return st;
 }
 
@@ -639,6 +821,34 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.imp", imp, 3 * nv * sizeof(double), diag);
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.bsum", bsum, nv * sizeof(double), diag);
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.stats", &stats, sizeof stats, diag);
+    double hs[2];
+    struct hold_state hold;
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.hold_scalars", hs, sizeof hs, diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.hold", &hold, sizeof hold, diag);
+    const size_t ids = st == HF_OK ? (size_t)hs[1] : 0;
+    double *fh = malloc((3 * ids + 1) * sizeof(double)), *th = malloc((3 * ids + 1) * sizeof(double));
+    double *rf = malloc(3 * nv * sizeof(double)), *rb = malloc(nv * sizeof(double));
+    if (st == HF_OK && !(fh && th && rf && rb)) st = HF_ENOMEM;
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.fhold", fh, 3 * ids * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.thold", th, 3 * ids * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.rate_f", rf, 3 * nv * sizeof(double), diag);
+    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.rate_b", rb, nv * sizeof(double), diag);
+    if (st == HF_OK) {
+        free(c->fhold);
+        free(c->thold);
+        c->fhold = fh;
+        c->thold = th;
+        fh = th = NULL;
+        c->hold_ids = ids;
+        c->hold = hold;
+        c->eps_version = (long)hs[0];
+        memcpy(c->rate_f, rf, 3 * nv * sizeof(double));
+        memcpy(c->rate_b, rb, nv * sizeof(double));
+    }
+    free(fh);
+    free(th);
+    free(rf);
+    free(rb);
     if (st == HF_OK) {
         memcpy(c->eps, eps, nc * sizeof(double));
         memcpy(c->imp, imp, 3 * nv * sizeof(double));

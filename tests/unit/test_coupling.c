@@ -589,6 +589,103 @@ static void test_momentum(void **state)
     hf_cfd_grid_free(&g);
 }
 
+
+/* Held forces (par.hold = 4): the hook adds the same force to a particle for 4 steps (found by
+ * global id although the particles are re-ordered between steps), evaluates afresh after 4
+ * steps and at once when the gas changes, and the gas receives exactly the particles' drag:
+ * sum over steps of the particles' drag impulses + the gas's = 0 to round-off. */
+static void test_hold(void **state)
+{
+    (void)state;
+    hf_cfd_grid g;
+    make_grid(&g, 5, 5, 5, 6.4e-3, NULL, NULL);
+    hf_gas *gas = NULL;
+    assert_int_equal(hf_gas_init(&gas, &g, NULL), HF_OK);
+    double *u = malloc(3 * g.n_vertices * sizeof(double));
+    for (size_t q = 0; q < 3 * g.n_vertices; q++) u[q] = 0.5 * (urand() - 0.5);
+    assert_int_equal(hf_gas_set_velocity(gas, u), HF_OK);
+    const size_t N = 200;
+    hf_particles p;
+    hf_particles_init(&p, 0);
+    for (size_t i = 0; i < N; i++) {
+        double x[3], v[3], w[3] = {0, 0, 0};
+        for (int k = 0; k < 3; k++) {
+            x[k] = g.lo[k] + urand() * (g.hi[k] - g.lo[k]);
+            v[k] = urand() - 0.5;
+        }
+        hf_particles_add(&p, x, v, w, 2e-3, 2500.0, NULL);
+    }
+    hf_coupling_params par;
+    hf_coupling_params_default(&par);
+    par.dt = 1e-4;
+    par.hold = 4;
+    hf_coupling *c = NULL;
+    assert_int_equal(hf_coupling_init(&c, &g, &par, NULL), HF_OK);
+    hf_coupling_attach_gas(c, gas);
+    assert_int_equal(hf_coupling_update_gas_voidage(c, gas, &p), HF_OK);
+    double *f = calloc(3 * N, sizeof(double)), *t = calloc(3 * N, sizeof(double));
+    double *prev = calloc(3 * N, sizeof(double)); /* by id */
+    double imp[3] = {0, 0, 0}, sabs = 0.0;
+    const size_t nv = g.n_vertices;
+    double *fe = malloc(3 * nv * sizeof(double)), *be = malloc(nv * sizeof(double));
+    size_t *perm = malloc(N * sizeof(size_t));
+    double *tmp = malloc(4 * N * sizeof(double));
+    for (size_t i = 0; i < N; i++) perm[i] = N - 1 - i;
+    for (int step = 0; step < 8; step++) {
+        if (step == 6) { /* the gas changes: evaluated afresh although the hold is not over */
+            assert_int_equal(hf_coupling_update_gas_forces(c, gas), HF_OK);
+            assert_int_equal(hf_gas_step(gas, 1e-4), HF_OK);
+            hf_gas_copy_velocity(gas, u);
+            imp[0] = imp[1] = imp[2] = sabs = 0.0;
+        }
+        /* re-order: reverse the particles (as a neighbour rebuild re-sorts them) */
+        hf_particles_permute(&p, perm, tmp);
+        memset(f, 0, 3 * N * sizeof(double));
+        memset(t, 0, 3 * N * sizeof(double));
+        hf_coupling_force_hook(c, &p, f, t);
+        hf_coupling_torque_hook(c, &p, f, t);
+        const double T = (step == 0 ? 0.5 : 1.0) * par.dt;
+        int same = 1;
+        for (size_t i = 0; i < N; i++) {
+            const size_t id = (size_t)p.id[i];
+            const double V = M_PI / 6.0 * 8e-9;
+            double gp[3];
+            assert_int_equal(hf_coupling_gas_at(c, p.x + 3 * i, NULL, gp, NULL), HF_OK);
+            for (int k = 0; k < 3; k++) {
+                same &= f[3 * i + k] == prev[3 * id + k];
+                prev[3 * id + k] = f[3 * i + k];
+                const double drag = f[3 * i + k] + V * gp[k]; /* minus the -V grad p part */
+                imp[k] += drag * T;
+                sabs += fabs(drag * T);
+            }
+        }
+        /* steps 1-3 hold the values of step 0; 4 is afresh; 5 holds; 6 afresh (gas) */
+        const int held = step == 1 || step == 2 || step == 3 || step == 5 || step == 7;
+        assert_int_equal(same, held);
+    }
+    /* what the gas gets since step 6: the same impulse with the opposite sign */
+    const double T_acc = 2 * par.dt;
+    assert_int_equal(hf_coupling_gas_forces(c, fe, be), HF_OK);
+    double err = 0.0;
+    for (int q = 0; q < 3; q++) {
+        double sg = 0.0;
+        for (int k = 0; k <= g.n[2]; k++)
+            for (int j = 0; j <= g.n[1]; j++)
+                for (int i = 0; i <= g.n[0]; i++) {
+                    const size_t v = hf_cfd_vertex_index(&g, i, j, k);
+                    sg += (be[v] * u[3 * v + q] + fe[3 * v + q]) * hf_coupling_vertex_volume(c, i, j, k) * T_acc;
+                }
+        err = fmax(err, fabs(sg - imp[q]));
+    }
+    printf("held forces: gas impulse - particle impulse %.2e of sum |J|\n", err / sabs);
+    assert_true(err < 1e-12 * sabs);
+    free(f); free(t); free(prev); free(fe); free(be); free(u); free(perm); free(tmp);
+    hf_coupling_free(c);
+    hf_particles_free(&p);
+    hf_gas_free(gas);
+    hf_cfd_grid_free(&g);
+}
+
 /* The OpenMP particle loop (2048 particles and more) gives bitwise the same forces, torques
  * and vertex forces as the serial one: the per-particle work is independent and the scatter
  * onto the vertices stays serial in particle order. */
@@ -1204,6 +1301,7 @@ int main(void)
         cmocka_unit_test(test_voidage_smoothness),
         cmocka_unit_test(test_voidage_closed_box),
         cmocka_unit_test(test_momentum),
+        cmocka_unit_test(test_hold),
         cmocka_unit_test(test_parallel_equal),
         cmocka_unit_test(test_checkpoint),
         cmocka_unit_test(test_fixed_bed),
