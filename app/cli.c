@@ -64,11 +64,20 @@ int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i)
 
 int hf_cli_load(const hf_cli_config *cc, hf_config *cfg)
 {
+    return hf_cli_load_case(cc, cfg, NULL);
+}
+
+extern const char hf_default_case_ini[];
+
+int hf_cli_load_case(const hf_cli_config *cc, hf_config *cfg, const char *no_file)
+{
     hf_diag diag;
     hf_diag_init(&diag);
     hf_config_init(cfg);
     if (cc->file)
         hf_config_load_file(cfg, cc->file, &diag);
+    else if (no_file && !strcmp(no_file, "default"))
+        hf_config_load_text(cfg, "examples/default.ini (built in)", hf_default_case_ini, &diag);
     for (int i = 0; i < cc->n_sets; i++)
         hf_config_set(cfg, cc->sets[i], "--set", &diag);
     if (cc->scale) {

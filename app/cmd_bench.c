@@ -38,6 +38,7 @@ static double lcg(unsigned long long *state)
 static const char bench_help[] =
     "usage: hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]\n"
     "                            [--friction MU]\n"
+    "       hopperflow bench gas [--help] ...  (the hopper with gas: the time split)\n"
     "\n"
     "Time the DEM on a settled dense packing (N spheres, default 20000; --large 200000) in a\n"
     "cylinder on a plugged base, gravity on. Prints particle-steps/s (total and per core), the\n"
@@ -149,6 +150,8 @@ int hf_cmd_bench(int argc, char **argv)
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             fputs(bench_help, stdout);
             return 0;
+        } else if (!strcmp(a, "gas") && !which) {
+            return hf_cmd_bench_gas(argc - i, argv + i);
         } else if (!strcmp(a, "dem")) {
             which = 1;
         } else if (!strcmp(a, "--friction") && i + 1 < argc) {

@@ -381,7 +381,6 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     return rc;
 }
 
-extern const char hf_default_case_ini[];
 
 int hf_cmd_run(int argc, char **argv)
 {
@@ -429,23 +428,7 @@ int hf_cmd_run(int argc, char **argv)
     }
 
     hf_config cfg;
-    hf_diag diag;
-    hf_diag_init(&diag);
-    hf_config_init(&cfg);
-    int bad = cc.file ? hf_config_load_file(&cfg, cc.file, &diag) != HF_OK
-                      : hf_config_load_text(&cfg, "examples/default.ini (built in)",
-                                            hf_default_case_ini, &diag) != HF_OK;
-    for (int k = 0; k < cc.n_sets; k++)
-        bad |= hf_config_set(&cfg, cc.sets[k], "--set", &diag) != HF_OK;
-    if (cc.scale) {
-        char buf[300];
-        snprintf(buf, sizeof buf, "run.scale=%s", cc.scale);
-        bad |= hf_config_set(&cfg, buf, "--scale", &diag) != HF_OK;
-    }
-    if (!bad)
-        bad = hf_config_validate(&cfg, &diag) != HF_OK;
-    flush_diag(&diag);
-    if (bad)
+    if (hf_cli_load_case(&cc, &cfg, "default"))
         return 2;
 
     char def_out[300];

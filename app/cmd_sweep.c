@@ -41,8 +41,9 @@ static const char sweep_help[] =
     "The scaling study of the paper: the hopper case at each scale factor s (every length\n"
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
     "to each scale. Presets:\n"
-    "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 2.5e-3,\n"
-    "         1e-3, 5e-4, 2.5e-4, 1e-4 (St from about 90 to below 0.1): about an hour on 2 cores\n"
+    "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 1e-3, 5e-4,\n"
+    "         2.5e-4, 5e-5 (St 1e5 to 0.04), error target 5 %, at most 400 000 steps a run\n"
+    "         (slow runs in gas end there with a larger error): about 80 minutes on 2 cores\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
     "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
@@ -53,7 +54,8 @@ static const char sweep_help[] =
     "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
-static const double quick_scales[] = {1.0, 1e-2, 2.5e-3, 1e-3, 5e-4, 2.5e-4, 1e-4};
+static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 5e-5};
+static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=400000"};
 static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
@@ -283,7 +285,7 @@ int hf_cmd_sweep(int argc, char **argv)
     if (!strcmp(preset, "quick") || !strcmp(preset, "tiny")) {
         snprintf(preset_file, sizeof preset_file, "%s/default.ini", HF_EXAMPLES_DIR);
         scales = preset[0] == 'q' ? quick_scales : tiny_scales;
-        n_scales = preset[0] == 'q' ? 7 : 2;
+        n_scales = preset[0] == 'q' ? 6 : 2;
     } else if (!strcmp(preset, "paper")) {
         snprintf(preset_file, sizeof preset_file, "%s/paper.ini", HF_EXAMPLES_DIR);
         scales = paper_scales;
@@ -292,13 +294,18 @@ int hf_cmd_sweep(int argc, char **argv)
         fprintf(stderr, "error: --preset %s: allowed quick, paper, tiny\n", preset);
         return 2;
     }
-    if (!strcmp(preset, "tiny")) {
-        /* the tiny geometry first, so that the user's --set still win */
-        memmove(a.sets + 5, a.sets, (size_t)a.n_sets * sizeof a.sets[0]);
-        for (int k = 0; k < 5; k++)
-            a.sets[k] = tiny_sets[k];
-        a.n_sets += 5;
+    /* the preset's settings first, so that the user's --set still win */
+    const int tiny = !strcmp(preset, "tiny"), quick = !strcmp(preset, "quick");
+    const char *const *pre = tiny ? tiny_sets : quick ? quick_sets : NULL;
+    const int n_pre = tiny ? 5 : quick ? 2 : 0;
+    if (a.n_sets + n_pre > 256) {
+        fprintf(stderr, "error: too many --set options\n");
+        return 2;
     }
+    memmove(a.sets + n_pre, a.sets, (size_t)a.n_sets * sizeof a.sets[0]);
+    for (int k = 0; k < n_pre; k++)
+        a.sets[k] = pre[k];
+    a.n_sets += n_pre;
     a.file = file ? file : preset_file;
     static double user_scales[64];
     if (scales_arg) {

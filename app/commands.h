@@ -19,6 +19,9 @@ int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i);
 int hf_cli_make_dirs(const char *dir);
 /* Defaults, FILE, --set, --scale, validation; diagnostics to stderr. 0 or exit status 2. */
 int hf_cli_load(const hf_cli_config *cc, hf_config *cfg);
+/* The same; without FILE, no_file = "default" starts from the built-in default case
+ * (examples/default.ini) instead of the library's defaults. */
+int hf_cli_load_case(const hf_cli_config *cc, hf_config *cfg, const char *no_file);
 
 /* Progress display for hf_run_control.progress (app/progress.c); user points to this. */
 typedef struct hf_cli_progress_state {
@@ -34,6 +37,9 @@ int hf_cmd_run(int argc, char **argv);
 /* `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]
  *  [--friction MU]` (app/cmd_bench.c). */
 int hf_cmd_bench(int argc, char **argv);
+/* `hopperflow bench gas [FILE] [--set ...] [--scale S] [--bed FILE] [--steps N] [--threads T]`
+ * (app/cmd_bench_gas.c): the hopper with gas, the time split. argv[0] is "gas". */
+int hf_cmd_bench_gas(int argc, char **argv);
 /* `hopperflow sweep [FILE] [--preset ...] [--scales ...] [--gas ...] [--jobs N] --out DIR`
  * (app/cmd_sweep.c). */
 int hf_cmd_sweep(int argc, char **argv);

@@ -160,6 +160,7 @@ typedef struct hf_config {
                               along -z); hf_config_gravity_magnitude() gives |g| */
         double duration;   /* simulated time, s; 0 = auto (hopper: until the bed falls below
                               measure.min_bed_height or the error target is met; box: needed) */
+        double max_steps;  /* hopper: most DEM steps of the discharge; 0 = auto (none) */
         double dt;         /* time step, s; 0 = auto (dt_fraction of the contact time) */
         double dt_fraction; /* auto time step as a fraction of the shortest contact time, 0.02 */
         double skin;       /* Verlet skin as a fraction of the largest diameter, default 0.1 */

@@ -160,7 +160,17 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     h->fill_dt = cfg->fill.dt_fraction * h->tc;
     h->dem.skin = cfg->run.skin * g->d;
     h->nbins = (int)cfg->measure.profile_bins;
-    h->sample_dt = auto_or(cfg->measure.sample_interval, 0.02 * sqrt(g->D0 / g->g));
+    /* the expected slow-down by the gas (Eq. 25 over Eq. 14 at the configured bulk density):
+     * samples and the run's length stretch with it, so that a slow discharge in gas gets as
+     * many particles per sample and as much of the bed as one in vacuum */
+    h->gas_slowdown = 1.0;
+    if (cfg->gas.enabled) {
+        hf_theory_result tr;
+        if (hf_hopper_theory(h, &tr) == HF_OK && tr.Q_gas > 0.0 && tr.Q_beverloo > 0.0)
+            h->gas_slowdown = fmax(1.0, tr.Q_beverloo / tr.Q_gas);
+    }
+    h->sample_dt = auto_or(cfg->measure.sample_interval,
+                           0.02 * sqrt(g->D0 / g->g) * h->gas_slowdown);
     h->steps_per_sample = (long)ceil(h->sample_dt / dt - 1e-9);
     if (h->steps_per_sample < 1)
         h->steps_per_sample = 1;
@@ -518,7 +528,10 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     const hf_particles *p = &h->dem.p;
     /* run.duration, or auto: three times the Beverloo estimate of the time to drain */
     const double vp = M_PI / 6.0 * g->d * g->d * g->d, M0 = h->n_initial * vp * g->rho_p;
-    const double q_est = hf_theory_beverloo(M_PI / 5.0, 0.6 * g->rho_p, g->g, g->DB);
+    /* (in gas: divided by Eq. 25's slow-down, and twice as long again, because the simulated
+     * drag slows the flow further than Eq. 25 does, docs/results.md) */
+    const double q_est = hf_theory_beverloo(M_PI / 5.0, 0.6 * g->rho_p, g->g, g->DB) /
+                         h->gas_slowdown / (h->gas ? 2.0 : 1.0);
     const double t_max = auto_or(h->cfg.run.duration, 3.0 * M0 / q_est + 20.0 * h->sample_dt);
     const double vtk_dt = auto_or(h->cfg.output.vtk_interval, 10.0 * h->sample_dt);
     hf_status st = HF_OK;
@@ -561,6 +574,10 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             h->stop_reason = "the bed fell below measure.min_bed_height";
             break;
         }
+        if (h->cfg.run.max_steps > 0.0 && (double)h->discharge_steps >= h->cfg.run.max_steps) {
+            h->stop_reason = "run.max_steps reached";
+            break;
+        }
         st = h->gas ? hf_hopper_gas_advance(h->gas, &h->dem, &h->cfg, h->steps_per_sample, diag)
                     : hf_dem_run(&h->dem, h->steps_per_sample, diag);
         if (st != HF_OK)
@@ -583,8 +600,10 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             }
         }
         if (h->ns % 16 == 0) {
-            const double frac = fmax(h->t[h->ns - 1] / t_max,
-                                     (g->H - h->bed[h->ns - 1]) / fmax(g->H - g->min_bed, 1e-30));
+            double frac = fmax(h->t[h->ns - 1] / t_max,
+                               (g->H - h->bed[h->ns - 1]) / fmax(g->H - g->min_bed, 1e-30));
+            if (h->cfg.run.max_steps > 0.0)
+                frac = fmax(frac, (double)h->discharge_steps / h->cfg.run.max_steps);
             report(ctl, "discharge", h, h->t[h->ns - 1], t_max, 0.3 + 0.7 * fmin(frac, 1.0),
                    t_wall0, q, rel);
         }
@@ -627,7 +646,8 @@ static void config_fingerprint(const hf_config *cfg, char *buf, size_t n)
     for (size_t i = 0; i < hf_cfg_n_keys && len + 1 < n; i++) {
         const hf_cfg_key *k = &hf_cfg_keys[i];
         if (!strcmp(k->section, "output") || !strcmp(k->section, "theory") ||
-            (!strcmp(k->section, "run") && !strcmp(k->key, "duration")) ||
+            (!strcmp(k->section, "run") &&
+             (!strcmp(k->key, "duration") || !strcmp(k->key, "max_steps"))) ||
             (!strcmp(k->section, "measure") && !strcmp(k->key, "target_error")))
             continue;
         char v[512];

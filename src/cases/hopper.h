@@ -47,6 +47,9 @@ typedef struct hf_hopper {
     /* discharge */
     double t_open;          /* DEM time at which the plug was removed, s */
     double sample_dt;       /* time between samples, s */
+    double gas_slowdown;    /* with gas: Eq. (14) / Eq. (25) at the configured bulk density
+                               (>= 1; 1 in vacuum), stretching the auto sample interval and
+                               run.duration */
     long steps_per_sample;  /* DEM steps between samples */
     unsigned char *below;   /* per global id: bit 0 below the plane, bit 1 below the outlet
                                (z < 0) */

@@ -55,6 +55,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 typedef struct fluid_ctx {
     double lo[3], h, R, R0, lid;
@@ -208,9 +216,26 @@ static double gas_volume(const hf_hopper_gas *hg)
     return v * g->h * g->h * g->h;
 }
 
+/* The coupling's hooks, timed. */
+static void force_hook(void *user, const hf_particles *p, double *f, double *torque)
+{
+    hf_hopper_gas *hg = user;
+    const double t0 = wall_now();
+    hf_coupling_force_hook(hg->cpl, p, f, torque);
+    hg->time_coupling += wall_now() - t0;
+}
+
+static void torque_hook(void *user, const hf_particles *p, double *f, double *torque)
+{
+    hf_hopper_gas *hg = user;
+    const double t0 = wall_now();
+    hf_coupling_torque_hook(hg->cpl, p, f, torque);
+    hg->time_coupling += wall_now() - t0;
+}
+
 void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem)
 {
-    dem->hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, hg->cpl};
+    dem->hooks = (hf_dem_hooks){force_hook, torque_hook, hg};
 }
 
 hf_status hf_hopper_gas_start(hf_hopper_gas *hg, hf_dem *dem)
@@ -245,6 +270,7 @@ static void after_step(void *ctx, const hf_gas *gas, double dt)
 static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config *cfg,
                           hf_diag *diag)
 {
+    const double t0 = wall_now();
     const long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
                                                    fmax(hg->v_bound, dem->vmax), 1L << 40);
     hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
@@ -269,6 +295,7 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
     hg->balance_max = fmax(hg->balance_max, bal);
     hg->gas_steps++;
     hg->left = hg->interval = nst;
+    hg->time_gas += wall_now() - t0;
     return HF_OK;
 }
 
@@ -282,7 +309,9 @@ hf_status hf_hopper_gas_advance(hf_hopper_gas *hg, hf_dem *dem, const hf_config 
                 return st;
         }
         const long m = hg->left < n ? hg->left : n;
+        const double t0 = wall_now();
         hf_status st = hf_dem_run(dem, m, diag);
+        hg->time_stepping += wall_now() - t0;
         if (st != HF_OK)
             return st;
         hg->left -= m;
@@ -496,6 +525,12 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
                    hg->flux_abs > 0.0 ? hg->balance_max / hg->flux_abs : NAN);
     hf_json_number(j, "gas_boundary_outflow", hg->outflow);
     hf_json_int(j, "gas_force_evaluations", cs->calls);
+    const double total = hg->time_stepping + hg->time_gas;
+    hf_json_number(j, "time_gas_solver", hg->time_gas);
+    hf_json_number(j, "time_coupling", hg->time_coupling);
+    hf_json_number(j, "time_dem", hg->time_stepping - hg->time_coupling);
+    hf_json_number(j, "gas_time_fraction",
+                   total > 0.0 ? (hg->time_gas + hg->time_coupling) / total : NAN);
     hf_json_number(j, "drag_tau_min", cs->tau_min);
     hf_json_number(j, "drag_tau_max", cs->tau_max);
     const double pe = cs->particles > 0 ? (double)cs->particles : NAN;
@@ -510,6 +545,7 @@ typedef struct hgas_state {
     long left, interval, gas_steps, substeps;
     int pcg_max;
     double volume0, outflow, up_outlet, balance_max, flux_abs;
+    double time_gas, time_coupling, time_stepping;
 } hgas_state;
 
 hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
@@ -526,6 +562,9 @@ hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
     s.up_outlet = hg->up_outlet;
     s.balance_max = hg->balance_max;
     s.flux_abs = hg->flux_abs;
+    s.time_gas = hg->time_gas;
+    s.time_coupling = hg->time_coupling;
+    s.time_stepping = hg->time_stepping;
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     const size_t m = ns <= hg->cap ? ns : 0;
     hf_status st = hf_ckpt_put(ck, "hgas.state", &s, sizeof s);
@@ -576,5 +615,8 @@ hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf
     hg->up_outlet = s.up_outlet;
     hg->balance_max = s.balance_max;
     hg->flux_abs = s.flux_abs;
+    hg->time_gas = s.time_gas;
+    hg->time_coupling = s.time_coupling;
+    hg->time_stepping = s.time_stepping;
     return HF_OK;
 }

@@ -35,6 +35,9 @@ typedef struct hf_hopper_gas {
     double up_outlet;       /* time integral of the gas volume flux up through z = 0, m^3 */
     double balance_max;     /* largest |V - V0 + outflow| seen after a gas step, m^3 */
     double flux_abs;        /* time integral of |net boundary flux|, m^3 (scale of the balance) */
+    double time_gas;        /* wall time in gas steps (voidage, forces, solver), s */
+    double time_coupling;   /* wall time in the coupling's DEM hooks, s */
+    double time_stepping;   /* wall time in the DEM steps (the hooks included), s */
 
     /* per sample (grown with the case's samples, checkpointed) */
     size_t cap;
