@@ -167,6 +167,9 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
         }
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
+    /* at small scales the explicit viscous limit (~ s^2) falls far below the DEM's step
+     * (~ s^(1/2)); the gas there is quasi-steady on the particles' time scale */
+    gp.implicit_viscous = 1;
     if (st == HF_OK)
         st = hf_gas_init(&hg->gas, &hg->grid, &gp);
     hf_coupling_params cp;

@@ -89,6 +89,12 @@ typedef struct hf_gas_params {
                             accurate in time when the caller gives deps/dt at the end of the
                             step, little gain with the default volume-exact source, see
                             docs/gas.md); 0: only the end of the step; default 0 */
+    int implicit_viscous; /* 1: a step longer than the explicit viscous limit dt_v takes the
+                            viscous operator's diagonal bound 1/dt_v implicitly, like the
+                            drag (stable at any dt; the steady state is unchanged; viscous
+                            modes relax 1 + dt/dt_v times slower), and hf_gas_stable_dt allows
+                            10 dt_v; 0 (default): explicit, dt must stay below dt_v. For gas
+                            that is quasi-steady on the particles' time scale (small scales) */
 } hf_gas_params;
 
 void hf_gas_params_default(hf_gas_params *p);
@@ -137,7 +143,7 @@ hf_status hf_gas_set_forces(hf_gas *gas, const double *f_explicit, const double 
 hf_status hf_gas_step(hf_gas *gas, double dt);
 
 /* A time step the explicit parts of the scheme are stable for (advection CFL 0.5 and the
- * viscous limit), s. */
+ * viscous limit dt_v, or 10 dt_v with implicit_viscous), s. */
 double hf_gas_stable_dt(const hf_gas *gas);
 
 const hf_gas_stats *hf_gas_get_stats(const hf_gas *gas);

@@ -81,6 +81,7 @@ void hf_gas_params_default(hf_gas_params *p)
     p->max_iter = 500;
     p->precond = 0;
     p->project_stages = 0;
+    p->implicit_viscous = 0;
 }
 
 void hf_gas_free(hf_gas *g)
@@ -184,7 +185,8 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     if (par) P = *par; else hf_gas_params_default(&P);
     if (!(P.rho > 0.0) || !isfinite(P.rho) || !(P.eta >= 0.0) || !isfinite(P.eta) ||
         !(P.rtol > 0.0) || !(P.atol >= 0.0) || P.max_iter < 1 || (P.precond != 0 && P.precond != 1) ||
-        (P.project_stages != 0 && P.project_stages != 1))
+        (P.project_stages != 0 && P.project_stages != 1) ||
+        (P.implicit_viscous != 0 && P.implicit_viscous != 1))
         return HF_EINVAL;
     for (int d = 0; d < 3; d++) if (!isfinite(P.gravity[d])) return HF_EINVAL;
 
@@ -472,7 +474,9 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
         }
 }
 
-double hf_gas_stable_dt(const hf_gas *g)
+/* The largest interstitial speed over the free vertices (*wmax) and the viscous step limit
+ * h^2 rho emin / (12 eta emax) (DBL_MAX without viscosity). */
+static double viscous_dt(const hf_gas *g, double *wmax_out)
 {
     double wmax = 0.0, emin = 1.0, emax = 0.0;
     for (int k = 0; k <= g->n[2]; k++)
@@ -490,12 +494,22 @@ double hf_gas_stable_dt(const hf_gas *g)
                 if (e < emin) emin = e;
                 if (e > emax) emax = e;
             }
+    if (wmax_out) *wmax_out = wmax;
+    if (g->par.eta > 0.0 && emax > 0.0)
+        return g->h * g->h * g->par.rho * emin / (12.0 * g->par.eta * emax);
+    return DBL_MAX;
+}
+
+double hf_gas_stable_dt(const hf_gas *g)
+{
+    double wmax;
+    const double dv = viscous_dt(g, &wmax);
     double dt = DBL_MAX;
     if (wmax > 0.0) dt = 0.5 * g->h / wmax;
-    if (g->par.eta > 0.0 && emax > 0.0) {
-        double dv = g->h * g->h * g->par.rho * emin / (12.0 * g->par.eta * emax);
-        if (dv < dt) dt = dv;
-    }
+    /* implicit_viscous: steps up to 10 dt_v, so the viscous modes it slows (by 1 + dt/dt_v)
+     * still relax within about 11 dt_v */
+    const double lim = g->par.implicit_viscous ? 10.0 * dv : dv;
+    if (lim < dt) dt = lim;
     return dt;
 }
 
@@ -526,11 +540,11 @@ static hf_status setup_pressure(hf_gas *g, double dt)
                             size_t q = VI(g, v[0], v[1], v[2]);
                             sb += g->beta[q];
                             if (!(g->fix[q] >> d & 1)) {
-                                double m = g->epsv[q] / (1.0 + dt * g->beta[q] / rho);
+                                double m = g->epsv[q] / (1.0 + dt * (g->beta[q] / rho + g->dvis));
                                 if (m > mob) mob = m;
                             }
                         }
-                    double den = 1.0 + dt * 0.25 * sb / rho;
+                    double den = 1.0 + dt * (0.25 * sb / rho + g->dvis);
                     int il[3] = {i, j, k};
                     il[d] -= 1;
                     int left_in = ix[d] > 0, right_in = ix[d] < lim[d] - 1;
@@ -635,7 +649,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
                 size_t q = VI(g, i, j, k);
-                double cf = (dt / rho) * g->epsv[q] / (1.0 + dt * g->beta[q] / rho) * (0.25 / h);
+                double cf = (dt / rho) * g->epsv[q] / (1.0 + dt * (g->beta[q] / rho + g->dvis)) * (0.25 / h);
                 for (int c = 0; c < 3; c++) {
                     double v = (g->fix[q] >> c & 1) ? 0.0 : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
                     if (!isfinite(v)) return HF_ENONFINITE;
@@ -653,6 +667,14 @@ hf_status hf_gas_step(hf_gas *g, double dt)
     vertex_voidage(g, g->eps, g->epsv);
     vertex_voidage(g, g->eps_prev, g->epsv_prev);
     fill_cell_ghosts(g, g->p, 1);
+    /* implicit_viscous: beyond the explicit viscous limit dt_v, the bound 1/dt_v of the
+     * viscous operator's diagonal is taken implicitly (added to both sides: exact when the
+     * field is steady, stable at any dt, first order in time for what it covers) */
+    g->dvis = 0.0;
+    if (g->par.implicit_viscous) {
+        const double dv = viscous_dt(g, NULL);
+        if (dt > dv) g->dvis = 1.0 / dv;
+    }
     hf_status st = setup_pressure(g, dt);
     if (st != HF_OK) return st;
 
@@ -664,9 +686,11 @@ hf_status hf_gas_step(hf_gas *g, double dt)
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
                 size_t q = VI(g, i, j, k);
-                double den = 1.0 + dt * g->beta[q] / rho;
+                double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
-                    g->ua[c][q] = (g->fix[q] >> c & 1) ? 0.0 : (g->u[c][q] + dt * g->R0[c][q]) / den;
+                    g->ua[c][q] = (g->fix[q] >> c & 1)
+                                      ? 0.0
+                                      : ((1.0 + dt * g->dvis) * g->u[c][q] + dt * g->R0[c][q]) / den;
             }
     if (g->par.project_stages) {
         st = project(g, dt, g->ua, g->ua, &it1, &rel, &absr);
@@ -678,11 +702,12 @@ hf_status hf_gas_step(hf_gas *g, double dt)
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
                 size_t q = VI(g, i, j, k);
-                double den = 1.0 + dt * g->beta[q] / rho;
+                double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
                     g->us[c][q] = (g->fix[q] >> c & 1)
                                       ? 0.0
-                                      : (g->u[c][q] + 0.5 * dt * (g->R0[c][q] + g->R1[c][q])) / den;
+                                      : ((1.0 + dt * g->dvis) * g->u[c][q] +
+                                         0.5 * dt * (g->R0[c][q] + g->R1[c][q])) / den;
             }
     /* 2-4. projection of the predicted field */
     st = project(g, dt, g->us, g->un, &iters, &rel, &absr);

@@ -24,6 +24,7 @@ struct hf_gas {
     double *rhs, *sol;
     double *csum, *cabs;        /* per pressure component: sum of V deps/dt, of |V deps/dt| */
     int have_deps;
+    double dvis;                /* this step's implicit viscous diagonal, 1/s (0: explicit) */
     hf_poisson *ps;
     hf_gas_stats stats;
     double t;

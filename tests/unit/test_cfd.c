@@ -434,6 +434,57 @@ static void run_blob(int steps, int project_stages, int exact_source, double *u)
     hf_cfd_grid_free(&grid);
 }
 
+/* implicit_viscous: the duct from rest with steps 10 times the explicit viscous limit (what
+ * hf_gas_stable_dt then allows) stays stable and reaches the same discrete steady state as the
+ * explicit scheme (the implicit diagonal is added to both sides, so the fixed point is
+ * unchanged; the slowest mode relaxes 1 + dt/dt_v = 11 times slower per unit time): within
+ * 1e-6 of the explicit run's steady profile after 40 of its e-folding times, far below the
+ * O(h^2) discretisation error (1e-2 here). (Measured 1.3e-7, halving when the run is twice
+ * as long: a slow remainder we have not traced, not the e^-40 of the slowest mode.) */
+static void test_implicit_viscous(void **state)
+{
+    (void)state;
+    const int N = 8;
+    const double a = 1.0, h = a / N;
+    hf_gas_params par;
+    hf_gas_params_default(&par);
+    par.rho = 1.0;
+    par.eta = 1.0;
+    par.gravity[0] = par.gravity[1] = 0.0;
+    par.gravity[2] = 1.0;
+    hf_cfd_bc bc[6] = {{HF_CFD_BC_SLIP, 0}, {HF_CFD_BC_WALL, 0}, {HF_CFD_BC_SLIP, 0},
+                       {HF_CFD_BC_WALL, 0}, {HF_CFD_BC_OPEN, 0}, {HF_CFD_BC_OPEN, 0}};
+    int n[3] = {N, N, 1};
+    double lo[3] = {0, 0, 0};
+    double *res[2];
+    for (int mode = 0; mode < 2; mode++) {
+        par.implicit_viscous = mode;
+        hf_cfd_grid grid;
+        hf_gas *g = make_gas(&grid, n, lo, h, bc, NULL, NULL, &par);
+        const double dv = h * h / 12.0; /* the explicit limit at eps = 1 */
+        const double dt = mode ? 10.0 * dv : 0.5 * dv;
+        assert_true(fabs(hf_gas_stable_dt(g) / ((mode ? 10.0 : 1.0) * dv) - 1.0) < 1e-12);
+        const double lambda1 = 2.0 * pow(M_PI / (2 * a), 2);
+        const int steps = (int)ceil(40.0 * (mode ? 11.0 : 1.0) / lambda1 / dt);
+        for (int s = 0; s < steps; s++) assert_int_equal(hf_gas_step(g, dt), HF_OK);
+        res[mode] = malloc(3 * grid.n_vertices * sizeof(double));
+        hf_gas_copy_velocity(g, res[mode]);
+        hf_gas_free(g);
+        hf_cfd_grid_free(&grid);
+    }
+    double dmax = 0.0, umax = 0.0;
+    for (size_t q = 0; q < 3 * (size_t)(N + 1) * (N + 1) * 2; q++) {
+        assert_true(isfinite(res[1][q]));
+        dmax = fmax(dmax, fabs(res[1][q] - res[0][q]));
+        umax = fmax(umax, fabs(res[0][q]));
+    }
+    printf("implicit viscous, dt = 10 dt_v: steady state differs from the explicit one by %.2e "
+           "of its peak\n", dmax / umax);
+    assert_true(umax > 0.0 && dmax < 1e-6 * umax);
+    free(res[0]);
+    free(res[1]);
+}
+
 /* Checkpoint: a gas driven by a changing voidage and a force, saved after N steps and loaded
  * into a fresh gas, continues bit for bit; a gas on another grid refuses the records. */
 static void blob_run(hf_gas *g, hf_cfd_grid *grid, int s0, int s1, double dt, double *eps,
@@ -920,6 +971,7 @@ int main(void)
         cmocka_unit_test(test_closed_box_solid),
         cmocka_unit_test(test_sealed_pocket),
         cmocka_unit_test(test_checkpoint),
+        cmocka_unit_test(test_implicit_viscous),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
