@@ -63,10 +63,10 @@ PY
   --gas-arrays velocity,superficial_velocity,voidage,pressure >/dev/null && ok || bad "gas VTK read-back"
 
 # restart with the gas, interrupted while discharging
-R=("${S[@]}" --scale 1e-3 --set gas.enabled=yes --set run.duration=0.03
+R=("${S[@]}" --scale 1e-3 --set gas.enabled=yes --set run.duration=0.08
    --set output.vtk=no --set output.plots=no)
 "$HF" run "${R[@]}" "${B[@]}" --out "$tmp/ra" >/dev/null 2>&1 && ok || bad "reference run"
-timeout --preserve-status -s INT 5 "$HF" run "${R[@]}" "${B[@]}" --out "$tmp/rb" >"$tmp/rb.out" 2>&1; rc=$?
+timeout --preserve-status -s INT 4 "$HF" run "${R[@]}" "${B[@]}" --out "$tmp/rb" >"$tmp/rb.out" 2>&1; rc=$?
 if [[ $rc -eq 0 ]] && grep -q "resume with" "$tmp/rb.out"; then
   "$HF" run "${R[@]}" --restart "$tmp/rb/checkpoint.chk" --out "$tmp/rb" >/dev/null 2>&1 || bad "resume"
   cmp -s "$tmp/ra/final.csv" "$tmp/rb/final.csv" && cmp -s "$tmp/ra/timeseries.csv" "$tmp/rb/timeseries.csv" \
