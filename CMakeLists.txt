@@ -19,10 +19,12 @@ find_package(OpenMP COMPONENTS C)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes)
 # Math functions need not set errno (nothing reads it): sqrt compiles to one instruction
-# instead of a call guarded by a check, and loops with sqrt can be vectorised. Results are
-# unchanged. Floating-point contraction stays off (the ISO C default, made explicit): an FMA
+# instead of a call guarded by a check, and loops with sqrt can be vectorised. No
+# floating-point traps (nothing enables them): the compiler may compute a division whose
+# result is then not selected, which lets it turn branches into selects and vectorise the
+# contact law (src/dem/forces.c). Results are unchanged by both. Floating-point contraction stays off (the ISO C default, made explicit): an FMA
 # would change the rounding, so results could differ between builds or code paths.
-add_compile_options(-fno-math-errno -ffp-contract=off)
+add_compile_options(-fno-math-errno -fno-trapping-math -ffp-contract=off)
 if(HF_WERROR)
   add_compile_options(-Werror)
 endif()

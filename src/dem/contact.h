@@ -71,34 +71,57 @@ static inline double hf_contact_dot3(const double a[3], const double b[3])
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* Geometry of a contact with normal n and overlap delta between sphere i (radius ri) and j
- * (radius rj; a wall has rj = 0 and zero velocities). v*, w*: velocities at the force time;
- * vh*, wh*: mid-step velocities. */
+/* Geometry of a contact with normal n and overlap delta from the relative motion of the two
+ * bodies: dv = v_i - v_j and s = r_i w_i + r_j w_j at the force time, dvh and sh the same from
+ * the mid-step velocities. The surface velocity of i relative to j is dv + s x n. */
+static inline void hf_contact_geometry_rel(const double n[3], double delta, const double dv[3],
+                                           const double s[3], const double dvh[3],
+                                           const double sh[3], hf_contact_geom *g)
+{
+    double u[3], uh[3];
+    u[0] = dv[0] + s[1] * n[2] - s[2] * n[1];
+    u[1] = dv[1] + s[2] * n[0] - s[0] * n[2];
+    u[2] = dv[2] + s[0] * n[1] - s[1] * n[0];
+    uh[0] = dvh[0] + sh[1] * n[2] - sh[2] * n[1];
+    uh[1] = dvh[1] + sh[2] * n[0] - sh[0] * n[2];
+    uh[2] = dvh[2] + sh[0] * n[1] - sh[1] * n[0];
+    g->delta = delta;
+    g->vn = hf_contact_dot3(u, n);
+    const double vnh = hf_contact_dot3(uh, n);
+    for (int k = 0; k < 3; k++) {
+        g->n[k] = n[k];
+        g->vt[k] = u[k] - g->vn * n[k];
+        g->vth[k] = uh[k] - vnh * n[k];
+    }
+}
+
+/* The relative motion of sphere i (radius ri) and j (radius rj; a wall has rj = 0 and zero
+ * velocities) for hf_contact_geometry_rel. v*, w*: velocities at the force time; vh*, wh*:
+ * mid-step velocities. */
+static inline void hf_contact_relative(double ri, double rj, const double vi[3],
+                                       const double wi[3], const double vj[3], const double wj[3],
+                                       const double vhi[3], const double whi[3],
+                                       const double vhj[3], const double whj[3], double dv[3],
+                                       double s[3], double dvh[3], double sh[3])
+{
+    for (int k = 0; k < 3; k++) {
+        dv[k] = vi[k] - vj[k];
+        s[k] = ri * wi[k] + rj * wj[k];
+        dvh[k] = vhi[k] - vhj[k];
+        sh[k] = ri * whi[k] + rj * whj[k];
+    }
+}
+
+/* Both of the above: the geometry of a contact between sphere i and j (or a wall). */
 static inline void hf_contact_geometry(const double n[3], double delta, double ri, double rj,
                                        const double vi[3], const double wi[3], const double vj[3],
                                        const double wj[3], const double vhi[3],
                                        const double whi[3], const double vhj[3],
                                        const double whj[3], hf_contact_geom *g)
 {
-    double u[3], uh[3], s[3], sh[3];
-    for (int k = 0; k < 3; k++) {
-        g->n[k] = n[k];
-        s[k] = ri * wi[k] + rj * wj[k];
-        sh[k] = ri * whi[k] + rj * whj[k];
-    }
-    u[0] = vi[0] - vj[0] + s[1] * n[2] - s[2] * n[1];
-    u[1] = vi[1] - vj[1] + s[2] * n[0] - s[0] * n[2];
-    u[2] = vi[2] - vj[2] + s[0] * n[1] - s[1] * n[0];
-    uh[0] = vhi[0] - vhj[0] + sh[1] * n[2] - sh[2] * n[1];
-    uh[1] = vhi[1] - vhj[1] + sh[2] * n[0] - sh[0] * n[2];
-    uh[2] = vhi[2] - vhj[2] + sh[0] * n[1] - sh[1] * n[0];
-    g->delta = delta;
-    g->vn = hf_contact_dot3(u, n);
-    const double vnh = hf_contact_dot3(uh, n);
-    for (int k = 0; k < 3; k++) {
-        g->vt[k] = u[k] - g->vn * n[k];
-        g->vth[k] = uh[k] - vnh * n[k];
-    }
+    double dv[3], s[3], dvh[3], sh[3];
+    hf_contact_relative(ri, rj, vi, wi, vj, wj, vhi, whi, vhj, whj, dv, s, dvh, sh);
+    hf_contact_geometry_rel(n, delta, dv, s, dvh, sh, g);
 }
 
 /* Terms of the normal law that depend on the masses only, for a contact with
@@ -125,10 +148,8 @@ static inline hf_contact_mass hf_contact_mass_terms(const hf_contact_law *law, d
 static inline double hf_contact_damping_weight(double delta, double vn, double dt)
 {
     const double a = fabs(vn) * dt;
-    if (delta >= 0.5 * a)
-        return 1.0;
-    const double w = 0.5 + delta / a;
-    return w > 0.0 ? w : 0.0;
+    const double w = 0.5 + delta / a; /* not used when a = 0 (then delta >= a/2 or w <= 0) */
+    return delta >= 0.5 * a ? 1.0 : (w > 0.0 ? w : 0.0);
 }
 
 /* Normal force magnitude along -n on i, Eq. (29): k_n max(delta, 0) + w C_n u, with the
@@ -153,40 +174,41 @@ static inline double hf_contact_normal(const hf_contact_law *law, const hf_conta
 }
 
 /* Tangential force on i, Eqs. (30)-(31); updates the history h (stored spring force on i).
- * Returns 1 when the contact slides (Coulomb limit reached). */
+ * Returns 1 when the contact slides (Coulomb limit reached).
+ * Written without branches (each alternative is computed and the right one selected), so that
+ * the pair loop can run it on several contacts at once (SIMD lanes); the values are those of
+ * the obvious if/else form. */
 static inline int hf_contact_tangential(const hf_contact_law *law, const hf_contact_geom *g,
                                         double fn, double cn, double dt, double h[3],
                                         double ft[3])
 {
     const double *n = g->n;
+    /* rotate into the tangent plane, keeping the magnitude (when h has a normal part) */
     const double hn = hf_contact_dot3(h, n);
-    if (hn != 0.0) {
-        const double old2 = hf_contact_dot3(h, h);
-        for (int k = 0; k < 3; k++)
-            h[k] -= hn * n[k];
-        const double new2 = hf_contact_dot3(h, h);
-        if (new2 > 0.0) {
-            const double s = sqrt(old2 / new2);
-            for (int k = 0; k < 3; k++)
-                h[k] *= s;
-        }
-    }
+    const double old2 = hf_contact_dot3(h, h);
+    double r[3];
+    for (int k = 0; k < 3; k++)
+        r[k] = h[k] - hn * n[k];
+    const double new2 = hf_contact_dot3(r, r);
+    const double s = sqrt(old2 / new2); /* not used when new2 = 0 */
+    for (int k = 0; k < 3; k++)
+        h[k] = hn != 0.0 ? (new2 > 0.0 ? r[k] * s : r[k]) : h[k];
+    /* spring increment and damping */
     const double ct = law->ct_frac * cn;
     for (int k = 0; k < 3; k++) {
         h[k] -= law->kt * dt * g->vth[k];
         ft[k] = h[k] - ct * g->vt[k];
     }
+    /* Coulomb limit */
     const double fmax = law->mu * fabs(fn);
     const double ft2 = hf_contact_dot3(ft, ft);
-    if (ft2 > fmax * fmax) {
-        const double s = fmax / sqrt(ft2);
-        for (int k = 0; k < 3; k++) {
-            ft[k] *= s;
-            h[k] = ft[k] + ct * g->vt[k];
-        }
-        return 1;
+    const int slide = ft2 > fmax * fmax;
+    const double sc = fmax / sqrt(ft2); /* not used unless sliding (then ft2 > 0) */
+    for (int k = 0; k < 3; k++) {
+        ft[k] = slide ? ft[k] * sc : ft[k];
+        h[k] = slide ? ft[k] + ct * g->vt[k] : h[k];
     }
-    return 0;
+    return slide;
 }
 
 /* n x F_t: the torque on i is r_i n x F_t, the torque on j r_j n x F_t (Eq. 34). */
@@ -208,14 +230,14 @@ static inline double hf_contact_force(const hf_contact_law *law, const hf_contac
     double cn, ft[3];
     const double fn = hf_contact_normal(law, g, m, dt, h[3], &cn);
     h[3] = fn;
-    if (g->delta > 0.0) {
-        hf_contact_tangential(law, g, fn, cn, dt, h, ft);
-    } else { /* within half a step of touching: damping impulse only, no spring history */
-        h[0] = h[1] = h[2] = 0.0;
-        ft[0] = ft[1] = ft[2] = 0.0;
-    }
-    for (int k = 0; k < 3; k++)
+    hf_contact_tangential(law, g, fn, cn, dt, h, ft);
+    /* within half a step of touching (delta <= 0): damping impulse only, no spring history */
+    const int touch = g->delta > 0.0;
+    for (int k = 0; k < 3; k++) {
+        h[k] = touch ? h[k] : 0.0;
+        ft[k] = touch ? ft[k] : 0.0;
         f[k] = -fn * g->n[k] + ft[k];
+    }
     hf_contact_lever(g->n, ft, nft);
     return fn;
 }

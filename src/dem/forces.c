@@ -11,6 +11,7 @@
 #include "dem/dem.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -26,9 +27,143 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller). The force
- * and torque on i are summed locally, the reactions on j added to ft, tt in the order of the
- * list, so the sums are the same for a given split of the particles. */
+/*
+ * The pair loop in three stages, so that the contact law runs on several contacts at once
+ * (the compiler vectorises stage 2 across contacts; a contact's own 3-vectors are too short):
+ *   1. for each listed pair of particle i: the distance test; pairs out of reach get their
+ *      history cleared, pairs within reach go into a batch with their relative motion;
+ *   2. the contact law for every contact of the batch (contact.h, without branches);
+ *   3. the forces and torques added to the particles, contact by contact in list order.
+ * Each contact does the same floating-point operations as when computed alone, and stage 3
+ * adds them in the order of the list, so the result is the same as a loop over the list that
+ * computes and adds each contact in turn.
+ */
+#define PAIR_BATCH 64
+
+typedef struct pair_batch {
+    int nc;                         /* contacts held */
+    uint32_t i[PAIR_BATCH];         /* particle i (the list's owner) */
+    uint32_t j[PAIR_BATCH];         /* particle j > i */
+    double *h[PAIR_BATCH];          /* the pair's history in the list */
+    double d[3][PAIR_BATCH];        /* x_j - x_i, m */
+    double d2[PAIR_BATCH];          /* |x_j - x_i|^2, m^2 */
+    double rs[PAIR_BATCH];          /* r_i + r_j, m */
+    double cn[PAIR_BATCH];          /* mass terms: C_n, kg/s */
+    double hdt_m[PAIR_BATCH];       /* dt/(2 m*), s/kg */
+    double dv[3][PAIR_BATCH];       /* v_i - v_j at the force time, m/s */
+    double s[3][PAIR_BATCH];        /* r_i w_i + r_j w_j at the force time, m/s */
+    double dvh[3][PAIR_BATCH];      /* the same at mid step */
+    double sh[3][PAIR_BATCH];
+    double hist[HF_CONTACT_HIST][PAIR_BATCH]; /* history in, updated by stage 2 */
+    double nrm[3][PAIR_BATCH];      /* out: unit normal from i to j */
+    double delta[PAIR_BATCH];       /* out: overlap, m */
+    double f[3][PAIR_BATCH];        /* out: force on i, N */
+    double nft[3][PAIR_BATCH];      /* out: n x F_t, N */
+} pair_batch;
+
+/* Stage 2: the contact law of every contact in the batch. Compiled for three instruction sets,
+ * the best one the processor has picked at load time (GCC function multiversioning): baseline
+ * x86-64 vectors hold 2 doubles, AVX2 4, AVX-512 8. The clones give the same results: the
+ * same IEEE operations in the same order, correctly rounded in every lane, no FMA
+ * (-ffp-contract=off; AVX2 does not enable FMA anyway). */
+__attribute__((target_clones("avx512f", "avx2", "default")))
+static void batch_law(pair_batch *restrict b, const hf_contact_law *restrict law, double dt)
+{
+    for (int c = 0; c < b->nc; c++) {
+        const double d = sqrt(b->d2[c]), inv = 1.0 / d;
+        const double nrm[3] = {b->d[0][c] * inv, b->d[1][c] * inv, b->d[2][c] * inv};
+        const double delta = b->rs[c] - d;
+        const double dv[3] = {b->dv[0][c], b->dv[1][c], b->dv[2][c]};
+        const double sv[3] = {b->s[0][c], b->s[1][c], b->s[2][c]};
+        const double dvh[3] = {b->dvh[0][c], b->dvh[1][c], b->dvh[2][c]};
+        const double sh[3] = {b->sh[0][c], b->sh[1][c], b->sh[2][c]};
+        hf_contact_geom g;
+        hf_contact_geometry_rel(nrm, delta, dv, sv, dvh, sh, &g);
+        const hf_contact_mass mt = {b->cn[c], b->hdt_m[c]};
+        double h[HF_CONTACT_HIST], f[3], nft[3];
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            h[k] = b->hist[k][c];
+        hf_contact_force(law, &g, &mt, dt, h, f, nft);
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            b->hist[k][c] = h[k];
+        for (int k = 0; k < 3; k++) {
+            b->nrm[k][c] = nrm[k];
+            b->f[k][c] = f[k];
+            b->nft[k][c] = nft[k];
+        }
+        b->delta[c] = delta;
+    }
+}
+
+/* Where stage 3 stands: the particle whose contacts it is adding, with their sums. */
+typedef struct pair_sums {
+    size_t i;          /* current particle i, or SIZE_MAX before the first contact */
+    double fi[3];      /* force on i of its contacts so far, N */
+    double ti[3];      /* torque on i, N m */
+    double ov;         /* largest overlap / smaller diameter */
+} pair_sums;
+
+/* Add the sums of the current particle to ft, tt (after all its contacts). */
+static void sums_flush(pair_sums *u, double *restrict ft, double *restrict tt)
+{
+    if (u->i == SIZE_MAX)
+        return;
+    for (int c = 0; c < 3; c++) {
+        ft[3 * u->i + c] += u->fi[c];
+        tt[3 * u->i + c] += u->ti[c];
+    }
+}
+
+/* Stage 3: forces and torques of the batch's contacts into ft, tt, in list order; the force
+ * and torque on i are summed in u until the contacts of i are done, the reactions on j are
+ * added at once. */
+static void batch_add(const pair_batch *restrict b, const hf_particles *restrict p,
+                      const hf_contact_law *restrict law, double dt, pair_sums *restrict u,
+                      double *restrict ft, double *restrict tt)
+{
+    const double *restrict rad = p->radius;
+    for (int c = 0; c < b->nc; c++) {
+        const size_t i = b->i[c], j = b->j[c];
+        if (i != u->i) {
+            sums_flush(u, ft, tt);
+            u->i = i;
+            for (int k = 0; k < 3; k++)
+                u->fi[k] = u->ti[k] = 0.0;
+        }
+        const double ri = rad[i], rj = rad[j];
+        const double rmin = ri < rj ? ri : rj, delta = b->delta[c];
+        if (delta > 2.0 * rmin * u->ov)
+            u->ov = delta / (2.0 * rmin);
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            b->h[c][k] = b->hist[k][c];
+        const double f[3] = {b->f[0][c], b->f[1][c], b->f[2][c]};
+        for (int k = 0; k < 3; k++) {
+            u->fi[k] += f[k];
+            u->ti[k] += ri * b->nft[k][c];
+            ft[3 * j + k] -= f[k];
+            tt[3 * j + k] += rj * b->nft[k][c];
+        }
+        if (law->mu_r > 0.0) {
+            const double nrm[3] = {b->nrm[0][c], b->nrm[1][c], b->nrm[2][c]};
+            hf_contact_rolling(law->mu_r, nrm, f, p->wp + 3 * i, p->wp + 3 * j,
+                               ri * rj / b->rs[c], p->inv_inertia[i] + p->inv_inertia[j], dt,
+                               u->ti, tt + 3 * j);
+        }
+    }
+}
+
+/* Stages 2 and 3 of the contacts in the batch, which is then empty. */
+static void batch_flush(pair_batch *restrict b, const hf_particles *restrict p,
+                        const hf_contact_law *restrict law, double dt, pair_sums *restrict u,
+                        double *restrict ft, double *restrict tt)
+{
+    batch_law(b, law, dt);
+    batch_add(b, p, law, dt, u, ft, tt);
+    b->nc = 0;
+}
+
+/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller), in the order
+ * of the list, so the sums are the same for a given split of the particles. */
 static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                        double *restrict tt, double *maxov)
 {
@@ -42,14 +177,15 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
     const uint32_t *restrict jl = s->nl.j;
     double *restrict hist = s->nl.hist;
     const double margin = dt * s->vmax; /* |v_n| dt / 2 <= dt vmax for a pair */
-    double ov = 0.0;
     /* mass terms of the last contact, kept while 1/m* does not change (equal particles:
      * computed once instead of a division and a square root per contact) */
     double im_last = -1.0;
     hf_contact_mass mt = {0.0, 0.0};
+    pair_batch b;
+    b.nc = 0;
+    pair_sums u = {SIZE_MAX, {0, 0, 0}, {0, 0, 0}, 0.0};
     for (size_t i = i0; i < i1; i++) {
         const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
-        double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
         for (size_t q = start[i]; q < start[i + 1]; q++) {
             const size_t j = jl[q];
             const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
@@ -60,38 +196,40 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;
             }
-            const double d = sqrt(d2), inv = 1.0 / d;
-            const double nrm[3] = {dx * inv, dy * inv, dz * inv};
-            const double delta = rs - d;
-            const double rmin = ri < rj ? ri : rj;
-            if (delta > 2.0 * rmin * ov)
-                ov = delta / (2.0 * rmin);
             const double imij = im[i] + im[j]; /* 1/m* */
             if (imij != im_last) {
                 mt = hf_contact_mass_terms(&law, imij, dt);
                 im_last = imij;
             }
-            hf_contact_geom g;
-            hf_contact_geometry(nrm, delta, ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j,
-                                vh + 3 * i, wh + 3 * i, vh + 3 * j, wh + 3 * j, &g);
-            double f[3], nft[3]; /* force on i, n x F_t */
-            hf_contact_force(&law, &g, &mt, dt, h, f, nft);
-            for (int c = 0; c < 3; c++) {
-                fi[c] += f[c];
-                ti[c] += ri * nft[c];
-                ft[3 * j + c] -= f[c];
-                tt[3 * j + c] += rj * nft[c];
+            const int c = b.nc++;
+            b.i[c] = (uint32_t)i;
+            b.j[c] = (uint32_t)j;
+            b.h[c] = h;
+            b.d[0][c] = dx;
+            b.d[1][c] = dy;
+            b.d[2][c] = dz;
+            b.d2[c] = d2;
+            b.rs[c] = rs;
+            b.cn[c] = mt.cn;
+            b.hdt_m[c] = mt.hdt_m;
+            double dv[3], sv[3], dvh[3], sh[3];
+            hf_contact_relative(ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j, vh + 3 * i,
+                                wh + 3 * i, vh + 3 * j, wh + 3 * j, dv, sv, dvh, sh);
+            for (int k = 0; k < 3; k++) {
+                b.dv[k][c] = dv[k];
+                b.s[k][c] = sv[k];
+                b.dvh[k][c] = dvh[k];
+                b.sh[k][c] = sh[k];
             }
-            if (law.mu_r > 0.0)
-                hf_contact_rolling(law.mu_r, nrm, f, w + 3 * i, w + 3 * j, ri * rj / rs,
-                                   p->inv_inertia[i] + p->inv_inertia[j], dt, ti, tt + 3 * j);
-        }
-        for (int c = 0; c < 3; c++) {
-            ft[3 * i + c] += fi[c];
-            tt[3 * i + c] += ti[c];
+            for (int k = 0; k < HF_CONTACT_HIST; k++)
+                b.hist[k][c] = h[k];
+            if (b.nc == PAIR_BATCH)
+                batch_flush(&b, p, &law, dt, &u, ft, tt);
         }
     }
-    *maxov = ov;
+    batch_flush(&b, p, &law, dt, &u, ft, tt);
+    sums_flush(&u, ft, tt);
+    *maxov = u.ov;
 }
 
 static void pair_forces(hf_dem *s, int nt, double *maxov)
