@@ -31,9 +31,12 @@ static double now(void)
  * The pair loop in three stages, so that the contact law runs on several contacts at once
  * (the compiler vectorises stage 2 across contacts; a contact's own 3-vectors are too short):
  *   1. for each listed pair of particle i: the distance test; pairs out of reach get their
- *      history cleared, pairs within reach go into a batch with their relative motion;
+ *      history cleared, pairs within reach go into a batch with their relative motion and
+ *      history (copied: loads by index in stage 2 would be gathers, which GCC does not use
+ *      on x86 and emulates slowly);
  *   2. the contact law for every contact of the batch (contact.h, without branches);
- *   3. the forces and torques added to the particles, contact by contact in list order.
+ *   3. the forces and torques added to the particles and the history stored, contact by
+ *      contact in list order.
  * Each contact does the same floating-point operations as when computed alone, and stage 3
  * adds them in the order of the list, so the result is the same as a loop over the list that
  * computes and adds each contact in turn.
@@ -44,21 +47,24 @@ typedef struct pair_batch {
     int nc;                         /* contacts held */
     uint32_t i[PAIR_BATCH];         /* particle i (the list's owner) */
     uint32_t j[PAIR_BATCH];         /* particle j > i */
-    double *h[PAIR_BATCH];          /* the pair's history in the list */
+    size_t q[PAIR_BATCH];           /* the pair's index in the list (its history) */
     double d[3][PAIR_BATCH];        /* x_j - x_i, m */
     double d2[PAIR_BATCH];          /* |x_j - x_i|^2, m^2 */
     double rs[PAIR_BATCH];          /* r_i + r_j, m */
+    double ri[PAIR_BATCH];          /* r_i, m */
+    double rj[PAIR_BATCH];          /* r_j, m */
     double cn[PAIR_BATCH];          /* mass terms: C_n, kg/s */
     double hdt_m[PAIR_BATCH];       /* dt/(2 m*), s/kg */
     double dv[3][PAIR_BATCH];       /* v_i - v_j at the force time, m/s */
     double s[3][PAIR_BATCH];        /* r_i w_i + r_j w_j at the force time, m/s */
     double dvh[3][PAIR_BATCH];      /* the same at mid step */
     double sh[3][PAIR_BATCH];
-    double hist[HF_CONTACT_HIST][PAIR_BATCH]; /* history in, updated by stage 2 */
+    double hist[HF_CONTACT_HIST][PAIR_BATCH]; /* the history, updated by stage 2 */
     double nrm[3][PAIR_BATCH];      /* out: unit normal from i to j */
     double delta[PAIR_BATCH];       /* out: overlap, m */
     double f[3][PAIR_BATCH];        /* out: force on i, N */
-    double nft[3][PAIR_BATCH];      /* out: n x F_t, N */
+    double ti[3][PAIR_BATCH];       /* out: torque on i, r_i n x F_t, N m */
+    double tj[3][PAIR_BATCH];       /* out: torque on j, r_j n x F_t, N m */
 } pair_batch;
 
 /* Stage 2: the contact law of every contact in the batch. Compiled for three instruction sets,
@@ -89,7 +95,8 @@ static void batch_law(pair_batch *restrict b, const hf_contact_law *restrict law
         for (int k = 0; k < 3; k++) {
             b->nrm[k][c] = nrm[k];
             b->f[k][c] = f[k];
-            b->nft[k][c] = nft[k];
+            b->ti[k][c] = b->ri[c] * nft[k];
+            b->tj[k][c] = b->rj[c] * nft[k];
         }
         b->delta[c] = delta;
     }
@@ -104,7 +111,7 @@ typedef struct pair_sums {
 } pair_sums;
 
 /* Add the sums of the current particle to ft, tt (after all its contacts). */
-static void sums_flush(pair_sums *u, double *restrict ft, double *restrict tt)
+static void sums_flush(const pair_sums *u, double *restrict ft, double *restrict tt)
 {
     if (u->i == SIZE_MAX)
         return;
@@ -115,50 +122,51 @@ static void sums_flush(pair_sums *u, double *restrict ft, double *restrict tt)
 }
 
 /* Stage 3: forces and torques of the batch's contacts into ft, tt, in list order; the force
- * and torque on i are summed in u until the contacts of i are done, the reactions on j are
- * added at once. */
+ * and torque on i are summed in *sums until the contacts of i are done, the reactions on j
+ * are added at once. The history goes back into the list. */
 static void batch_add(const pair_batch *restrict b, const hf_particles *restrict p,
-                      const hf_contact_law *restrict law, double dt, pair_sums *restrict u,
-                      double *restrict ft, double *restrict tt)
+                      double *restrict hist, const hf_contact_law *restrict law, double dt,
+                      pair_sums *restrict sums, double *restrict ft, double *restrict tt)
 {
-    const double *restrict rad = p->radius;
+    pair_sums u = *sums; /* a local copy the compiler can keep in registers */
     for (int c = 0; c < b->nc; c++) {
         const size_t i = b->i[c], j = b->j[c];
-        if (i != u->i) {
-            sums_flush(u, ft, tt);
-            u->i = i;
+        if (i != u.i) {
+            sums_flush(&u, ft, tt);
+            u.i = i;
             for (int k = 0; k < 3; k++)
-                u->fi[k] = u->ti[k] = 0.0;
+                u.fi[k] = u.ti[k] = 0.0;
         }
-        const double ri = rad[i], rj = rad[j];
+        const double ri = b->ri[c], rj = b->rj[c];
         const double rmin = ri < rj ? ri : rj, delta = b->delta[c];
-        if (delta > 2.0 * rmin * u->ov)
-            u->ov = delta / (2.0 * rmin);
+        if (delta > 2.0 * rmin * u.ov)
+            u.ov = delta / (2.0 * rmin);
         for (int k = 0; k < HF_CONTACT_HIST; k++)
-            b->h[c][k] = b->hist[k][c];
+            hist[HF_CONTACT_HIST * b->q[c] + (size_t)k] = b->hist[k][c];
         const double f[3] = {b->f[0][c], b->f[1][c], b->f[2][c]};
         for (int k = 0; k < 3; k++) {
-            u->fi[k] += f[k];
-            u->ti[k] += ri * b->nft[k][c];
+            u.fi[k] += f[k];
+            u.ti[k] += b->ti[k][c];
             ft[3 * j + k] -= f[k];
-            tt[3 * j + k] += rj * b->nft[k][c];
+            tt[3 * j + k] += b->tj[k][c];
         }
         if (law->mu_r > 0.0) {
             const double nrm[3] = {b->nrm[0][c], b->nrm[1][c], b->nrm[2][c]};
             hf_contact_rolling(law->mu_r, nrm, f, p->wp + 3 * i, p->wp + 3 * j,
                                ri * rj / b->rs[c], p->inv_inertia[i] + p->inv_inertia[j], dt,
-                               u->ti, tt + 3 * j);
+                               u.ti, tt + 3 * j);
         }
     }
+    *sums = u;
 }
 
 /* Stages 2 and 3 of the contacts in the batch, which is then empty. */
 static void batch_flush(pair_batch *restrict b, const hf_particles *restrict p,
-                        const hf_contact_law *restrict law, double dt, pair_sums *restrict u,
-                        double *restrict ft, double *restrict tt)
+                        double *restrict hist, const hf_contact_law *restrict law, double dt,
+                        pair_sums *restrict u, double *restrict ft, double *restrict tt)
 {
     batch_law(b, law, dt);
-    batch_add(b, p, law, dt, u, ft, tt);
+    batch_add(b, p, hist, law, dt, u, ft, tt);
     b->nc = 0;
 }
 
@@ -167,7 +175,7 @@ static void batch_flush(pair_batch *restrict b, const hf_particles *restrict p,
 static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                        double *restrict tt, double *maxov)
 {
-    hf_particles *p = &s->p;
+    const hf_particles *p = &s->p;
     const hf_contact_law law = s->law;
     const double dt = s->dt;
     const double *restrict x = p->x, *restrict v = p->vp, *restrict w = p->wp;
@@ -190,8 +198,8 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             const size_t j = jl[q];
             const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
             const double rj = rad[j], rs = ri + rj, d2 = dx * dx + dy * dy + dz * dz;
-            double *h = hist + HF_CONTACT_HIST * q;
             const double rsm = rs + margin;
+            double *h = hist + HF_CONTACT_HIST * q;
             if (d2 >= rsm * rsm || d2 == 0.0) { /* out of reach (or coincident): no history */
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;
@@ -204,12 +212,14 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             const int c = b.nc++;
             b.i[c] = (uint32_t)i;
             b.j[c] = (uint32_t)j;
-            b.h[c] = h;
+            b.q[c] = q;
             b.d[0][c] = dx;
             b.d[1][c] = dy;
             b.d[2][c] = dz;
             b.d2[c] = d2;
             b.rs[c] = rs;
+            b.ri[c] = ri;
+            b.rj[c] = rj;
             b.cn[c] = mt.cn;
             b.hdt_m[c] = mt.hdt_m;
             double dv[3], sv[3], dvh[3], sh[3];
@@ -224,10 +234,10 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             for (int k = 0; k < HF_CONTACT_HIST; k++)
                 b.hist[k][c] = h[k];
             if (b.nc == PAIR_BATCH)
-                batch_flush(&b, p, &law, dt, &u, ft, tt);
+                batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
         }
     }
-    batch_flush(&b, p, &law, dt, &u, ft, tt);
+    batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
     sums_flush(&u, ft, tt);
     *maxov = u.ov;
 }
