@@ -152,18 +152,30 @@ static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag)
 }
 
 /* First half kick and drift of particles i0..i1-1; counts coordinates outside the kill box
- * and the largest squared predicted speed. */
-static void kick_drift(hf_dem *s, size_t i0, size_t i1, long *out, double *v2max)
+ * and the largest squared predicted speed. With kick_first, the second half kick of the step
+ * before (which uses the same forces) comes first, exactly as kick() does it, and *sum
+ * receives kick()'s sum: one pass over the particles (and one parallel region) between the
+ * force computations of two steps instead of two. */
+static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *sum, long *out,
+                       double *v2max)
 {
     hf_particles *p = &s->p;
     const double dt = s->dt, hdt = 0.5 * dt;
     const double gx = s->g[0], gy = s->g[1], gz = s->g[2];
     long o = 0;
-    double vm = 0.0;
+    double vm = 0.0, su = 0.0;
     for (size_t i = i0; i < i1; i++) {
         const double im = p->inv_mass[i], iI = p->inv_inertia[i];
         const double a[3] = {p->f[3 * i] * im + gx, p->f[3 * i + 1] * im + gy,
                              p->f[3 * i + 2] * im + gz};
+        if (kick_first) {
+            for (int k = 0; k < 3; k++) {
+                const size_t c = 3 * i + (size_t)k;
+                p->v[c] += hdt * a[k];
+                p->omega[c] += hdt * p->torque[c] * iI;
+                su += p->x[c] + p->v[c] + p->omega[c];
+            }
+        }
         for (int k = 0; k < 3; k++) {
             const size_t c = 3 * i + (size_t)k;
             const double vh = p->v[c] + hdt * a[k];
@@ -181,6 +193,8 @@ static void kick_drift(hf_dem *s, size_t i0, size_t i1, long *out, double *v2max
     }
     *out = o;
     *v2max = vm;
+    if (kick_first)
+        *sum = su;
 }
 
 /* Second half kick of particles i0..i1-1; returns a sum that is finite iff the state is. */
@@ -213,28 +227,37 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
     unsigned char *keep = NULL;
     size_t keep_cap = 0;
     const double dt = s->dt;
+    /* The second half kick of a step and the first half kick and drift of the next use the
+     * same forces: they are done in one pass (kick_drift with kick_first), except at the
+     * start and the end of the run. */
+    int drifted = 0;   /* this step's first half kick and drift are done */
+    long out = 0;      /* and found: coordinates outside the kill box */
+    double v2max = 0.0; /* the largest squared predicted speed */
     for (long step = 0; step < nsteps; step++) {
         const int nthr = hf_dem_threads(s);
         double t0 = now();
         const size_t n = p->n;
-        long out = 0;
-        double v2max = 0.0;
-        if (nthr == 1) {
-            kick_drift(s, 0, n, &out, &v2max);
-        } else {
+        if (!drifted) {
+            out = 0;
+            v2max = 0.0;
+            double unused = 0.0;
+            if (nthr == 1) {
+                kick_drift(s, 0, n, 0, &unused, &out, &v2max);
+            } else {
 #pragma omp parallel num_threads(nthr) reduction(+ : out) reduction(max : v2max)
-            {
+                {
 #ifdef _OPENMP
-                const int t = omp_get_thread_num();
+                    const int t = omp_get_thread_num();
 #else
-                const int t = 0;
+                    const int t = 0;
 #endif
-                long o;
-                double vm;
-                kick_drift(s, n * (size_t)t / (size_t)nthr, n * (size_t)(t + 1) / (size_t)nthr,
-                           &o, &vm);
-                out += o;
-                v2max = vm > v2max ? vm : v2max;
+                    long o;
+                    double vm, su;
+                    kick_drift(s, n * (size_t)t / (size_t)nthr,
+                               n * (size_t)(t + 1) / (size_t)nthr, 0, &su, &o, &vm);
+                    out += o;
+                    v2max = vm > v2max ? vm : v2max;
+                }
             }
         }
         if (out) {
@@ -294,18 +317,44 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         double t3 = now();
         const size_t n2 = p->n;
+        const int nthr2 = hf_dem_threads(s); /* the next step's count (n may have changed) */
         double sum = 0.0;
-        if (nthr == 1) {
-            sum = kick(s, 0, n2);
+        drifted = step + 1 < nsteps; /* the next step's first half kick and drift, now */
+        if (drifted) {
+            out = 0;
+            v2max = 0.0;
+        }
+        if (nthr2 == 1) {
+            if (drifted)
+                kick_drift(s, 0, n2, 1, &sum, &out, &v2max);
+            else
+                sum = kick(s, 0, n2);
         } else {
-#pragma omp parallel num_threads(nthr) reduction(+ : sum)
+            long out2 = 0;
+            double v2max2 = 0.0;
+#pragma omp parallel num_threads(nthr2) reduction(+ : sum, out2) reduction(max : v2max2)
             {
 #ifdef _OPENMP
                 const int t = omp_get_thread_num();
 #else
                 const int t = 0;
 #endif
-                sum += kick(s, n2 * (size_t)t / (size_t)nthr, n2 * (size_t)(t + 1) / (size_t)nthr);
+                const size_t i0 = n2 * (size_t)t / (size_t)nthr2;
+                const size_t i1 = n2 * (size_t)(t + 1) / (size_t)nthr2;
+                if (drifted) {
+                    long o;
+                    double vm, su;
+                    kick_drift(s, i0, i1, 1, &su, &o, &vm);
+                    sum += su;
+                    out2 += o;
+                    v2max2 = vm > v2max2 ? vm : v2max2;
+                } else {
+                    sum += kick(s, i0, i1);
+                }
+            }
+            if (drifted) {
+                out = out2;
+                v2max = v2max2;
             }
         }
         s->step++;

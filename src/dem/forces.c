@@ -242,48 +242,6 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
     *maxov = u.ov;
 }
 
-static void pair_forces(hf_dem *s, int nt, double *maxov)
-{
-    hf_particles *p = &s->p;
-    const size_t n = p->n;
-    if (nt == 1) {
-        memset(p->f, 0, 3 * n * sizeof(double));
-        memset(p->torque, 0, 3 * n * sizeof(double));
-        pair_range(s, 0, n, p->f, p->torque, maxov);
-        return;
-    }
-    double *fbuf = s->fbuf;
-    double ov = 0.0;
-#pragma omp parallel num_threads(nt) reduction(max : ov)
-    {
-#ifdef _OPENMP
-        const int t = omp_get_thread_num();
-#else
-        const int t = 0;
-#endif
-        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
-        memset(ft, 0, 6 * n * sizeof(double));
-        /* the same static split as the reduction below would not matter; this one is fixed
-         * for a given n and nt, which is what determinism needs */
-        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
-        double o = 0.0;
-        pair_range(s, i0, i1, ft, tt, &o);
-        ov = o > ov ? o : ov;
-#pragma omp barrier
-#pragma omp for schedule(static)
-        for (size_t i = 0; i < 3 * n; i++) {
-            double sf = 0.0, st = 0.0;
-            for (int b = 0; b < nt; b++) {
-                sf += fbuf[(size_t)b * 6 * n + i];
-                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
-            }
-            p->f[i] = sf;
-            p->torque[i] = st;
-        }
-    }
-    *maxov = ov;
-}
-
 /* The first rejection tests of hf_wall_contact (walls.c) for detection radius r, with the
  * same arithmetic, so the same decision: 0 when the sphere surely does not reach the wall.
  * Inlined here, it spares the call for the many particles far from a wall. */
@@ -356,35 +314,72 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
     *rim = nrim;
 }
 
-static void wall_forces(hf_dem *s, int nt, double *maxov, long *rim)
+/* What the contact loops found. */
+typedef struct contact_stats {
+    double ov_pair;  /* largest overlap / smaller diameter between particles */
+    double ov_wall;  /* the same at walls */
+    long rim;        /* particles touching an orifice rim */
+    double t_mid;    /* wall-clock time when the pair forces were complete, s */
+} contact_stats;
+
+/* Pair forces, then wall forces, into p->f, p->torque. With nt threads: one parallel region
+ * (each region costs a fork and a join, which are slow when the cores are shared); each
+ * thread computes the pairs of its particles into its own buffer, the buffers are summed per
+ * particle in thread order, and each thread then adds the walls of its particles. */
+static contact_stats contact_forces(hf_dem *s, int nt)
 {
-    const size_t n = s->p.n;
-    *maxov = 0.0;
-    *rim = 0;
-    if (s->n_walls == 0)
-        return;
+    hf_particles *p = &s->p;
+    const size_t n = p->n;
+    contact_stats cs = {0.0, 0.0, 0, 0.0};
     if (nt == 1) {
-        wall_range(s, 0, n, maxov, rim);
-        return;
+        memset(p->f, 0, 3 * n * sizeof(double));
+        memset(p->torque, 0, 3 * n * sizeof(double));
+        pair_range(s, 0, n, p->f, p->torque, &cs.ov_pair);
+        cs.t_mid = now();
+        wall_range(s, 0, n, &cs.ov_wall, &cs.rim);
+        return cs;
     }
-    double ov = 0.0;
+    double *fbuf = s->fbuf;
+    double ov = 0.0, ovw = 0.0, t_mid = 0.0;
     long nrim = 0;
-#pragma omp parallel num_threads(nt) reduction(max : ov) reduction(+ : nrim)
+#pragma omp parallel num_threads(nt) reduction(max : ov, ovw) reduction(+ : nrim)
     {
 #ifdef _OPENMP
         const int t = omp_get_thread_num();
 #else
         const int t = 0;
 #endif
+        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
+        memset(ft, 0, 6 * n * sizeof(double));
+        /* a static split, fixed for a given n and nt, which is what determinism needs */
         const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
-        double o;
+        double o = 0.0;
+        pair_range(s, i0, i1, ft, tt, &o);
+        ov = o > ov ? o : ov;
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (size_t i = 0; i < 3 * n; i++) {
+            double sf = 0.0, st = 0.0;
+            for (int b = 0; b < nt; b++) {
+                sf += fbuf[(size_t)b * 6 * n + i];
+                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
+            }
+            p->f[i] = sf;
+            p->torque[i] = st;
+        }
+        /* (the loop ends with a barrier: all pair forces are summed) */
+        if (t == 0)
+            t_mid = now();
         long r;
         wall_range(s, i0, i1, &o, &r);
-        ov = o > ov ? o : ov;
+        ovw = o > ovw ? o : ovw;
         nrim += r;
     }
-    *maxov = ov;
-    *rim = nrim;
+    cs.ov_pair = ov;
+    cs.ov_wall = ovw;
+    cs.rim = nrim;
+    cs.t_mid = t_mid;
+    return cs;
 }
 
 hf_status hf_dem_forces(hf_dem *s)
@@ -399,22 +394,19 @@ hf_status hf_dem_forces(hf_dem *s)
         s->fbuf = b;
         s->fbuf_cap = c;
     }
-    double t0 = now(), ov = 0.0, ovw = 0.0;
-    long rim = 0;
-    pair_forces(s, nt, &ov);
-    double t1 = now();
-    wall_forces(s, nt, &ovw, &rim);
+    const double t0 = now();
+    const contact_stats cs = contact_forces(s, nt);
     if (s->hooks.force)
         s->hooks.force(s->hooks.user, &s->p, s->p.f, s->p.torque);
     if (s->hooks.torque)
         s->hooks.torque(s->hooks.user, &s->p, s->p.f, s->p.torque);
-    double t2 = now();
-    s->t.pair += t1 - t0;
-    s->t.wall += t2 - t1;
-    if (ov > s->max_overlap)
-        s->max_overlap = ov;
-    if (ovw > s->max_overlap)
-        s->max_overlap = ovw;
-    s->rim_contacts += rim;
+    const double t2 = now();
+    s->t.pair += cs.t_mid - t0;
+    s->t.wall += t2 - cs.t_mid;
+    if (cs.ov_pair > s->max_overlap)
+        s->max_overlap = cs.ov_pair;
+    if (cs.ov_wall > s->max_overlap)
+        s->max_overlap = cs.ov_wall;
+    s->rim_contacts += cs.rim;
     return HF_OK;
 }
