@@ -194,6 +194,14 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
     pair_sums u = {SIZE_MAX, {0, 0, 0}, {0, 0, 0}, 0.0};
     for (size_t i = i0; i < i1; i++) {
         const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
+        /* the terms of the relative motion (hf_contact_relative) that belong to i alone */
+        double vi[3], vhi[3], swi[3], swhi[3];
+        for (int k = 0; k < 3; k++) {
+            vi[k] = v[3 * i + k];
+            vhi[k] = vh[3 * i + k];
+            swi[k] = ri * w[3 * i + k];
+            swhi[k] = ri * wh[3 * i + k];
+        }
         for (size_t q = start[i]; q < start[i + 1]; q++) {
             const size_t j = jl[q];
             const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
@@ -222,14 +230,11 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             b.rj[c] = rj;
             b.cn[c] = mt.cn;
             b.hdt_m[c] = mt.hdt_m;
-            double dv[3], sv[3], dvh[3], sh[3];
-            hf_contact_relative(ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j, vh + 3 * i,
-                                wh + 3 * i, vh + 3 * j, wh + 3 * j, dv, sv, dvh, sh);
-            for (int k = 0; k < 3; k++) {
-                b.dv[k][c] = dv[k];
-                b.s[k][c] = sv[k];
-                b.dvh[k][c] = dvh[k];
-                b.sh[k][c] = sh[k];
+            for (int k = 0; k < 3; k++) { /* as hf_contact_relative */
+                b.dv[k][c] = vi[k] - v[3 * j + k];
+                b.s[k][c] = swi[k] + rj * w[3 * j + k];
+                b.dvh[k][c] = vhi[k] - vh[3 * j + k];
+                b.sh[k][c] = swhi[k] + rj * wh[3 * j + k];
             }
             for (int k = 0; k < HF_CONTACT_HIST; k++)
                 b.hist[k][c] = h[k];
