@@ -11,6 +11,7 @@
 #include "dem/dem.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -26,13 +27,155 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller). The force
- * and torque on i are summed locally, the reactions on j added to ft, tt in the order of the
- * list, so the sums are the same for a given split of the particles. */
+/*
+ * The pair loop in three stages, so that the contact law runs on several contacts at once
+ * (the compiler vectorises stage 2 across contacts; a contact's own 3-vectors are too short):
+ *   1. for each listed pair of particle i: the distance test; pairs out of reach get their
+ *      history cleared, pairs within reach go into a batch with their relative motion and
+ *      history (copied: loads by index in stage 2 would be gathers, which GCC does not use
+ *      on x86 and emulates slowly);
+ *   2. the contact law for every contact of the batch (contact.h, without branches);
+ *   3. the forces and torques added to the particles and the history stored, contact by
+ *      contact in list order.
+ * Each contact does the same floating-point operations as when computed alone, and stage 3
+ * adds them in the order of the list, so the result is the same as a loop over the list that
+ * computes and adds each contact in turn.
+ */
+#define PAIR_BATCH 64
+
+typedef struct pair_batch {
+    int nc;                         /* contacts held */
+    uint32_t i[PAIR_BATCH];         /* particle i (the list's owner) */
+    uint32_t j[PAIR_BATCH];         /* particle j > i */
+    size_t q[PAIR_BATCH];           /* the pair's index in the list (its history) */
+    double d[3][PAIR_BATCH];        /* x_j - x_i, m */
+    double d2[PAIR_BATCH];          /* |x_j - x_i|^2, m^2 */
+    double rs[PAIR_BATCH];          /* r_i + r_j, m */
+    double ri[PAIR_BATCH];          /* r_i, m */
+    double rj[PAIR_BATCH];          /* r_j, m */
+    double cn[PAIR_BATCH];          /* mass terms: C_n, kg/s */
+    double hdt_m[PAIR_BATCH];       /* dt/(2 m*), s/kg */
+    double dv[3][PAIR_BATCH];       /* v_i - v_j at the force time, m/s */
+    double s[3][PAIR_BATCH];        /* r_i w_i + r_j w_j at the force time, m/s */
+    double dvh[3][PAIR_BATCH];      /* the same at mid step */
+    double sh[3][PAIR_BATCH];
+    double hist[HF_CONTACT_HIST][PAIR_BATCH]; /* the history, updated by stage 2 */
+    double nrm[3][PAIR_BATCH];      /* out: unit normal from i to j */
+    double delta[PAIR_BATCH];       /* out: overlap, m */
+    double f[3][PAIR_BATCH];        /* out: force on i, N */
+    double ti[3][PAIR_BATCH];       /* out: torque on i, r_i n x F_t, N m */
+    double tj[3][PAIR_BATCH];       /* out: torque on j, r_j n x F_t, N m */
+} pair_batch;
+
+/* Stage 2: the contact law of every contact in the batch. Compiled for three instruction sets,
+ * the best one the processor has picked at load time (GCC function multiversioning): baseline
+ * x86-64 vectors hold 2 doubles, AVX2 4, AVX-512 8. The clones give the same results: the
+ * same IEEE operations in the same order, correctly rounded in every lane, no FMA
+ * (-ffp-contract=off; AVX2 does not enable FMA anyway). */
+__attribute__((target_clones("avx512f", "avx2", "default")))
+static void batch_law(pair_batch *restrict b, const hf_contact_law *restrict law, double dt)
+{
+    for (int c = 0; c < b->nc; c++) {
+        const double d = sqrt(b->d2[c]), inv = 1.0 / d;
+        const double nrm[3] = {b->d[0][c] * inv, b->d[1][c] * inv, b->d[2][c] * inv};
+        const double delta = b->rs[c] - d;
+        const double dv[3] = {b->dv[0][c], b->dv[1][c], b->dv[2][c]};
+        const double sv[3] = {b->s[0][c], b->s[1][c], b->s[2][c]};
+        const double dvh[3] = {b->dvh[0][c], b->dvh[1][c], b->dvh[2][c]};
+        const double sh[3] = {b->sh[0][c], b->sh[1][c], b->sh[2][c]};
+        hf_contact_geom g;
+        hf_contact_geometry_rel(nrm, delta, dv, sv, dvh, sh, &g);
+        const hf_contact_mass mt = {b->cn[c], b->hdt_m[c]};
+        double h[HF_CONTACT_HIST], f[3], nft[3];
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            h[k] = b->hist[k][c];
+        hf_contact_force(law, &g, &mt, dt, h, f, nft);
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            b->hist[k][c] = h[k];
+        for (int k = 0; k < 3; k++) {
+            b->nrm[k][c] = nrm[k];
+            b->f[k][c] = f[k];
+            b->ti[k][c] = b->ri[c] * nft[k];
+            b->tj[k][c] = b->rj[c] * nft[k];
+        }
+        b->delta[c] = delta;
+    }
+}
+
+/* Where stage 3 stands: the particle whose contacts it is adding, with their sums. */
+typedef struct pair_sums {
+    size_t i;          /* current particle i, or SIZE_MAX before the first contact */
+    double fi[3];      /* force on i of its contacts so far, N */
+    double ti[3];      /* torque on i, N m */
+    double ov;         /* largest overlap / smaller diameter */
+} pair_sums;
+
+/* Add the sums of the current particle to ft, tt (after all its contacts). */
+static void sums_flush(const pair_sums *u, double *restrict ft, double *restrict tt)
+{
+    if (u->i == SIZE_MAX)
+        return;
+    for (int c = 0; c < 3; c++) {
+        ft[3 * u->i + c] += u->fi[c];
+        tt[3 * u->i + c] += u->ti[c];
+    }
+}
+
+/* Stage 3: forces and torques of the batch's contacts into ft, tt, in list order; the force
+ * and torque on i are summed in *sums until the contacts of i are done, the reactions on j
+ * are added at once. The history goes back into the list. */
+static void batch_add(const pair_batch *restrict b, const hf_particles *restrict p,
+                      double *restrict hist, const hf_contact_law *restrict law, double dt,
+                      pair_sums *restrict sums, double *restrict ft, double *restrict tt)
+{
+    pair_sums u = *sums; /* a local copy the compiler can keep in registers */
+    for (int c = 0; c < b->nc; c++) {
+        const size_t i = b->i[c], j = b->j[c];
+        if (i != u.i) {
+            sums_flush(&u, ft, tt);
+            u.i = i;
+            for (int k = 0; k < 3; k++)
+                u.fi[k] = u.ti[k] = 0.0;
+        }
+        const double ri = b->ri[c], rj = b->rj[c];
+        const double rmin = ri < rj ? ri : rj, delta = b->delta[c];
+        if (delta > 2.0 * rmin * u.ov)
+            u.ov = delta / (2.0 * rmin);
+        for (int k = 0; k < HF_CONTACT_HIST; k++)
+            hist[HF_CONTACT_HIST * b->q[c] + (size_t)k] = b->hist[k][c];
+        const double f[3] = {b->f[0][c], b->f[1][c], b->f[2][c]};
+        for (int k = 0; k < 3; k++) {
+            u.fi[k] += f[k];
+            u.ti[k] += b->ti[k][c];
+            ft[3 * j + k] -= f[k];
+            tt[3 * j + k] += b->tj[k][c];
+        }
+        if (law->mu_r > 0.0) {
+            const double nrm[3] = {b->nrm[0][c], b->nrm[1][c], b->nrm[2][c]};
+            hf_contact_rolling(law->mu_r, nrm, f, p->wp + 3 * i, p->wp + 3 * j,
+                               ri * rj / b->rs[c], p->inv_inertia[i] + p->inv_inertia[j], dt,
+                               u.ti, tt + 3 * j);
+        }
+    }
+    *sums = u;
+}
+
+/* Stages 2 and 3 of the contacts in the batch, which is then empty. */
+static void batch_flush(pair_batch *restrict b, const hf_particles *restrict p,
+                        double *restrict hist, const hf_contact_law *restrict law, double dt,
+                        pair_sums *restrict u, double *restrict ft, double *restrict tt)
+{
+    batch_law(b, law, dt);
+    batch_add(b, p, hist, law, dt, u, ft, tt);
+    b->nc = 0;
+}
+
+/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller), in the order
+ * of the list, so the sums are the same for a given split of the particles. */
 static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                        double *restrict tt, double *maxov)
 {
-    hf_particles *p = &s->p;
+    const hf_particles *p = &s->p;
     const hf_contact_law law = s->law;
     const double dt = s->dt;
     const double *restrict x = p->x, *restrict v = p->vp, *restrict w = p->wp;
@@ -42,98 +185,66 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
     const uint32_t *restrict jl = s->nl.j;
     double *restrict hist = s->nl.hist;
     const double margin = dt * s->vmax; /* |v_n| dt / 2 <= dt vmax for a pair */
-    double ov = 0.0;
     /* mass terms of the last contact, kept while 1/m* does not change (equal particles:
      * computed once instead of a division and a square root per contact) */
     double im_last = -1.0;
     hf_contact_mass mt = {0.0, 0.0};
+    pair_batch b;
+    b.nc = 0;
+    pair_sums u = {SIZE_MAX, {0, 0, 0}, {0, 0, 0}, 0.0};
     for (size_t i = i0; i < i1; i++) {
         const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
-        double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
+        /* the terms of the relative motion (hf_contact_relative) that belong to i alone */
+        double vi[3], vhi[3], swi[3], swhi[3];
+        for (int k = 0; k < 3; k++) {
+            vi[k] = v[3 * i + k];
+            vhi[k] = vh[3 * i + k];
+            swi[k] = ri * w[3 * i + k];
+            swhi[k] = ri * wh[3 * i + k];
+        }
         for (size_t q = start[i]; q < start[i + 1]; q++) {
             const size_t j = jl[q];
             const double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
             const double rj = rad[j], rs = ri + rj, d2 = dx * dx + dy * dy + dz * dz;
-            double *h = hist + HF_CONTACT_HIST * q;
             const double rsm = rs + margin;
+            double *h = hist + HF_CONTACT_HIST * q;
             if (d2 >= rsm * rsm || d2 == 0.0) { /* out of reach (or coincident): no history */
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;
             }
-            const double d = sqrt(d2), inv = 1.0 / d;
-            const double nrm[3] = {dx * inv, dy * inv, dz * inv};
-            const double delta = rs - d;
-            const double rmin = ri < rj ? ri : rj;
-            if (delta > 2.0 * rmin * ov)
-                ov = delta / (2.0 * rmin);
             const double imij = im[i] + im[j]; /* 1/m* */
             if (imij != im_last) {
                 mt = hf_contact_mass_terms(&law, imij, dt);
                 im_last = imij;
             }
-            hf_contact_geom g;
-            hf_contact_geometry(nrm, delta, ri, rj, v + 3 * i, w + 3 * i, v + 3 * j, w + 3 * j,
-                                vh + 3 * i, wh + 3 * i, vh + 3 * j, wh + 3 * j, &g);
-            double f[3], nft[3]; /* force on i, n x F_t */
-            hf_contact_force(&law, &g, &mt, dt, h, f, nft);
-            for (int c = 0; c < 3; c++) {
-                fi[c] += f[c];
-                ti[c] += ri * nft[c];
-                ft[3 * j + c] -= f[c];
-                tt[3 * j + c] += rj * nft[c];
+            const int c = b.nc++;
+            b.i[c] = (uint32_t)i;
+            b.j[c] = (uint32_t)j;
+            b.q[c] = q;
+            b.d[0][c] = dx;
+            b.d[1][c] = dy;
+            b.d[2][c] = dz;
+            b.d2[c] = d2;
+            b.rs[c] = rs;
+            b.ri[c] = ri;
+            b.rj[c] = rj;
+            b.cn[c] = mt.cn;
+            b.hdt_m[c] = mt.hdt_m;
+            for (int k = 0; k < 3; k++) { /* as hf_contact_relative */
+                b.dv[k][c] = vi[k] - v[3 * j + k];
+                b.s[k][c] = swi[k] + rj * w[3 * j + k];
+                b.dvh[k][c] = vhi[k] - vh[3 * j + k];
+                b.sh[k][c] = swhi[k] + rj * wh[3 * j + k];
             }
-            if (law.mu_r > 0.0)
-                hf_contact_rolling(law.mu_r, nrm, f, w + 3 * i, w + 3 * j, ri * rj / rs,
-                                   p->inv_inertia[i] + p->inv_inertia[j], dt, ti, tt + 3 * j);
-        }
-        for (int c = 0; c < 3; c++) {
-            ft[3 * i + c] += fi[c];
-            tt[3 * i + c] += ti[c];
+            for (int k = 0; k < HF_CONTACT_HIST; k++)
+                b.hist[k][c] = h[k];
+            if (b.nc == PAIR_BATCH)
+                batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
         }
     }
-    *maxov = ov;
-}
-
-static void pair_forces(hf_dem *s, int nt, double *maxov)
-{
-    hf_particles *p = &s->p;
-    const size_t n = p->n;
-    if (nt == 1) {
-        memset(p->f, 0, 3 * n * sizeof(double));
-        memset(p->torque, 0, 3 * n * sizeof(double));
-        pair_range(s, 0, n, p->f, p->torque, maxov);
-        return;
-    }
-    double *fbuf = s->fbuf;
-    double ov = 0.0;
-#pragma omp parallel num_threads(nt) reduction(max : ov)
-    {
-#ifdef _OPENMP
-        const int t = omp_get_thread_num();
-#else
-        const int t = 0;
-#endif
-        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
-        memset(ft, 0, 6 * n * sizeof(double));
-        /* the same static split as the reduction below would not matter; this one is fixed
-         * for a given n and nt, which is what determinism needs */
-        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
-        double o = 0.0;
-        pair_range(s, i0, i1, ft, tt, &o);
-        ov = o > ov ? o : ov;
-#pragma omp barrier
-#pragma omp for schedule(static)
-        for (size_t i = 0; i < 3 * n; i++) {
-            double sf = 0.0, st = 0.0;
-            for (int b = 0; b < nt; b++) {
-                sf += fbuf[(size_t)b * 6 * n + i];
-                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
-            }
-            p->f[i] = sf;
-            p->torque[i] = st;
-        }
-    }
-    *maxov = ov;
+    batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
+    sums_flush(&u, ft, tt);
+    *maxov = u.ov;
 }
 
 /* The first rejection tests of hf_wall_contact (walls.c) for detection radius r, with the
@@ -208,35 +319,72 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
     *rim = nrim;
 }
 
-static void wall_forces(hf_dem *s, int nt, double *maxov, long *rim)
+/* What the contact loops found. */
+typedef struct contact_stats {
+    double ov_pair;  /* largest overlap / smaller diameter between particles */
+    double ov_wall;  /* the same at walls */
+    long rim;        /* particles touching an orifice rim */
+    double t_mid;    /* wall-clock time when the pair forces were complete, s */
+} contact_stats;
+
+/* Pair forces, then wall forces, into p->f, p->torque. With nt threads: one parallel region
+ * (each region costs a fork and a join, which are slow when the cores are shared); each
+ * thread computes the pairs of its particles into its own buffer, the buffers are summed per
+ * particle in thread order, and each thread then adds the walls of its particles. */
+static contact_stats contact_forces(hf_dem *s, int nt)
 {
-    const size_t n = s->p.n;
-    *maxov = 0.0;
-    *rim = 0;
-    if (s->n_walls == 0)
-        return;
+    hf_particles *p = &s->p;
+    const size_t n = p->n;
+    contact_stats cs = {0.0, 0.0, 0, 0.0};
     if (nt == 1) {
-        wall_range(s, 0, n, maxov, rim);
-        return;
+        memset(p->f, 0, 3 * n * sizeof(double));
+        memset(p->torque, 0, 3 * n * sizeof(double));
+        pair_range(s, 0, n, p->f, p->torque, &cs.ov_pair);
+        cs.t_mid = now();
+        wall_range(s, 0, n, &cs.ov_wall, &cs.rim);
+        return cs;
     }
-    double ov = 0.0;
+    double *fbuf = s->fbuf;
+    double ov = 0.0, ovw = 0.0, t_mid = 0.0;
     long nrim = 0;
-#pragma omp parallel num_threads(nt) reduction(max : ov) reduction(+ : nrim)
+#pragma omp parallel num_threads(nt) reduction(max : ov, ovw) reduction(+ : nrim)
     {
 #ifdef _OPENMP
         const int t = omp_get_thread_num();
 #else
         const int t = 0;
 #endif
+        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
+        memset(ft, 0, 6 * n * sizeof(double));
+        /* a static split, fixed for a given n and nt, which is what determinism needs */
         const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
-        double o;
+        double o = 0.0;
+        pair_range(s, i0, i1, ft, tt, &o);
+        ov = o > ov ? o : ov;
+#pragma omp barrier
+#pragma omp for schedule(static)
+        for (size_t i = 0; i < 3 * n; i++) {
+            double sf = 0.0, st = 0.0;
+            for (int b = 0; b < nt; b++) {
+                sf += fbuf[(size_t)b * 6 * n + i];
+                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
+            }
+            p->f[i] = sf;
+            p->torque[i] = st;
+        }
+        /* (the loop ends with a barrier: all pair forces are summed) */
+        if (t == 0)
+            t_mid = now();
         long r;
         wall_range(s, i0, i1, &o, &r);
-        ov = o > ov ? o : ov;
+        ovw = o > ovw ? o : ovw;
         nrim += r;
     }
-    *maxov = ov;
-    *rim = nrim;
+    cs.ov_pair = ov;
+    cs.ov_wall = ovw;
+    cs.rim = nrim;
+    cs.t_mid = t_mid;
+    return cs;
 }
 
 hf_status hf_dem_forces(hf_dem *s)
@@ -251,22 +399,19 @@ hf_status hf_dem_forces(hf_dem *s)
         s->fbuf = b;
         s->fbuf_cap = c;
     }
-    double t0 = now(), ov = 0.0, ovw = 0.0;
-    long rim = 0;
-    pair_forces(s, nt, &ov);
-    double t1 = now();
-    wall_forces(s, nt, &ovw, &rim);
+    const double t0 = now();
+    const contact_stats cs = contact_forces(s, nt);
     if (s->hooks.force)
         s->hooks.force(s->hooks.user, &s->p, s->p.f, s->p.torque);
     if (s->hooks.torque)
         s->hooks.torque(s->hooks.user, &s->p, s->p.f, s->p.torque);
-    double t2 = now();
-    s->t.pair += t1 - t0;
-    s->t.wall += t2 - t1;
-    if (ov > s->max_overlap)
-        s->max_overlap = ov;
-    if (ovw > s->max_overlap)
-        s->max_overlap = ovw;
-    s->rim_contacts += rim;
+    const double t2 = now();
+    s->t.pair += cs.t_mid - t0;
+    s->t.wall += t2 - cs.t_mid;
+    if (cs.ov_pair > s->max_overlap)
+        s->max_overlap = cs.ov_pair;
+    if (cs.ov_wall > s->max_overlap)
+        s->max_overlap = cs.ov_wall;
+    s->rim_contacts += cs.rim;
     return HF_OK;
 }
