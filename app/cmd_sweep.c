@@ -42,8 +42,8 @@ static const char sweep_help[] =
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
     "to each scale. Presets:\n"
     "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 1e-3, 5e-4,\n"
-    "         2.5e-4, 5e-5 (St 1e5 to 0.04), error target 5 %, at most 400 000 steps a run\n"
-    "         (slow runs in gas end there with a larger error): about 80 minutes on 2 cores\n"
+    "         2.5e-4, 5e-5 (St 1e5 to 0.04), error target 5 %, at most 250 000 steps a run\n"
+    "         (slow runs in gas end there with a larger error): about an hour on 2 cores\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
     "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
@@ -55,7 +55,7 @@ static const char sweep_help[] =
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
 static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 5e-5};
-static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=400000"};
+static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=250000"};
 static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
