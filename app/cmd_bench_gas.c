@@ -92,19 +92,19 @@ int hf_cmd_bench_gas(int argc, char **argv)
         rc = st == HF_EINVAL || st == HF_EIO || st == HF_ECORRUPT ? 2 : 1;
     } else {
         const hf_hopper_gas *g = h->gas;
-        const double total = g->time_stepping + g->time_gas;
-        const double dem = g->time_stepping - g->time_coupling;
+        const double total = g->run.time_stepping + g->run.time_gas;
+        const double dem = g->run.time_stepping - g->run.time_coupling;
         const double ps = (double)h->discharge_steps * (double)h->n_initial;
         printf("bench gas        %ld particles, %ld DEM steps (dt %.3g s), %ld gas steps, "
                "gas grid %d x %d x %d\n",
-               h->n_initial, h->discharge_steps, h->dt, g->gas_steps, g->grid.n[0],
+               h->n_initial, h->discharge_steps, h->dt, g->run.gas_steps, g->grid.n[0],
                g->grid.n[1], g->grid.n[2]);
         printf("time             %.3g s: DEM %.3g s (%.1f %%), coupling hooks %.3g s (%.1f %%), "
                "gas steps %.3g s (%.1f %%)\n",
-               total, dem, 100.0 * dem / total, g->time_coupling,
-               100.0 * g->time_coupling / total, g->time_gas, 100.0 * g->time_gas / total);
+               total, dem, 100.0 * dem / total, g->run.time_coupling,
+               100.0 * g->run.time_coupling / total, g->run.time_gas, 100.0 * g->run.time_gas / total);
         printf("gas + coupling   %.1f %% of the discharge's time; %.3g particle-steps/s\n",
-               100.0 * (g->time_gas + g->time_coupling) / total, ps / total);
+               100.0 * (g->run.time_gas + g->run.time_coupling) / total, ps / total);
     }
     hf_diag_free(&diag);
     if (h)

@@ -225,7 +225,7 @@ static void force_hook(void *user, const hf_particles *p, double *f, double *tor
     hf_hopper_gas *hg = user;
     const double t0 = wall_now();
     hf_coupling_force_hook(hg->cpl, p, f, torque);
-    hg->time_coupling += wall_now() - t0;
+    hg->run.time_coupling += wall_now() - t0;
 }
 
 static void torque_hook(void *user, const hf_particles *p, double *f, double *torque)
@@ -233,7 +233,7 @@ static void torque_hook(void *user, const hf_particles *p, double *f, double *to
     hf_hopper_gas *hg = user;
     const double t0 = wall_now();
     hf_coupling_torque_hook(hg->cpl, p, f, torque);
-    hg->time_coupling += wall_now() - t0;
+    hg->run.time_coupling += wall_now() - t0;
 }
 
 void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem)
@@ -246,8 +246,8 @@ hf_status hf_hopper_gas_start(hf_hopper_gas *hg, hf_dem *dem)
     hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
     if (st != HF_OK)
         return st;
-    hg->volume0 = gas_volume(hg);
-    hg->left = 0;
+    hg->run.volume0 = gas_volume(hg);
+    hg->run.left = 0;
     hf_hopper_gas_attach(hg, dem);
     hf_coupling_restart(hg->cpl);
     dem->ready = 0; /* the first forces again, with the gas */
@@ -261,13 +261,13 @@ static void after_step(void *ctx, const hf_gas *gas, double dt)
     const hf_cfd_grid *g = &hg->grid;
     double fl[6];
     const double out = hf_gas_boundary_flux(gas, fl);
-    hg->outflow += out * dt;
-    hg->flux_abs += fabs(out) * dt;
+    hg->run.outflow += out * dt;
+    hg->run.flux_abs += fabs(out) * dt;
     double up = 0.0;
     for (int j = 0; j < g->n[1]; j++)
         for (int i = 0; i < g->n[0]; i++)
             up += hf_gas_face_flux(gas, 2, i, j, hg->k_base);
-    hg->up_outlet += up * dt;
+    hg->run.up_outlet += up * dt;
 }
 
 static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config *cfg,
@@ -280,7 +280,7 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
     if (st == HF_OK)
         st = hf_coupling_update_gas_forces(hg->cpl, hg->gas);
     if (st == HF_OK)
-        st = hf_gascase_gas_advance(hg->gas, (double)nst * dem->dt, &hg->substeps, after_step,
+        st = hf_gascase_gas_advance(hg->gas, (double)nst * dem->dt, &hg->run.substeps, after_step,
                                     hg);
     if (st != HF_OK) {
         const hf_gas_stats *gs = hf_gas_get_stats(hg->gas);
@@ -288,17 +288,17 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
                       "gas step %ld failed at t = %g s (%s; last pressure solve: %d iterations, "
                       "relative residual %g); hint: a smaller gas.steps_per_gas_step or "
                       "run.dt",
-                      hg->gas_steps, dem->time, hf_status_message(st), gs->iterations,
+                      hg->run.gas_steps, dem->time, hf_status_message(st), gs->iterations,
                       gs->residual);
         return st;
     }
     const int it = hf_gas_get_stats(hg->gas)->iterations_max;
-    hg->pcg_max = it > hg->pcg_max ? it : hg->pcg_max;
-    const double bal = fabs(gas_volume(hg) - hg->volume0 + hg->outflow);
-    hg->balance_max = fmax(hg->balance_max, bal);
-    hg->gas_steps++;
-    hg->left = hg->interval = nst;
-    hg->time_gas += wall_now() - t0;
+    hg->run.pcg_max = it > hg->run.pcg_max ? it : hg->run.pcg_max;
+    const double bal = fabs(gas_volume(hg) - hg->run.volume0 + hg->run.outflow);
+    hg->run.balance_max = fmax(hg->run.balance_max, bal);
+    hg->run.gas_steps++;
+    hg->run.left = hg->run.interval = nst;
+    hg->run.time_gas += wall_now() - t0;
     return HF_OK;
 }
 
@@ -306,18 +306,18 @@ hf_status hf_hopper_gas_advance(hf_hopper_gas *hg, hf_dem *dem, const hf_config 
                                 hf_diag *diag)
 {
     while (n > 0) {
-        if (hg->left <= 0) {
+        if (hg->run.left <= 0) {
             hf_status st = gas_step(hg, dem, cfg, diag);
             if (st != HF_OK)
                 return st;
         }
-        const long m = hg->left < n ? hg->left : n;
+        const long m = hg->run.left < n ? hg->run.left : n;
         const double t0 = wall_now();
         hf_status st = hf_dem_run(dem, m, diag);
-        hg->time_stepping += wall_now() - t0;
+        hg->run.time_stepping += wall_now() - t0;
         if (st != HF_OK)
             return st;
-        hg->left -= m;
+        hg->run.left -= m;
         n -= m;
     }
     return HF_OK;
@@ -372,7 +372,7 @@ hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k)
     if (!grow(hg, k + 1))
         return HF_ENOMEM;
     const hf_cfd_grid *g = &hg->grid;
-    hg->s_up[k] = hg->up_outlet;
+    hg->s_up[k] = hg->run.up_outlet;
     /* under the lid: the highest layer with a fluid cell */
     int top = g->n[2] - 1;
     for (; top > hg->k_base; top--) {
@@ -517,23 +517,23 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
     hf_json_bool(j, "gas_axis_on_vertex", hg->axis_on_vertex);
     hf_json_int(j, "gas_orifice_cells", hg->orifice_cells);
     hf_json_number(j, "gas_orifice_area", hg->orifice_area);
-    hf_json_int(j, "gas_steps", hg->gas_steps);
-    hf_json_int(j, "gas_solver_steps", hg->substeps);
-    hf_json_int(j, "gas_steps_per_gas_step_last", hg->interval);
-    hf_json_int(j, "pcg_iterations_max", hg->pcg_max);
+    hf_json_int(j, "gas_steps", hg->run.gas_steps);
+    hf_json_int(j, "gas_solver_steps", hg->run.substeps);
+    hf_json_int(j, "gas_steps_per_gas_step_last", hg->run.interval);
+    hf_json_int(j, "pcg_iterations_max", hg->run.pcg_max);
     hf_json_number(j, "pcg_iterations_mean",
                    gs->solves ? (double)gs->iterations_total / (double)gs->solves : NAN);
-    hf_json_number(j, "gas_volume_balance_max", hg->balance_max);
+    hf_json_number(j, "gas_volume_balance_max", hg->run.balance_max);
     hf_json_number(j, "gas_volume_balance_rel",
-                   hg->flux_abs > 0.0 ? hg->balance_max / hg->flux_abs : NAN);
-    hf_json_number(j, "gas_boundary_outflow", hg->outflow);
+                   hg->run.flux_abs > 0.0 ? hg->run.balance_max / hg->run.flux_abs : NAN);
+    hf_json_number(j, "gas_boundary_outflow", hg->run.outflow);
     hf_json_int(j, "gas_force_evaluations", cs->calls);
-    const double total = hg->time_stepping + hg->time_gas;
-    hf_json_number(j, "time_gas_solver", hg->time_gas);
-    hf_json_number(j, "time_coupling", hg->time_coupling);
-    hf_json_number(j, "time_dem", hg->time_stepping - hg->time_coupling);
+    const double total = hg->run.time_stepping + hg->run.time_gas;
+    hf_json_number(j, "time_gas_solver", hg->run.time_gas);
+    hf_json_number(j, "time_coupling", hg->run.time_coupling);
+    hf_json_number(j, "time_dem", hg->run.time_stepping - hg->run.time_coupling);
     hf_json_number(j, "gas_time_fraction",
-                   total > 0.0 ? (hg->time_gas + hg->time_coupling) / total : NAN);
+                   total > 0.0 ? (hg->run.time_gas + hg->run.time_coupling) / total : NAN);
     hf_json_number(j, "drag_tau_min", cs->tau_min);
     hf_json_number(j, "drag_tau_max", cs->tau_max);
     const double pe = cs->particles > 0 ? (double)cs->particles : NAN;
@@ -544,33 +544,11 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
 
 /* ---- checkpoint ------------------------------------------------------------------------- */
 
-typedef struct hgas_state {
-    long left, interval, gas_steps, substeps;
-    int pcg_max;
-    double volume0, outflow, up_outlet, balance_max, flux_abs;
-    double time_gas, time_coupling, time_stepping;
-} hgas_state;
-
 hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
 {
-    hgas_state s;
-    memset(&s, 0, sizeof s);
-    s.left = hg->left;
-    s.interval = hg->interval;
-    s.gas_steps = hg->gas_steps;
-    s.substeps = hg->substeps;
-    s.pcg_max = hg->pcg_max;
-    s.volume0 = hg->volume0;
-    s.outflow = hg->outflow;
-    s.up_outlet = hg->up_outlet;
-    s.balance_max = hg->balance_max;
-    s.flux_abs = hg->flux_abs;
-    s.time_gas = hg->time_gas;
-    s.time_coupling = hg->time_coupling;
-    s.time_stepping = hg->time_stepping;
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     const size_t m = ns <= hg->cap ? ns : 0;
-    hf_status st = hf_ckpt_put(ck, "hgas.state", &s, sizeof s);
+    hf_status st = hf_ckpt_put(ck, "hgas.run", &hg->run, sizeof hg->run);
     if (st == HF_OK)
         st = hf_ckpt_put(ck, "hgas.up", hg->s_up, m * sizeof(double));
     if (st == HF_OK)
@@ -588,8 +566,8 @@ hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
 
 hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf_diag *diag)
 {
-    hgas_state s;
-    hf_status st = hf_ckpt_get_exact(ck, "hgas.state", &s, sizeof s, diag);
+    struct hf_hopper_gas_run run;
+    hf_status st = hf_ckpt_get_exact(ck, "hgas.run", &run, sizeof run, diag);
     if (st != HF_OK)
         return st;
     if (!grow(hg, ns ? ns : 1))
@@ -608,18 +586,6 @@ hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf
         st = hf_coupling_load(hg->cpl, ck, diag);
     if (st != HF_OK)
         return st;
-    hg->left = s.left;
-    hg->interval = s.interval;
-    hg->gas_steps = s.gas_steps;
-    hg->substeps = s.substeps;
-    hg->pcg_max = s.pcg_max;
-    hg->volume0 = s.volume0;
-    hg->outflow = s.outflow;
-    hg->up_outlet = s.up_outlet;
-    hg->balance_max = s.balance_max;
-    hg->flux_abs = s.flux_abs;
-    hg->time_gas = s.time_gas;
-    hg->time_coupling = s.time_coupling;
-    hg->time_stepping = s.time_stepping;
+    hg->run = run;
     return HF_OK;
 }

@@ -24,20 +24,22 @@ typedef struct hf_hopper_gas {
     double rho_g;           /* gas density, kg/m^3 (for the dynamic pressure) */
     double gvec[3];         /* gravity, m/s^2 */
 
-    /* stepping (checkpointed) */
-    long left;              /* DEM steps left in the current gas interval */
-    long interval;          /* DEM steps of the current gas interval */
-    long gas_steps;         /* gas intervals started */
-    long substeps;          /* gas solver steps taken */
-    int pcg_max;            /* most PCG iterations in one step */
-    double volume0;         /* gas volume sum(eps h^3) over the fluid cells at the start, m^3 */
-    double outflow;         /* time integral of the net outward boundary volume flux, m^3 */
-    double up_outlet;       /* time integral of the gas volume flux up through z = 0, m^3 */
-    double balance_max;     /* largest |V - V0 + outflow| seen after a gas step, m^3 */
-    double flux_abs;        /* time integral of |net boundary flux|, m^3 (scale of the balance) */
-    double time_gas;        /* wall time in gas steps (voidage, forces, solver), s */
-    double time_coupling;   /* wall time in the coupling's DEM hooks, s */
-    double time_stepping;   /* wall time in the DEM steps (the hooks included), s */
+    /* stepping and totals: checkpointed as one record */
+    struct hf_hopper_gas_run {
+        long left;              /* DEM steps left in the current gas interval */
+        long interval;          /* DEM steps of the current gas interval */
+        long gas_steps;         /* gas intervals started */
+        long substeps;          /* gas solver steps taken */
+        int pcg_max;            /* most PCG iterations in one step */
+        double volume0;         /* gas volume sum(eps h^3) over the fluid cells at the start, m^3 */
+        double outflow;         /* time integral of the net outward boundary volume flux, m^3 */
+        double up_outlet;       /* time integral of the gas volume flux up through z = 0, m^3 */
+        double balance_max;     /* largest |V - V0 + outflow| seen after a gas step, m^3 */
+        double flux_abs;        /* time integral of |net boundary flux|, m^3 (scale of the balance) */
+        double time_gas;        /* wall time in gas steps (voidage, forces, solver), s */
+        double time_coupling;   /* wall time in the coupling's DEM hooks, s */
+        double time_stepping;   /* wall time in the DEM steps (the hooks included), s */
+    } run;
 
     /* per sample (grown with the case's samples, checkpointed) */
     size_t cap;
