@@ -14,8 +14,9 @@ File formats (SI units; written by src/cases/hopper.c):
   timeseries.csv  t, discharged_mass, rate, particles_in_hopper, bed_height
   profile.csv     r, r_over_RB, vz_mean, vz_stderr, samples, vz_eq13
   slice.csv       x, z, speed, diameter      (particles with |y| < d at one instant)
-  gas_slice.csv   x, z, ux, uz, speed, solid (interstitial gas velocity on the plane y = 0 at
-                  the gas grid's vertices, mean over the steady window; solid: held at 0)
+  gas_slice.csv   x, z, ux, uz, speed, solid_fraction (interstitial gas velocity on the plane
+                  y = 0 at the gas grid's vertices, mean over the steady window; the share of
+                  solid cells around the vertex: 1 inside a wall)
   summary.json    flow_rate, flow_rate_stderr, steady_start, steady_end, outlet_diameter,
                   hopper_diameter, fill_height, plane_depth, beverloo_C, Q_beverloo, ...
 Needs Debian's python3-matplotlib (scripts/install-deps installs it).
@@ -138,14 +139,19 @@ def plot_gas(d, s, gs, sl):
     iz = {z: k for k, z in enumerate(zs)}
     ux = np.zeros((len(zs), len(xs)))
     uz = np.zeros_like(ux)
+    inside = np.zeros(ux.shape, dtype=bool)
     for r in gs:
         ux[iz[r["z"]], ix[r["x"]]] = r["ux"]
         uz[iz[r["z"]], ix[r["x"]]] = r["uz"]
+        inside[iz[r["z"]], ix[r["x"]]] = r.get("solid_fraction", 0.0) >= 1.0
     D, D0 = s["hopper_diameter"], s["outlet_diameter"]
     zlo, zhi = -2.5 * D0, min(2.5 * D0, s.get("lid_height", 3 * D0))
     keep = [(zlo - 1e-9) <= z <= (zhi + 1e-9) for z in zs]
     zk = np.array(zs)[keep]
-    ux, uz = ux[keep], uz[keep]
+    inside = inside[keep]
+    # no streamlines inside the walls
+    ux = np.ma.masked_where(inside, ux[keep])
+    uz = np.ma.masked_where(inside, uz[keep])
     speed = np.hypot(ux, uz)
     fig, ax = plt.subplots(figsize=(6.4, 6.4))
     circles = [Circle((r["x"], r["z"]), r["diameter"] / 2) for r in sl if zlo <= r["z"] <= zhi]

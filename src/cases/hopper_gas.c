@@ -470,7 +470,7 @@ hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k
     }
     const hf_cfd_grid *g = &hg->grid;
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
-    fprintf(f, "x,z,ux,uz,speed,solid\n");
+    fprintf(f, "x,z,ux,uz,speed,solid_fraction\n");
     for (int kz = 0; kz < hg->slice_n[1]; kz++)
         for (int i = 0; i < hg->slice_n[0]; i++) {
             const size_t q = 2 * ((size_t)kz * (size_t)hg->slice_n[0] + (size_t)i);
@@ -482,18 +482,21 @@ hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k
             const double n = k1 > k0 ? (double)(k1 - k0) : 1.0;
             ux /= n;
             uz /= n;
-            /* a vertex is held still when a solid cell touches it (in the plane y = 0) */
-            int solid = 0;
+            /* the share of solid cells among the cells around the point (in the box) */
+            int solid = 0, cells = 0;
             const int jc = g->n[1] / 2, j0 = hg->axis_on_vertex ? jc - 1 : jc;
             for (int dk = -1; dk <= 0; dk++)
                 for (int di = -1; di <= 0; di++)
                     for (int j = j0; j <= jc; j++) {
                         const int ci = i + di, ck = kz + dk;
-                        if (ci >= 0 && ci < g->n[0] && ck >= 0 && ck < g->n[2])
-                            solid |= g->solid[hf_cfd_cell_index(g, ci, j, ck)];
+                        if (ci >= 0 && ci < g->n[0] && ck >= 0 && ck < g->n[2]) {
+                            solid += g->solid[hf_cfd_cell_index(g, ci, j, ck)];
+                            cells++;
+                        }
                     }
-            fprintf(f, "%.7g,%.7g,%.7g,%.7g,%.7g,%d\n", g->lo[0] + i * g->h,
-                    g->lo[2] + kz * g->h, ux, uz, sqrt(ux * ux + uz * uz), solid);
+            fprintf(f, "%.7g,%.7g,%.7g,%.7g,%.7g,%.4g\n", g->lo[0] + i * g->h,
+                    g->lo[2] + kz * g->h, ux, uz, sqrt(ux * ux + uz * uz),
+                    cells ? (double)solid / cells : 0.0);
         }
     const int bad = ferror(f);
     if (fclose(f) != 0 || bad) {

@@ -76,7 +76,8 @@ void hf_hopper_gas_means(const hf_hopper_gas *hg, size_t k0, size_t k1, double t
 /* VTK frame of the gas (.vti: voidage, pressure, fluid fraction on cells; superficial and
  * interstitial velocity on vertices). */
 hf_status hf_hopper_gas_write_vtk(const hf_hopper_gas *hg, const char *path, hf_diag *diag);
-/* gas_slice.csv: x, z, u_x, u_z, speed on the central plane, means over samples [k0, k1). */
+/* gas_slice.csv: x, z, u_x, u_z, speed on the central plane, means over samples [k0, k1), and
+ * the share of solid cells around each point. */
 hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k1,
                                     const char *path, hf_diag *diag);
 /* summary.json members (after the case's own). */
