@@ -105,7 +105,8 @@ typedef struct hf_config {
         double settle_energy;  /* settled when kinetic energy per particle < this * m g d, 1e-4 */
         double seed;           /* random seed of the placement (an integer), default 1 */
         double max_time;       /* simulated time allowed for filling, s; 0 = auto */
-        double dt_fraction;    /* time step of the fill as a fraction of t_c, default 0.02 */
+        double dt_fraction;    /* time step of the fill as a fraction of t_c; 0 = auto
+                                  (src/cases/hopper.c) */
     } fill;
     struct {
         double sample_interval; /* time between measurements, s; 0 = auto (0.02 sqrt(D0/g)) */

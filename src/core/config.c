@@ -59,8 +59,10 @@ const hf_cfg_key hf_cfg_keys[] = {
      "seed of the random placement (an integer)", NULL},
     {"fill", "max_time", HF_CFG_REAL_AUTO, F(fill.max_time), "auto", "s", POS, 0,
      "simulated time allowed for filling and settling, or auto (30 sqrt(H/g))", NULL},
-    {"fill", "dt_fraction", HF_CFG_REAL, F(fill.dt_fraction), "0.02", "", 0.0, 0.2, 0, 1, 0,
-     "time step of the fill as a fraction of the contact time (the fill only makes the bed)",
+    {"fill", "dt_fraction", HF_CFG_REAL_AUTO, F(fill.dt_fraction), "auto", "", 0.0, 0.2, 0, 1,
+     0,
+     "fill time step / contact time, or auto (min(0.05, 1/(12 pi zeta_t)): stable tangential "
+     "damping)",
      NULL},
     {"measure", "sample_interval", HF_CFG_REAL_AUTO, F(measure.sample_interval), "auto", "s",
      POS, 0, "time between flow measurements, or auto (0.02 sqrt(D0/g), times Eq. 14 / Eq. 25 with gas)", NULL},
@@ -124,8 +126,8 @@ const hf_cfg_key hf_cfg_keys[] = {
      NULL},
     {"gas", "force_interval", HF_CFG_REAL_AUTO, F(gas.force_interval), "auto", "", 1.0, 1e6, 1,
      1, 0,
-     "DEM steps a particle's gas force and torque are held (an integer; 1: every step), or "
-     "auto (1/20 of the drag relaxation time and of the cell crossing time)",
+     "DEM steps a particle's gas force is held (an integer; 1: every step), or auto (1/20 of "
+     "the drag relaxation and cell-crossing times)",
      NULL},
     {"gas", "superficial_velocity", HF_CFG_REAL, F(gas.superficial_velocity), "0.01", "m/s",
      POS, 0, "fixed_bed: superficial gas velocity U driven up through the bed", NULL},

@@ -145,6 +145,12 @@ static void test_file_paths_and_round_trip(void **st)
     f = fopen(out, "w");
     hf_config_print(&cfg, f);
     fclose(f);
+    /* every line within the INI reader's line limit (inih: 200), origins included */
+    f = fopen(out, "r");
+    char line[1024];
+    while (fgets(line, sizeof line, f))
+        assert_true(strlen(line) < 200);
+    fclose(f);
     hf_config again;
     hf_config_init(&again);
     assert_int_equal(hf_config_load_file(&again, out, &d), HF_OK);
