@@ -184,6 +184,15 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
         return st;
     }
     hf_coupling_attach_gas(hg->cpl, hg->gas);
+    /* under the lid: the highest layer with a fluid cell */
+    for (hg->k_top = n[2] - 1; hg->k_top > hg->k_base; hg->k_top--) {
+        long f = 0;
+        for (int j = 0; j < n[1]; j++)
+            for (int i = 0; i < n[0]; i++)
+                f += !hg->grid.solid[hf_cfd_cell_index(&hg->grid, i, j, hg->k_top)];
+        if (f)
+            break;
+    }
     /* the central plane: vertex columns i = 0..nx, rows k = 0..nz */
     hg->slice_n[0] = n[0] + 1;
     hg->slice_n[1] = n[2] + 1;
@@ -346,8 +355,8 @@ static int grow(hf_hopper_gas *hg, size_t need)
     return 1;
 }
 
-/* Mean dynamic pressure p - rho_g g.x over the fluid cells of layer k that pass keep. */
-static double layer_pressure(const hf_hopper_gas *hg, int k, int orifice_only)
+/* Mean dynamic pressure p - rho_g g.x over the fluid cells of layer k. */
+static double layer_pressure(const hf_hopper_gas *hg, int k)
 {
     const hf_cfd_grid *g = &hg->grid;
     double s = 0.0;
@@ -358,8 +367,6 @@ static double layer_pressure(const hf_hopper_gas *hg, int k, int orifice_only)
                 continue;
             const double x[3] = {g->lo[0] + (i + 0.5) * g->h, g->lo[1] + (j + 0.5) * g->h,
                                  g->lo[2] + (k + 0.5) * g->h};
-            if (orifice_only && x[2] > 0.0)
-                continue;
             s += hf_gas_cell_pressure(hg->gas, i, j, k) -
                  hg->rho_g * (hg->gvec[0] * x[0] + hg->gvec[1] * x[1] + hg->gvec[2] * x[2]);
             n++;
@@ -373,18 +380,8 @@ hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k)
         return HF_ENOMEM;
     const hf_cfd_grid *g = &hg->grid;
     hg->s_up[k] = hg->run.up_outlet;
-    /* under the lid: the highest layer with a fluid cell */
-    int top = g->n[2] - 1;
-    for (; top > hg->k_base; top--) {
-        long f = 0;
-        for (int j = 0; j < g->n[1]; j++)
-            for (int i = 0; i < g->n[0]; i++)
-                f += !g->solid[hf_cfd_cell_index(g, i, j, top)];
-        if (f)
-            break;
-    }
-    hg->s_head[k] = layer_pressure(hg, top, 0);
-    hg->s_outlet[k] = layer_pressure(hg, hg->k_base - 1, 1);
+    hg->s_head[k] = layer_pressure(hg, hg->k_top);
+    hg->s_outlet[k] = layer_pressure(hg, hg->k_base - 1);
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     double *s = hg->s_slice + k * per;
     for (int kz = 0; kz < hg->slice_n[1]; kz++)

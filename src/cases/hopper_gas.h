@@ -16,6 +16,7 @@ typedef struct hf_hopper_gas {
     hf_coupling *cpl;
     double *phi;            /* fluid fraction per cell (0 in solid cells) */
     int k_base;             /* first cell layer above the base: z = 0 is its lower face */
+    int k_top;              /* highest layer with a fluid cell (under the lid) */
     int axis_on_vertex;     /* 1: the hopper axis is a vertex line; 0: through cell centres */
     long orifice_cells;     /* open cells of the base layer (centre inside the orifice) */
     double orifice_area;    /* their area, m^2 */
