@@ -3,7 +3,7 @@
 
     /usr/bin/python3 tools/results_table.py DIR
 
-Reads DIR/sweep.csv and each run's summary.json and prints, as Markdown: per scale the
+Reads each run's summary.json (and DIR/sweep.csv when there) and prints, as Markdown: per scale the
 Stokes number, the vacuum and gas flow rates with their standard errors, the Beverloo
 constant C of the vacuum run, the ratio Q_vacuum / Q_gas, Eq. (25) and Eq. (28) with the gas
 run's measured bulk density and the measured / Eq. (25) ratio; then the least-squares slope of
@@ -28,17 +28,43 @@ def fit_slope(x, y, w):
     return b, math.sqrt(1.0 / sxx)
 
 
+def run_rows(d):
+    """(scale, gas) -> (row, summary) for every run folder with a summary.json; row holds the
+    sweep.csv fields (from sweep.csv when it lists the run, else from the summary)."""
+    listed = {}
+    path = os.path.join(d, "sweep.csv")
+    if os.path.exists(path):
+        for r in csv.DictReader(open(path)):
+            listed[(float(r["scale"]), int(r["gas"]))] = r
+    runs = {}
+    for name in sorted(os.listdir(d)):
+        sp = os.path.join(d, name, "summary.json")
+        if not (name.startswith("s") and os.path.exists(sp)):
+            continue
+        summ = json.load(open(sp))
+        key = (float(summ["scale"]), 1 if summ.get("gas") else 0)
+        row = listed.get(key) or {
+            "d": summ["particle_diameter"], "St": summ.get("stokes_number"),
+            "flow_rate": summ.get("flow_rate"), "flow_rate_stderr": summ.get("flow_rate_stderr"),
+            "Q_gas": summ.get("Q_gas_theory"), "Q_terminal": summ.get("Q_terminal_theory"),
+            "Q_beverloo": summ.get("Q_beverloo")}
+        runs[key] = (row, summ)
+    return runs
+
+
+def num(x):
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     d = sys.argv[1]
-    rows = list(csv.DictReader(open(os.path.join(d, "sweep.csv"))))
-    runs = {}
-    for r in rows:
-        s, g = float(r["scale"]), int(r["gas"])
-        name = f"s{s:.6g}_{'gas' if g else 'vacuum'}"
-        summ = json.load(open(os.path.join(d, name, "summary.json")))
-        runs[(s, g)] = (r, summ)
+    runs = run_rows(d)
     scales = sorted({k[0] for k in runs}, reverse=True)
     print("| s | d (m) | St | Q vacuum (kg/s) | C vacuum | Q gas (kg/s) | Q_vac / Q_gas "
           "| Eq. (14) / Eq. (25) | Eq. (25) (kg/s) | Eq. (28) (kg/s) | gas / Eq. (25) "
@@ -49,31 +75,43 @@ def main():
         v = runs.get((s, 0))
         g = runs.get((s, 1))
         dd = float((v or g)[0]["d"])
-        st = float((g or v)[0]["St"])
-        cells = [f"{s:g}", f"{dd:.4g}", f"{st:.3g}"]
+        st = num((g or v)[0]["St"])
+        cells = [f"{s:g}", f"{dd:.4g}", f"{st:.3g}" if st else "-"]
+        qv = ev = None
         if v:
-            q, e = float(v[0]["flow_rate"]), float(v[0]["flow_rate_stderr"])
+            qv, ev = num(v[0]["flow_rate"]), num(v[0]["flow_rate_stderr"])
+        if qv and ev:
             c, ce = v[1]["beverloo_C"], v[1]["beverloo_C_stderr"]
-            cells += [f"{q:.4g} ± {e:.2g}", f"{c:.3f} ± {ce:.3f}"]
-            if q > 0 and e > 0:
-                xs.append(math.log(dd))
-                ys.append(math.log(q))
-                ws.append((q / e) ** 2)
-                cs.append(c)
+            cells += [f"{qv:.4g} ± {ev:.2g}", f"{c:.3f} ± {ce:.3f}"]
+            xs.append(math.log(dd))
+            ys.append(math.log(qv))
+            ws.append((qv / ev) ** 2)
+            cs.append(c)
         else:
             cells += ["-", "-"]
         if g:
-            q, e = float(g[0]["flow_rate"]), float(g[0]["flow_rate_stderr"])
-            cells.append(f"{q:.4g} ± {e:.2g}")
-            if v:
-                qv, ev = float(v[0]["flow_rate"]), float(v[0]["flow_rate_stderr"])
-                r = qv / q
-                cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g}")
+            q, e = num(g[0]["flow_rate"]), num(g[0]["flow_rate_stderr"])
+            q25, q28, q14 = num(g[0]["Q_gas"]), num(g[0]["Q_terminal"]), num(g[0]["Q_beverloo"])
+            if q and e:
+                cells.append(f"{q:.4g} ± {e:.2g}")
+                if qv and ev:
+                    r = qv / q
+                    cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g}")
+                else:
+                    cells.append("-")
             else:
+                # no steady window: the mean rate over the run, start-up included (a bound)
+                t, m = 0.0, 0.0
+                for row in csv.DictReader(open(os.path.join(
+                        d, f"s{s:.6g}_gas", "timeseries.csv"))):
+                    t, m = float(row["t"]), float(row["discharged_mass"])
+                n = g[1].get("particles_through_plane", 0)
+                cells.append(f"no steady window ({n} particles out; mean {m / t:.2g} over "
+                             f"{t:.3g} s)" if t > 0 else "no steady window")
                 cells.append("-")
-            q25, q28 = float(g[0]["Q_gas"]), float(g[0]["Q_terminal"])
-            cells.append(f"{float(g[0]['Q_beverloo']) / q25:.3g}")
-            cells += [f"{q25:.4g}", f"{q28:.4g}", f"{q / q25:.3f}", g[1].get("stop_reason", "")]
+            cells.append(f"{q14 / q25:.3g}" if q14 and q25 else "-")
+            cells += [f"{q25:.4g}" if q25 else "-", f"{q28:.4g}" if q28 else "-",
+                      f"{q / q25:.3f}" if q and q25 else "-", g[1].get("stop_reason", "")]
         else:
             cells += ["-"] * 7
         print("| " + " | ".join(cells) + " |")

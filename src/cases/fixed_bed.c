@@ -149,7 +149,7 @@ static hf_status make_bed(const hf_config *cfg, hf_dem *s, hf_fixed_bed_result *
     st = place(s, n, d, r->rho_p, W, ztop, (unsigned long)cfg->fill.seed, diag);
     if (st != HF_OK)
         return st;
-    s->dt = cfg->fill.dt_fraction * hf_dem_contact_time_min(s);
+    s->dt = hf_fill_dt_fraction(cfg, &s->law) * hf_dem_contact_time_min(s);
     const double tmin = 2.0 * sqrt(2.0 * ztop / g);
     const double tmax = cfg->fill.max_time > 0.0 ? cfg->fill.max_time : 30.0 * sqrt(ztop / g);
     const double thresh = cfg->fill.settle_energy * m * g * d;

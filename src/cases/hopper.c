@@ -11,9 +11,9 @@
  * fill.solid_fraction; they fall and settle under gravity until the kinetic energy per
  * particle is below fill.settle_energy m g d. Particles whose centre lies above H are then
  * removed and the bed settles again: a packed bed of height H. The fill's step is
- * fill.dt_fraction t_c, auto: as large as the explicit tangential damping allows (see
- * hf_hopper_setup; t_c/28 for e = 0.5, t_c/47 for e = 0.3): at 0.05 t_c a bed with e = 0.3
- * kept a kinetic energy above 1e-4 m g d and never counted as settled.
+ * fill.dt_fraction t_c, auto: as large as the explicit tangential damping allows
+ * (hf_fill_dt_fraction in src/cases/packing.c; t_c/28 for e = 0.5, t_c/47 for e = 0.3): at
+ * 0.05 t_c a bed with e = 0.3 kept a kinetic energy above 1e-4 m g d and never settled.
  *
  * Discharge and measurement: the plug is removed at t = 0. Every measure.sample_interval:
  *   - the net mass through the horizontal plane z = -plane_depth (each particle is flagged by
@@ -158,16 +158,7 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
                         h->tc);
     h->dem.dt = dt;
     h->dt = dt;
-    /* the fill's step: auto keeps the explicit tangential damping stable. With rotation the
-     * tangential oscillator of a pair has mass (2/7) m* and k_t = (2/7) k_n by default, so its
-     * damping ratio is zeta_t = ct_frac zeta sqrt(k_n / (k_t 2/7)) (3.5 ct_frac zeta by
-     * default); a particle with n contacts needs n 2 zeta_t omega dt < 2, omega dt ~ pi f:
-     * f < 1 / (n pi zeta_t); n = 6 and a factor 2 to spare. (At f = 0.05 a bed with e = 0.3,
-     * zeta_t = 1.25, never settled: 6 * 2 * 1.25 * pi * 0.05 = 2.4.) */
-    const double zeta_t = h->dem.law.ct_frac * h->dem.law.zeta *
-                          sqrt(h->kn / (h->kt * 2.0 / 7.0));
-    const double f_auto = zeta_t > 0.0 ? fmin(0.05, 1.0 / (12.0 * M_PI * zeta_t)) : 0.05;
-    h->fill_dt = (cfg->fill.dt_fraction > 0.0 ? cfg->fill.dt_fraction : f_auto) * h->tc;
+    h->fill_dt = hf_fill_dt_fraction(cfg, &h->dem.law) * h->tc;
     h->dem.skin = cfg->run.skin * g->d;
     h->nbins = (int)cfg->measure.profile_bins;
     /* the expected slow-down by the gas (Eq. 25 over Eq. 14 at the configured bulk density):

@@ -4,6 +4,8 @@
  * change the outcome, only the cost. */
 #include "cases/packing.h"
 
+#include "dem/contact.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -67,4 +69,19 @@ void hf_rsa_free(hf_rsa *g)
     free(g->next);
     free(g->pos);
     memset(g, 0, sizeof *g);
+}
+
+double hf_fill_dt_fraction(const hf_config *cfg, const hf_contact_law *law)
+{
+    if (cfg->fill.dt_fraction > 0.0)
+        return cfg->fill.dt_fraction;
+    /* With rotation the tangential oscillator of a pair has mass (2/7) m* (solid spheres),
+     * so its damping ratio is zeta_t = ct_frac zeta sqrt(k_n / (k_t 2/7)) (3.5 ct_frac zeta
+     * with the default k_t = 2/7 k_n); a particle with n contacts needs n 2 zeta_t omega dt < 2
+     * with omega dt ~ pi f: f < 1 / (n pi zeta_t); n = 6, and a factor 2 to spare. (At
+     * f = 0.05 a bed with e = 0.3, zeta_t = 1.25, never settled: 6 * 2 * 1.25 * pi * 0.05 =
+     * 2.4.) */
+    const double zeta_t =
+        law->kt > 0.0 ? law->ct_frac * law->zeta * sqrt(law->kn / (law->kt * 2.0 / 7.0)) : 0.0;
+    return zeta_t > 0.0 ? fmin(0.05, 1.0 / (12.0 * M_PI * zeta_t)) : 0.05;
 }

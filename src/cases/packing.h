@@ -25,4 +25,9 @@ hf_status hf_rsa_init(hf_rsa *g, const double lo[3], const double hi[3], double 
 int hf_rsa_try(hf_rsa *g, const double p[3]);
 void hf_rsa_free(hf_rsa *g);
 
+/* The pour's time step as a fraction of the contact time: fill.dt_fraction, or auto: as large
+ * as the explicit tangential damping of the law allows (src/cases/packing.c). */
+struct hf_contact_law;
+double hf_fill_dt_fraction(const hf_config *cfg, const struct hf_contact_law *law);
+
 #endif
