@@ -611,6 +611,17 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     }
     if (st == HF_EINTERRUPTED)
         h->stop_reason = "interrupted (checkpoint written)";
+    if (h->gas && hf_coupling_step_warning(h->gas->cpl)) {
+        const hf_coupling_stats *cs = hf_coupling_get_stats(h->gas->cpl);
+        hf_diag_warning(diag,
+                        "gas: for %.2g %% of the particle evaluations (and %ld of the "
+                        "rotational ones) the interval a gas force is held over resolves "
+                        "neither the drag relaxation (shortest %.3g s) nor its equilibrium; the "
+                        "drag there depends on how fast the contact forces change (lower "
+                        "gas.force_interval or run.dt)",
+                        100.0 * (double)cs->neither / (double)(cs->particles ? cs->particles : 1),
+                        cs->rot_neither, cs->tau_min);
+    }
     hf_hopper_analyse(h);
     h->discharge_steps = h->dem.step - steps0;
     h->discharge_max_overlap = h->dem.max_overlap;
