@@ -45,6 +45,10 @@ def lambert_v(a):
     """1 + W0(-exp(-1-a)) by Newton on -ln(1-v) - v = a (as src/theory/lambert.c)."""
     if a <= 0:
         return 0.0
+    if a > 30:
+        # 1 - v = exp(-a - v) with v = 1 to double precision (Newton would reach v = 1 and
+        # take the log of 0)
+        return 1 - math.exp(-1 - a)
     v = min(math.sqrt(2 * a), 0.999) if a < 2 else 1 - math.exp(-1 - a)
     for _ in range(60):
         f = -math.log1p(-v) - v - a
