@@ -199,7 +199,7 @@ hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
 void hf_coupling_free(hf_coupling *c);
 /* The gas the particle forces read (not owned); must live on the same grid. Its vertex
  * velocity u'/eps and pressure gradient are cached (hf_gas_interp_* at the vertices); the
- * cache is refreshed automatically when the gas's step count or time changes and by
+ * cache is rebuilt at its next use when the gas's step count or time changed or after
  * hf_coupling_update_gas_voidage, and by hf_coupling_sync_gas, which the caller must call
  * after changing the gas otherwise (hf_gas_set_velocity, hf_gas_set_voidage directly). */
 void hf_coupling_attach_gas(hf_coupling *c, const hf_gas *gas);
@@ -217,8 +217,8 @@ hf_status hf_coupling_voidage(hf_coupling *c, const hf_particles *p, double *eps
 const double *hf_coupling_eps(const hf_coupling *c);
 double hf_coupling_eps_at(const hf_coupling *c, const double x[3]);
 /* Map and hand to the gas: hf_gas_set_voidage(gas, eps, NULL), i.e. the gas takes
- * deps/dt = (eps - eps_previous)/dt_gas, which balances its volume exactly; then re-syncs the
- * cache when gas is the attached gas (its u'/eps changed). */
+ * deps/dt = (eps - eps_previous)/dt_gas, which balances its volume exactly; then marks the
+ * cache stale when gas is the attached gas (its u'/eps changed). */
 hf_status hf_coupling_update_gas_voidage(hf_coupling *c, hf_gas *gas, const hf_particles *p);
 
 /* Per-particle gas forces at the current state (attached gas, last voidage): drag (the

@@ -226,8 +226,9 @@ hf_status hf_coupling_update_gas_voidage(hf_coupling *c, hf_gas *gas, const hf_p
     hf_status st = hf_coupling_voidage(c, p, NULL);
     if (st != HF_OK) return st;
     st = hf_gas_set_voidage(gas, c->eps, NULL);
-    /* the probes' u'/eps changed with eps: refresh the cache if this is the attached gas */
-    if (st == HF_OK && c->gas == gas) st = hf_coupling_sync_gas(c);
+    /* the probes' u'/eps changed with eps: the attached gas's cache is stale; it is rebuilt
+     * at its next use (usually after the gas step that follows, which changes it again) */
+    if (st == HF_OK && c->gas == gas) c->cache_ok = 0;
     return st;
 }
 
