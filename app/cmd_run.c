@@ -114,9 +114,7 @@ static int write_summary(const char *path, const hf_config *cfg, const hf_box_in
     const double ps = (double)info->n_in * (double)s->step;
     hf_json_number(&j, "particle_steps_per_second", wall_s > 0.0 ? ps / wall_s : 0.0);
     hf_json_int(&j, "neighbour_builds", s->nl.builds);
-    hf_json_end_object(&j);
-    fputc('\n', f);
-    return fclose(f) ? -1 : 0;
+    return hf_json_finish(&j);
 }
 
 static int run_box(const hf_config *cfg, const char *out, int threads)

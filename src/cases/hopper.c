@@ -1106,8 +1106,10 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         hf_json_number(&j, "bed_pressure_drop", gm.bed_pressure_drop);
         hf_hopper_gas_summary(h->gas, &j);
     }
-    hf_json_end_object(&j);
-    fclose(f);
+    if (hf_json_finish(&j)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
     if (h->gas) {
         snprintf(path, sizeof path, "%s/gas_slice.csv", h->out);
         return hf_hopper_gas_write_slice(h->gas, w0, w1, path, diag);

@@ -98,3 +98,11 @@ void hf_json_bool(hf_json *j, const char *key, int v)
     member(j, key);
     fputs(v ? "true" : "false", j->f);
 }
+
+int hf_json_finish(hf_json *j)
+{
+    hf_json_end_object(j);
+    fputc('\n', j->f);
+    const int bad = ferror(j->f);
+    return (fclose(j->f) != 0 || bad) ? -1 : 0;
+}

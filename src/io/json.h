@@ -23,5 +23,8 @@ void hf_json_number(hf_json *j, const char *key, double v);
 void hf_json_int(hf_json *j, const char *key, long long v);
 void hf_json_string(hf_json *j, const char *key, const char *s);
 void hf_json_bool(hf_json *j, const char *key, int v);
+/* End the top-level object, end the line and close the file: 0, or -1 when anything written
+ * to it failed. */
+int hf_json_finish(hf_json *j);
 
 #endif
