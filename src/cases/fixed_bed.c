@@ -78,17 +78,14 @@ static hf_status place(hf_dem *s, long n, double d, double rho_p, const double W
         p[2] = r + gsl_rng_uniform(rng) * (ztop - 2.0 * r);
         hf_rsa_try(&grid, p);
     }
-    const long placed = grid.placed;
-    const double *pos = grid.pos;
     gsl_rng_free(rng);
     hf_status st = HF_OK;
-    if (placed < n) {
-        hf_diag_error(diag, "fixed_bed: placed only %ld of %ld spheres", placed, n);
+    if (grid.placed < n) {
+        hf_diag_error(diag, "fixed_bed: placed only %ld of %ld spheres", grid.placed, n);
         st = HF_ECONVERGE;
     }
-    const double zero[3] = {0.0, 0.0, 0.0};
-    for (long i = 0; i < placed && st == HF_OK; i++)
-        st = hf_dem_add_particle(s, pos + 3 * i, zero, zero, d, rho_p, NULL);
+    if (st == HF_OK)
+        st = hf_rsa_add_to_dem(&grid, s, d, rho_p);
     hf_rsa_free(&grid);
     return st;
 }

@@ -244,7 +244,6 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
         hf_rsa_try(&grid, p);
     }
     const long placed = grid.placed;
-    const double *pos = grid.pos;
     gsl_rng_free(rng);
     hf_status st = HF_OK;
     if (placed < n) {
@@ -252,11 +251,8 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
                       placed, n);
         st = HF_ECONVERGE;
     }
-    const double zero[3] = {0.0, 0.0, 0.0};
-    for (long i = 0; i < placed && st == HF_OK; i++) {
-        int64_t id;
-        st = hf_dem_add_particle(&h->dem, pos + 3 * i, zero, zero, g->d, g->rho_p, &id);
-    }
+    if (st == HF_OK)
+        st = hf_rsa_add_to_dem(&grid, &h->dem, g->d, g->rho_p);
     hf_rsa_free(&grid);
     h->n_placed = placed;
     return st;

@@ -5,6 +5,7 @@
 #include "cases/packing.h"
 
 #include "dem/contact.h"
+#include "dem/dem.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -84,4 +85,13 @@ double hf_fill_dt_fraction(const hf_config *cfg, const hf_contact_law *law)
     const double zeta_t =
         law->kt > 0.0 ? law->ct_frac * law->zeta * sqrt(law->kn / (law->kt * 2.0 / 7.0)) : 0.0;
     return zeta_t > 0.0 ? fmin(0.05, 1.0 / (12.0 * M_PI * zeta_t)) : 0.05;
+}
+
+hf_status hf_rsa_add_to_dem(const hf_rsa *g, hf_dem *s, double d, double rho)
+{
+    const double zero[3] = {0.0, 0.0, 0.0};
+    hf_status st = HF_OK;
+    for (long i = 0; i < g->placed && st == HF_OK; i++)
+        st = hf_dem_add_particle(s, g->pos + 3 * i, zero, zero, d, rho, NULL);
+    return st;
 }

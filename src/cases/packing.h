@@ -24,6 +24,10 @@ hf_status hf_rsa_init(hf_rsa *g, const double lo[3], const double hi[3], double 
  * set is full): 1 placed, 0 refused. */
 int hf_rsa_try(hf_rsa *g, const double p[3]);
 void hf_rsa_free(hf_rsa *g);
+/* Add the spheres placed so far to the DEM at rest, of diameter d (m) and density rho
+ * (kg/m^3), in the order placed. */
+struct hf_dem;
+hf_status hf_rsa_add_to_dem(const hf_rsa *g, struct hf_dem *s, double d, double rho);
 
 /* The pour's time step as a fraction of the contact time: fill.dt_fraction, or auto: as large
  * as the explicit tangential damping of the law allows (src/cases/packing.c). */
