@@ -475,13 +475,16 @@ int hf_cmd_sweep(int argc, char **argv)
     char cmd[3000], self[1024];
     ssize_t len = readlink("/proc/self/exe", self, sizeof self - 1);
     self[len > 0 ? len : 0] = '\0';
-    snprintf(cmd, sizeof cmd,
-             "/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1 && /usr/bin/python3 "
-             "'%s/plot_sweep.py' '%s' --hopperflow '%s' >/dev/null",
-             HF_TOOLS_DIR, out, self);
-    if (system(cmd) != 0)
+    if (system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
         fprintf(stderr, "sweep: no figures (tools/plot_sweep.py needs /usr/bin/python3 with "
-                        "matplotlib)\n");
+                        "matplotlib: scripts/install-deps installs it)\n");
+    } else {
+        snprintf(cmd, sizeof cmd, "/usr/bin/python3 '%s/plot_sweep.py' '%s' --hopperflow '%s' >/dev/null",
+                 HF_TOOLS_DIR, out, self);
+        if (system(cmd) != 0)
+            fprintf(stderr, "sweep: the figures failed (see above); to redo them: /usr/bin/python3 "
+                            "%s/plot_sweep.py %s\n", HF_TOOLS_DIR, out);
+    }
     printf("sweep            %d of %d runs done%s; %s/sweep.csv, fig6a.png, fig6b.png, fig7.png, "
            "fig3.png\n",
            done, n_jobs, failed ? " (some FAILED: see their log.txt)" : "", out);

@@ -109,7 +109,7 @@ typedef struct hf_config {
                                   (src/cases/hopper.c) */
     } fill;
     struct {
-        double sample_interval; /* time between measurements, s; 0 = auto (0.02 sqrt(D0/g)) */
+        double sample_interval; /* time between measurements, s; 0 = auto (0.01 sqrt(D0/g)) */
         double target_error;    /* stop when the flow rate's relative error is below, 0.02 */
         double min_bed_height;  /* stop when the bed is lower, m; 0 = auto: min(D, max(D0, H/2)) */
         double profile_bins;    /* rings of the outlet velocity profile (an integer), 12 */

@@ -42,22 +42,32 @@ def theory_curves(hf, base, scales, rho_b):
 
 
 def lambert_v(a):
-    """1 + W0(-exp(-1-a)) by Newton on -ln(1-v) - v = a (as src/theory/lambert.c)."""
-    if a <= 0:
+    """1 + W0(-exp(-1-a)), the root v of -ln(1-v) - v = a (as src/theory/lambert.c).
+
+    Solved for w = -ln(1-v): f(w) = w - 1 + exp(-w) - a is increasing and convex for w > 0,
+    so Newton from a w where f > 0 falls monotonically onto the root for every a > 0;
+    v = -expm1(-w) never rounds to 1, so nothing takes the log of 0."""
+    if not a > 0:
         return 0.0
-    if a > 30:
-        # 1 - v = exp(-a - v) with v = 1 to double precision (Newton would reach v = 1 and
-        # take the log of 0)
-        return 1 - math.exp(-1 - a)
-    v = min(math.sqrt(2 * a), 0.999) if a < 2 else 1 - math.exp(-1 - a)
-    for _ in range(60):
-        f = -math.log1p(-v) - v - a
-        v_new = v - f * (1 - v) / v
-        v_new = min(max(v_new, 0.5 * v), 0.5 * (1 + v))
-        if abs(v_new - v) < 1e-15:
+    def g(w):  # w - 1 + exp(-w), by its series where the difference would cancel
+        if w > 0.1:
+            return w + math.expm1(-w)
+        term, total, k = -w, 0.0, 1
+        while abs(term) > 1e-18 * w * w:
+            k += 1
+            term *= -w / k
+            total += term
+        return total
+
+    w = a + 1.0 if a > 0.25 else 2.0 * math.sqrt(a)  # f(w) > 0 at both
+    for _ in range(200):
+        f = g(w) - a
+        step = f / -math.expm1(-w)
+        w_new = w - step
+        if not w_new < w:  # monotone from the right: no further progress is round-off
             break
-        v = v_new
-    return v
+        w = w_new
+    return -math.expm1(-w)
 
 
 def main():

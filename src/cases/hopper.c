@@ -171,7 +171,7 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
             h->gas_slowdown = fmax(1.0, tr.Q_beverloo / tr.Q_gas);
     }
     h->sample_dt = auto_or(cfg->measure.sample_interval,
-                           0.02 * sqrt(g->D0 / g->g) * h->gas_slowdown);
+                           0.01 * sqrt(g->D0 / g->g) * h->gas_slowdown);
     h->steps_per_sample = (long)ceil(h->sample_dt / dt - 1e-9);
     if (h->steps_per_sample < 1)
         h->steps_per_sample = 1;
@@ -585,7 +585,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         if (st != HF_OK)
             break;
         double q = NAN, rel = NAN;
-        if (h->ns % 16 == 0 && h->ns > 2 * MIN_WINDOW_SAMPLES) {
+        if (h->ns % 16 == 0 && h->ns > MIN_WINDOW_SAMPLES + 32) {
             hf_hopper_analyse(h);
             if (h->have_steady) {
                 q = h->steady.mean;

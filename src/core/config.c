@@ -65,7 +65,7 @@ const hf_cfg_key hf_cfg_keys[] = {
      "damping)",
      NULL},
     {"measure", "sample_interval", HF_CFG_REAL_AUTO, F(measure.sample_interval), "auto", "s",
-     POS, 0, "time between flow measurements, or auto (0.02 sqrt(D0/g), times Eq. 14 / Eq. 25 with gas)", NULL},
+     POS, 0, "time between flow measurements, or auto (0.01 sqrt(D0/g), times Eq. 14 / Eq. 25 with gas)", NULL},
     {"measure", "target_error", HF_CFG_REAL, F(measure.target_error), "0.02", "", OPEN01, 0,
      "the discharge stops once the flow rate's relative standard error is below this", NULL},
     {"measure", "min_bed_height", HF_CFG_REAL_AUTO, F(measure.min_bed_height), "auto", "m", POS,

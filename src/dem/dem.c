@@ -152,18 +152,19 @@ static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag)
 }
 
 /* First half kick and drift of particles i0..i1-1; counts coordinates outside the kill box
- * and the largest squared predicted speed. With kick_first, the second half kick of the step
+ * and finds the largest squared predicted speed and the largest squared displacement since the
+ * neighbour list's build. With kick_first, the second half kick of the step
  * before (which uses the same forces) comes first, exactly as kick() does it, and *sum
  * receives kick()'s sum: one pass over the particles (and one parallel region) between the
  * force computations of two steps instead of two. */
 static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *sum, long *out,
-                       double *v2max)
+                       double *v2max, double *d2max)
 {
     hf_particles *p = &s->p;
     const double dt = s->dt, hdt = 0.5 * dt;
     const double gx = s->g[0], gy = s->g[1], gz = s->g[2];
     long o = 0;
-    double vm = 0.0, su = 0.0;
+    double vm = 0.0, su = 0.0, dm = 0.0;
     for (size_t i = i0; i < i1; i++) {
         const double im = p->inv_mass[i], iI = p->inv_inertia[i];
         const double a[3] = {p->f[3 * i] * im + gx, p->f[3 * i + 1] * im + gy,
@@ -190,9 +191,14 @@ static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *
         }
         const double v2 = hf_contact_dot3(p->vp + 3 * i, p->vp + 3 * i);
         vm = v2 > vm ? v2 : vm;
+        const double dx = p->x[3 * i] - p->x0[3 * i], dy = p->x[3 * i + 1] - p->x0[3 * i + 1],
+                     dz = p->x[3 * i + 2] - p->x0[3 * i + 2];
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        dm = d2 > dm ? d2 : dm;
     }
     *out = o;
     *v2max = vm;
+    *d2max = dm;
     if (kick_first)
         *sum = su;
 }
@@ -233,18 +239,19 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
     int drifted = 0;   /* this step's first half kick and drift are done */
     long out = 0;      /* and found: coordinates outside the kill box */
     double v2max = 0.0; /* the largest squared predicted speed */
+    double d2max = 0.0; /* the largest squared displacement since the list's build */
     for (long step = 0; step < nsteps; step++) {
         const int nthr = hf_dem_threads(s);
         double t0 = now();
         const size_t n = p->n;
         if (!drifted) {
             out = 0;
-            v2max = 0.0;
+            v2max = d2max = 0.0;
             double unused = 0.0;
             if (nthr == 1) {
-                kick_drift(s, 0, n, 0, &unused, &out, &v2max);
+                kick_drift(s, 0, n, 0, &unused, &out, &v2max, &d2max);
             } else {
-#pragma omp parallel num_threads(nthr) reduction(+ : out) reduction(max : v2max)
+#pragma omp parallel num_threads(nthr) reduction(+ : out) reduction(max : v2max, d2max)
                 {
 #ifdef _OPENMP
                     const int t = omp_get_thread_num();
@@ -252,11 +259,12 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                     const int t = 0;
 #endif
                     long o;
-                    double vm, su;
+                    double vm, su, dm;
                     kick_drift(s, n * (size_t)t / (size_t)nthr,
-                               n * (size_t)(t + 1) / (size_t)nthr, 0, &su, &o, &vm);
+                               n * (size_t)(t + 1) / (size_t)nthr, 0, &su, &o, &vm, &dm);
                     out += o;
                     v2max = vm > v2max ? vm : v2max;
+                    d2max = dm > d2max ? dm : d2max;
                 }
             }
         }
@@ -295,7 +303,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         double t1 = now();
         s->t.integrate += t1 - t0;
-        if (out || hf_neigh_needs_build(&s->nl, p, s->skin, dt * s->vmax)) {
+        if (out || hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
             st = hf_neigh_build(&s->nl, p, s->skin, nthr, out ? keep : NULL);
             if (st == HF_ENONFINITE) {
                 free(keep);
@@ -322,17 +330,17 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         drifted = step + 1 < nsteps; /* the next step's first half kick and drift, now */
         if (drifted) {
             out = 0;
-            v2max = 0.0;
+            v2max = d2max = 0.0;
         }
         if (nthr2 == 1) {
             if (drifted)
-                kick_drift(s, 0, n2, 1, &sum, &out, &v2max);
+                kick_drift(s, 0, n2, 1, &sum, &out, &v2max, &d2max);
             else
                 sum = kick(s, 0, n2);
         } else {
             long out2 = 0;
-            double v2max2 = 0.0;
-#pragma omp parallel num_threads(nthr2) reduction(+ : sum, out2) reduction(max : v2max2)
+            double v2max2 = 0.0, d2max2 = 0.0;
+#pragma omp parallel num_threads(nthr2) reduction(+ : sum, out2) reduction(max : v2max2, d2max2)
             {
 #ifdef _OPENMP
                 const int t = omp_get_thread_num();
@@ -343,11 +351,12 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                 const size_t i1 = n2 * (size_t)(t + 1) / (size_t)nthr2;
                 if (drifted) {
                     long o;
-                    double vm, su;
-                    kick_drift(s, i0, i1, 1, &su, &o, &vm);
+                    double vm, su, dm;
+                    kick_drift(s, i0, i1, 1, &su, &o, &vm, &dm);
                     sum += su;
                     out2 += o;
                     v2max2 = vm > v2max2 ? vm : v2max2;
+                    d2max2 = dm > d2max2 ? dm : d2max2;
                 } else {
                     sum += kick(s, i0, i1);
                 }
@@ -355,6 +364,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             if (drifted) {
                 out = out2;
                 v2max = v2max2;
+                d2max = d2max2;
             }
         }
         s->step++;

@@ -57,6 +57,10 @@ typedef struct hf_neigh {
     size_t n_kept, cap_kept;
     size_t n_built;     /* particles at the last build */
     long builds;        /* number of builds */
+    /* pair-force windows of the threaded force loop (forces.c): thread t of win_nt writes
+     * the particles [n t/win_nt, win_end[t]); win_nt = 0: not computed for this list */
+    size_t *win_end;
+    int win_nt;
 } hf_neigh;
 
 typedef struct hf_dem_timers {
@@ -79,7 +83,7 @@ typedef struct hf_dem {
     int threads;             /* OpenMP threads; 0: the OpenMP default */
     hf_dem_hooks hooks;      /* external force/torque */
     hf_neigh nl;             /* neighbour list and contact history */
-    double *fbuf;            /* per-thread force+torque buffers, 6n per thread */
+    double *fbuf;            /* per-thread force+torque buffers over the threads' windows */
     size_t fbuf_cap;         /* doubles allocated in fbuf */
     int ready;               /* list built and forces of the current state computed */
     long step;               /* steps taken */
@@ -126,8 +130,11 @@ void hf_neigh_free(hf_neigh *nl);
 hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
                          const unsigned char *keep);
 /* Largest displacement since the last build exceeds (skin - margin)/2? (margin: the distance
- * inside which the force loop must see a pair, dt vmax.) */
-int hf_neigh_needs_build(const hf_neigh *nl, const hf_particles *p, double skin, double margin);
+ * inside which the force loop must see a pair, dt vmax; d2max: the largest squared
+ * displacement of the n particles since the build, which the integrator finds in its pass
+ * over the particles.) */
+int hf_neigh_needs_build(const hf_neigh *nl, size_t n, double skin, double margin,
+                         double d2max);
 /* History of the pair of global ids (a, b) as the spring force on a; 0 if none. */
 int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,
                      double h[3]);

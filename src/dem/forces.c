@@ -110,14 +110,15 @@ typedef struct pair_sums {
     double ov;         /* largest overlap / smaller diameter */
 } pair_sums;
 
-/* Add the sums of the current particle to ft, tt (after all its contacts). */
-static void sums_flush(const pair_sums *u, double *restrict ft, double *restrict tt)
+/* Add the sums of the current particle to ft, tt (after all its contacts); ft, tt start at
+ * particle i0. */
+static void sums_flush(const pair_sums *u, size_t i0, double *restrict ft, double *restrict tt)
 {
     if (u->i == SIZE_MAX)
         return;
     for (int c = 0; c < 3; c++) {
-        ft[3 * u->i + c] += u->fi[c];
-        tt[3 * u->i + c] += u->ti[c];
+        ft[3 * (u->i - i0) + c] += u->fi[c];
+        tt[3 * (u->i - i0) + c] += u->ti[c];
     }
 }
 
@@ -126,13 +127,14 @@ static void sums_flush(const pair_sums *u, double *restrict ft, double *restrict
  * are added at once. The history goes back into the list. */
 static void batch_add(const pair_batch *restrict b, const hf_particles *restrict p,
                       double *restrict hist, const hf_contact_law *restrict law, double dt,
-                      pair_sums *restrict sums, double *restrict ft, double *restrict tt)
+                      pair_sums *restrict sums, size_t i0, double *restrict ft,
+                      double *restrict tt)
 {
     pair_sums u = *sums; /* a local copy the compiler can keep in registers */
     for (int c = 0; c < b->nc; c++) {
         const size_t i = b->i[c], j = b->j[c];
         if (i != u.i) {
-            sums_flush(&u, ft, tt);
+            sums_flush(&u, i0, ft, tt);
             u.i = i;
             for (int k = 0; k < 3; k++)
                 u.fi[k] = u.ti[k] = 0.0;
@@ -144,17 +146,18 @@ static void batch_add(const pair_batch *restrict b, const hf_particles *restrict
         for (int k = 0; k < HF_CONTACT_HIST; k++)
             hist[HF_CONTACT_HIST * b->q[c] + (size_t)k] = b->hist[k][c];
         const double f[3] = {b->f[0][c], b->f[1][c], b->f[2][c]};
+        const size_t jw = 3 * (j - i0);
         for (int k = 0; k < 3; k++) {
             u.fi[k] += f[k];
             u.ti[k] += b->ti[k][c];
-            ft[3 * j + k] -= f[k];
-            tt[3 * j + k] += b->tj[k][c];
+            ft[jw + (size_t)k] -= f[k];
+            tt[jw + (size_t)k] += b->tj[k][c];
         }
         if (law->mu_r > 0.0) {
             const double nrm[3] = {b->nrm[0][c], b->nrm[1][c], b->nrm[2][c]};
             hf_contact_rolling(law->mu_r, nrm, f, p->wp + 3 * i, p->wp + 3 * j,
                                ri * rj / b->rs[c], p->inv_inertia[i] + p->inv_inertia[j], dt,
-                               u.ti, tt + 3 * j);
+                               u.ti, tt + jw);
         }
     }
     *sums = u;
@@ -163,15 +166,17 @@ static void batch_add(const pair_batch *restrict b, const hf_particles *restrict
 /* Stages 2 and 3 of the contacts in the batch, which is then empty. */
 static void batch_flush(pair_batch *restrict b, const hf_particles *restrict p,
                         double *restrict hist, const hf_contact_law *restrict law, double dt,
-                        pair_sums *restrict u, double *restrict ft, double *restrict tt)
+                        pair_sums *restrict u, size_t i0, double *restrict ft,
+                        double *restrict tt)
 {
     batch_law(b, law, dt);
-    batch_add(b, p, hist, law, dt, u, ft, tt);
+    batch_add(b, p, hist, law, dt, u, i0, ft, tt);
     b->nc = 0;
 }
 
-/* Pair forces of particles i0..i1-1 into ft, tt (3n each, zeroed by the caller), in the order
- * of the list, so the sums are the same for a given split of the particles. */
+/* Pair forces of particles i0..i1-1 into ft, tt, in the order of the list, so the sums are the
+ * same for a given split of the particles. ft, tt hold particles i0 .. (3 doubles each, zeroed
+ * by the caller): the force on particle k is at ft + 3 (k - i0). */
 static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
                        double *restrict tt, double *maxov)
 {
@@ -239,11 +244,11 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
             for (int k = 0; k < HF_CONTACT_HIST; k++)
                 b.hist[k][c] = h[k];
             if (b.nc == PAIR_BATCH)
-                batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
+                batch_flush(&b, p, hist, &law, dt, &u, i0, ft, tt);
         }
     }
-    batch_flush(&b, p, hist, &law, dt, &u, ft, tt);
-    sums_flush(&u, ft, tt);
+    batch_flush(&b, p, hist, &law, dt, &u, i0, ft, tt);
+    sums_flush(&u, i0, ft, tt);
     *maxov = u.ov;
 }
 
@@ -328,9 +333,13 @@ typedef struct contact_stats {
 } contact_stats;
 
 /* Pair forces, then wall forces, into p->f, p->torque. With nt threads: one parallel region
- * (each region costs a fork and a join, which are slow when the cores are shared); each
- * thread computes the pairs of its particles into its own buffer, the buffers are summed per
- * particle in thread order, and each thread then adds the walls of its particles. */
+ * (each region costs a fork and a join, which are slow when the cores are shared). Thread t
+ * takes the particles i0 = n t/nt .. i1 - 1 and computes their pairs into its own buffer,
+ * which covers its window i0 .. win_end[t] - 1: the half list has j > i, and the particles are
+ * sorted by cell, so the window ends little beyond i1 (one layer of cells). Then each thread
+ * sums, for its own particles, the buffers of the windows that hold them in thread order
+ * (those of other threads hold nothing there: the same sums as over full buffers), and adds
+ * the walls of its particles. */
 static contact_stats contact_forces(hf_dem *s, int nt)
 {
     hf_particles *p = &s->p;
@@ -345,6 +354,7 @@ static contact_stats contact_forces(hf_dem *s, int nt)
         return cs;
     }
     double *fbuf = s->fbuf;
+    const size_t *we = s->nl.win_end;
     double ov = 0.0, ovw = 0.0, t_mid = 0.0;
     long nrim = 0;
 #pragma omp parallel num_threads(nt) reduction(max : ov, ovw) reduction(+ : nrim)
@@ -354,25 +364,37 @@ static contact_stats contact_forces(hf_dem *s, int nt)
 #else
         const int t = 0;
 #endif
-        double *ft = fbuf + (size_t)t * 6 * n, *tt = ft + 3 * n;
-        memset(ft, 0, 6 * n * sizeof(double));
         /* a static split, fixed for a given n and nt, which is what determinism needs */
         const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        const size_t w = we[t] - i0;
+        double *ft = fbuf + 6 * (i0 + we[nt + t]), *tt = ft + 3 * w;
+        memset(ft, 0, 6 * w * sizeof(double));
         double o = 0.0;
         pair_range(s, i0, i1, ft, tt, &o);
         ov = o > ov ? o : ov;
 #pragma omp barrier
-#pragma omp for schedule(static)
-        for (size_t i = 0; i < 3 * n; i++) {
-            double sf = 0.0, st = 0.0;
-            for (int b = 0; b < nt; b++) {
-                sf += fbuf[(size_t)b * 6 * n + i];
-                st += fbuf[(size_t)b * 6 * n + 3 * n + i];
+        /* the first window that reaches i0 (windows start in order) */
+        int b0 = 0;
+        while (we[b0] <= i0)
+            b0++;
+        for (size_t i = i0; i < i1; i++) {
+            double sf[3] = {0.0, 0.0, 0.0}, st[3] = {0.0, 0.0, 0.0};
+            for (int b = b0; b <= t; b++) {
+                const size_t bi0 = n * (size_t)b / (size_t)nt;
+                if (i >= we[b])
+                    continue;
+                const double *fb = fbuf + 6 * (bi0 + we[nt + b]);
+                const size_t wb = we[b] - bi0, k = 3 * (i - bi0);
+                for (int c = 0; c < 3; c++) {
+                    sf[c] += fb[k + (size_t)c];
+                    st[c] += fb[3 * wb + k + (size_t)c];
+                }
             }
-            p->f[i] = sf;
-            p->torque[i] = st;
+            for (int c = 0; c < 3; c++) {
+                p->f[3 * i + (size_t)c] = sf[c];
+                p->torque[3 * i + (size_t)c] = st[c];
+            }
         }
-        /* (the loop ends with a barrier: all pair forces are summed) */
         if (t == 0)
             t_mid = now();
         long r;
@@ -387,17 +409,49 @@ static contact_stats contact_forces(hf_dem *s, int nt)
     return cs;
 }
 
-hf_status hf_dem_forces(hf_dem *s)
+/* The windows of the threaded pair loop for this list, n and nt (see contact_forces):
+ * win_end[t], and in win_end[nt + t] the offset of thread t's buffer beyond i0 (the sum of
+ * the earlier windows' overhangs), so that its buffer starts at fbuf + 6 (i0 + offset). */
+static hf_status pair_windows(hf_dem *s, int nt)
 {
-    const int nt = hf_dem_threads(s);
+    hf_neigh *nl = &s->nl;
     const size_t n = s->p.n;
-    if (nt > 1 && s->fbuf_cap < (size_t)nt * 6 * n) {
-        size_t c = (size_t)nt * 6 * (n + n / 4 + 16);
+    if (nl->win_nt == nt && nl->n_built == n)
+        return HF_OK;
+    size_t *we = realloc(nl->win_end, 2 * (size_t)nt * sizeof *we);
+    if (!we)
+        return HF_ENOMEM;
+    nl->win_end = we;
+    size_t extra = 0;
+    for (int t = 0; t < nt; t++) {
+        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        size_t e = i1;
+        for (size_t q = nl->start[i0]; q < nl->start[i1]; q++)
+            e = nl->j[q] + 1 > e ? nl->j[q] + 1 : e;
+        we[t] = e;
+        we[nt + t] = extra;
+        extra += e - i1;
+    }
+    const size_t need = 6 * (n + extra);
+    if (s->fbuf_cap < need) {
+        const size_t c = need + need / 4 + 96;
         double *b = realloc(s->fbuf, c * sizeof *b);
         if (!b)
             return HF_ENOMEM;
         s->fbuf = b;
         s->fbuf_cap = c;
+    }
+    nl->win_nt = nt;
+    return HF_OK;
+}
+
+hf_status hf_dem_forces(hf_dem *s)
+{
+    const int nt = hf_dem_threads(s);
+    if (nt > 1) {
+        hf_status st = pair_windows(s, nt);
+        if (st != HF_OK)
+            return st;
     }
     const double t0 = now();
     const contact_stats cs = contact_forces(s, nt);

@@ -27,6 +27,7 @@ void hf_neigh_free(hf_neigh *nl)
     free(nl->perm);
     free(nl->tmp);
     free(nl->kept);
+    free(nl->win_end);
     hf_neigh_init(nl);
 }
 
@@ -117,6 +118,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     nl->n_built = n;
     nl->n_pairs = 0;
     nl->builds++;
+    nl->win_nt = 0;
     if (n > nl->cap_n || !nl->start) {
         size_t c = n + n / 4 + 16;
         size_t *a = realloc(nl->start, (c + 1) * sizeof *a);
@@ -288,21 +290,15 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     return HF_OK;
 }
 
-int hf_neigh_needs_build(const hf_neigh *nl, const hf_particles *p, double skin, double margin)
+int hf_neigh_needs_build(const hf_neigh *nl, size_t n, double skin, double margin,
+                         double d2max)
 {
-    if (!nl->start || nl->n_built != p->n)
+    if (!nl->start || nl->n_built != n)
         return 1;
     const double half = 0.5 * (skin - margin);
     if (half <= 0.0)
         return 1;
-    const double lim = half * half;
-    for (size_t i = 0; i < p->n; i++) {
-        const double dx = p->x[3 * i] - p->x0[3 * i], dy = p->x[3 * i + 1] - p->x0[3 * i + 1],
-                     dz = p->x[3 * i + 2] - p->x0[3 * i + 2];
-        if (dx * dx + dy * dy + dz * dz > lim)
-            return 1;
-    }
-    return 0;
+    return d2max > half * half;
 }
 
 int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,
