@@ -1065,6 +1065,13 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     const double psteps = (double)h->dem.step * (double)h->n_initial;
     hf_json_number(&j, "particle_steps_per_second",
                    h->wall_seconds > 0 ? psteps / h->wall_seconds : NAN);
+    /* the DEM's time split (of this process: a resumed run counts from its restart) */
+    hf_json_int(&j, "threads", hf_dem_threads(&h->dem));
+    hf_json_number(&j, "dem_seconds_neighbour", h->dem.t.neigh);
+    hf_json_number(&j, "dem_seconds_pairs", h->dem.t.pair);
+    hf_json_number(&j, "dem_seconds_walls", h->dem.t.wall);
+    hf_json_number(&j, "dem_seconds_integration", h->dem.t.integrate);
+    hf_json_int(&j, "neighbour_builds", h->dem.nl.builds);
     hf_json_number(&j, "scale", h->cfg.run.scale);
     hf_json_number(&j, "outlet_diameter", g->D0);
     hf_json_number(&j, "hopper_diameter", g->D);

@@ -278,8 +278,8 @@ static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
     return 1;
 }
 
-/* Wall forces of particles i0..i1-1, added to p->f, p->torque: wall by wall, so each
- * particle gets its walls in the same order as before. */
+/* Wall forces of particles i0..i1-1, added to p->f, p->torque: particle by particle (one pass
+ * over the positions and the wall histories), each particle's walls in their order. */
 static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim)
 {
     hf_particles *p = &s->p;
@@ -290,10 +290,10 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
     static const double zero[3] = {0, 0, 0};
     double ov = 0.0;
     long nrim = 0;
-    for (int wi = 0; wi < nw; wi++) {
-        const hf_wall *wall = &s->walls[wi];
-        for (size_t i = i0; i < i1; i++) {
-            const double *xi = p->x + 3 * i, ri = p->radius[i];
+    for (size_t i = i0; i < i1; i++) {
+        const double *xi = p->x + 3 * i, ri = p->radius[i];
+        for (int wi = 0; wi < nw; wi++) {
+            const hf_wall *wall = &s->walls[wi];
             double nrm[3], delta;
             int edge;
             double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
