@@ -69,14 +69,20 @@ double hf_drag_reynolds(double rho, double eta, double d, double eps, double sli
 double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_cd_model model,
                      double *dcq)
 {
-    double re = hf_drag_reynolds(rho, eta, d, eps, q);
-    double chi = hf_drag_chi(re);
-    double pre = 0.125 * M_PI * d * eta * eps * pow(eps, -chi);
-    double P = hf_drag_re_cd(re, model);
-    if (dcq) {
-        double le = eps < 1.0 ? log(eps) : 0.0;
-        *dcq = pre * (re_dre_cd(re, model) - P * le * hf_drag_re_dchi(re));
+    /* hf_drag_chi and hf_drag_re_dchi share one exponential, and eps^-chi is exp(-chi ln eps)
+     * with the ln eps of the derivative: three transcendentals per particle instead of six */
+    const double re = hf_drag_reynolds(rho, eta, d, eps, q);
+    double chi = 3.7, re_dchi = 0.0;
+    if (re > 0.0) {
+        const double a = 1.5 - log(re) / M_LN10, g = 0.65 * exp(-0.5 * a * a);
+        chi = 3.7 - g;
+        re_dchi = -g * a / M_LN10;
     }
+    const double lp = log(eps);
+    const double pre = 0.125 * M_PI * d * eta * eps * exp(-chi * lp);
+    const double P = hf_drag_re_cd(re, model);
+    if (dcq)
+        *dcq = pre * (re_dre_cd(re, model) - P * (eps < 1.0 ? lp : 0.0) * re_dchi);
     return pre * P;
 }
 

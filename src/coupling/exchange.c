@@ -325,36 +325,72 @@ static int vertex_weights(const hf_cfd_grid *g, const double x[3], size_t v[8], 
     return 8;
 }
 
-/* Gas at a point from the cache: interstitial u, grad p, curl u (any may be NULL). */
-static int gas_at(const hf_coupling *c, const double x[3], size_t v[8], double w[8], double u[3],
-                  double gp[3], double om[3])
+/* The stencil of vertex_weights from its first vertex and the fractions t, with the same
+ * arithmetic (so the same weights): particle_force keeps (v[0], t) for the later passes. */
+static void stencil_of(const hf_cfd_grid *g, size_t v0, const double t[3], size_t v[8],
+                       double w[8])
 {
-    double t[3];
-    if (!vertex_weights(&c->grid, x, v, w, t)) return 0;
-    if (u) u[0] = u[1] = u[2] = 0.0;
-    if (gp) gp[0] = gp[1] = gp[2] = 0.0;
-    double D[3][3] = {{0}};
-    for (int q = 0; q < 8; q++) {
-        const double *U = c->ucache + 3 * v[q], *G = c->gcache + 3 * v[q];
-        for (int k = 0; k < 3; k++) {
-            if (u) u[k] += w[q] * U[k];
-            if (gp) gp[k] += w[q] * G[k];
-        }
-        if (om) {
-            const int s[3] = {q & 1, (q >> 1) & 1, (q >> 2) & 1};
-            for (int d = 0; d < 3; d++) {
-                double wt = (s[d] ? 1.0 : -1.0) / c->grid.h;
-                for (int e = 0; e < 3; e++)
-                    if (e != d) wt *= s[e] ? t[e] : 1 - t[e];
-                for (int k = 0; k < 3; k++) D[d][k] += wt * U[k];
+    const size_t sy = (size_t)(g->n[0] + 1), sz = sy * (size_t)(g->n[1] + 1);
+    int q = 0;
+    for (int z = 0; z < 2; z++)
+        for (int y = 0; y < 2; y++)
+            for (int xx = 0; xx < 2; xx++) {
+                v[q] = v0 + (size_t)xx + sy * (size_t)y + sz * (size_t)z;
+                w[q] = (xx ? t[0] : 1 - t[0]) * (y ? t[1] : 1 - t[1]) * (z ? t[2] : 1 - t[2]);
+                q++;
             }
+}
+
+/* Gas from the cache on a stencil: interstitial u, grad p, curl u (any may be NULL). The curl
+ * is that of the trilinear velocity: D[d][k] = dU_k/dx_d = sum_q wt[q][d] U_q[k], with wt the
+ * derivative of vertex q's weight, (+-1/h) times the other two axes' weights; only the six
+ * derivatives the curl needs are summed. */
+static void gas_eval(const hf_coupling *c, const size_t v[8], const double w[8],
+                     const double t[3], double u[3], double gp[3], double om[3])
+{
+    if (u) {
+        u[0] = u[1] = u[2] = 0.0;
+        for (int q = 0; q < 8; q++) {
+            const double *U = c->ucache + 3 * v[q];
+            for (int k = 0; k < 3; k++) u[k] += w[q] * U[k];
+        }
+    }
+    if (gp) {
+        gp[0] = gp[1] = gp[2] = 0.0;
+        for (int q = 0; q < 8; q++) {
+            const double *G = c->gcache + 3 * v[q];
+            for (int k = 0; k < 3; k++) gp[k] += w[q] * G[k];
         }
     }
     if (om) {
-        om[0] = D[1][2] - D[2][1];
-        om[1] = D[2][0] - D[0][2];
-        om[2] = D[0][1] - D[1][0];
+        const double ih = 1.0 / c->grid.h;
+        const double a[3][2] = {{1 - t[0], t[0]}, {1 - t[1], t[1]}, {1 - t[2], t[2]}};
+        const double sg[2] = {-ih, ih};
+        double dyz = 0.0, dzy = 0.0, dzx = 0.0, dxz = 0.0, dxy = 0.0, dyx = 0.0;
+        for (int q = 0; q < 8; q++) {
+            const int x = q & 1, y = (q >> 1) & 1, z = (q >> 2) & 1;
+            const double w0 = sg[x] * a[1][y] * a[2][z], w1 = sg[y] * a[0][x] * a[2][z],
+                         w2 = sg[z] * a[0][x] * a[1][y];
+            const double *U = c->ucache + 3 * v[q];
+            dyz += w1 * U[2]; /* D[1][2] */
+            dzy += w2 * U[1]; /* D[2][1] */
+            dzx += w2 * U[0];
+            dxz += w0 * U[2];
+            dxy += w0 * U[1];
+            dyx += w1 * U[0];
+        }
+        om[0] = dyz - dzy;
+        om[1] = dzx - dxz;
+        om[2] = dxy - dyx;
     }
+}
+
+/* Gas at a point (0 outside the grid); t: the stencil's fractions. */
+static int gas_at(const hf_coupling *c, const double x[3], size_t v[8], double w[8], double t[3],
+                  double u[3], double gp[3], double om[3])
+{
+    if (!vertex_weights(&c->grid, x, v, w, t)) return 0;
+    gas_eval(c, v, w, t, u, gp, om);
     return 1;
 }
 
@@ -363,13 +399,22 @@ hf_status hf_coupling_gas_at(hf_coupling *c, const double x[3], double u[3], dou
 {
     if (!c->gas || !cache_current(c)) return HF_EINVAL;
     size_t v[8];
-    double w[8];
-    return gas_at(c, x, v, w, u, gp, om) ? HF_OK : HF_EDOM;
+    double w[8], t[3];
+    return gas_at(c, x, v, w, t, u, gp, om) ? HF_OK : HF_EDOM;
 }
 
 /* ---------------------------------------------------------------------------------------- */
-/* One particle. Results in r[RES_*]; no side effects, so it can run in parallel. */
-enum { RES_F = 0, RES_PG = 3, RES_B = 6, RES_TAU = 7, RES_IN = 8, RES_N = 9 };
+/* One particle. Results in r[RES_*]; no side effects, so it can run in parallel. RES_V and
+ * RES_T hold the particle's stencil (its first vertex, exact in a double, and the fractions)
+ * for the passes that follow: the scatter and the torque. */
+enum { RES_F = 0, RES_PG = 3, RES_B = 6, RES_TAU = 7, RES_IN = 8, RES_V = 9, RES_T = 10,
+       RES_N = 13 };
+
+static void stencil_of_result(const hf_coupling *c, const double r[RES_N], size_t v[8],
+                              double w[8])
+{
+    stencil_of(&c->grid, (size_t)r[RES_V], r + RES_T, v, w);
+}
 
 static void particle_force(const hf_coupling *c, const hf_particles *p, size_t i,
                            const double *fo, double T, double r[RES_N])
@@ -379,11 +424,12 @@ static void particle_force(const hf_coupling *c, const hf_particles *p, size_t i
     for (int k = 0; k < RES_N; k++) r[k] = 0.0;
     size_t vv[8];
     double w[8], u[3], gp[3];
-    if (!gas_at(c, x, vv, w, u, gp, NULL)) {
+    if (!gas_at(c, x, vv, w, r + RES_T, u, gp, NULL)) {
         r[RES_TAU] = INFINITY;
         return;
     }
     r[RES_IN] = 1.0;
+    r[RES_V] = (double)vv[0];
     if (!par->pressure_gradient) gp[0] = gp[1] = gp[2] = 0.0;
     const double d = 2.0 * p->radius[i], m = p->mass[i];
     const double V = M_PI * d * d * d / 6.0;
@@ -424,7 +470,7 @@ static void count_regime(hf_coupling *c, double tau, double dt)
 }
 
 /* Serial part: impulse and beta onto the vertices, regime counts. */
-static void scatter(hf_coupling *c, const double x[3], const double r[RES_N], double wT)
+static void scatter(hf_coupling *c, const double r[RES_N], double wT)
 {
     c->stats.particles++;
     if (r[RES_IN] == 0.0) {
@@ -433,8 +479,8 @@ static void scatter(hf_coupling *c, const double x[3], const double r[RES_N], do
     }
     count_regime(c, r[RES_TAU], c->par.dt);
     size_t vv[8];
-    double w[8], t[3];
-    vertex_weights(&c->grid, x, vv, w, t);
+    double w[8];
+    stencil_of_result(c, r, vv, w);
     const double b = r[RES_B] * wT;
     for (int q = 0; q < 8; q++) {
         for (int k = 0; k < 3; k++) c->imp[3 * vv[q] + k] += w[q] * r[RES_F + k] * wT;
@@ -443,16 +489,23 @@ static void scatter(hf_coupling *c, const double x[3], const double r[RES_N], do
 }
 
 /* Rotational drag of particle i (equivalent torque over T when exponential); to: the other
- * torques (NULL: none). Returns tau_r (INFINITY outside the box). */
+ * torques (NULL: none); r: particle_force's result for i at this state (its stencil), or NULL.
+ * Returns tau_r (INFINITY outside the box). */
 static double particle_torque(const hf_coupling *c, const hf_particles *p, size_t i,
-                              const double *to, double T, double Tq[3])
+                              const double *to, const double *r, double T, double Tq[3])
 {
     const hf_coupling_params *par = &c->par;
     const double zero[3] = {0.0, 0.0, 0.0};
     for (int k = 0; k < 3; k++) Tq[k] = 0.0;
     size_t vv[8];
-    double w[8], wg[3];
-    if (!gas_at(c, p->x + 3 * i, vv, w, NULL, NULL, wg)) return INFINITY;
+    double w[8], t[3], wg[3];
+    if (r) {
+        if (r[RES_IN] == 0.0) return INFINITY;
+        stencil_of_result(c, r, vv, w);
+        gas_eval(c, vv, w, r + RES_T, NULL, NULL, wg);
+    } else if (!gas_at(c, p->x + 3 * i, vv, w, t, NULL, NULL, wg)) {
+        return INFINITY;
+    }
     const double d = 2.0 * p->radius[i];
     const double kr = M_PI * par->eta * d * d * d;
     const double *wr = par->exponential ? p->omega + 3 * i : p->wp + 3 * i;
@@ -524,7 +577,7 @@ static void all_forces(hf_coupling *c, const hf_particles *p, const double *fo, 
                 if (f_pg) f_pg[3 * i + k] = r[RES_PG + k];
             }
         }
-        for (size_t i = 0; i < n; i++) scatter(c, p->x + 3 * i, sc + RES_N * i, wT);
+        for (size_t i = 0; i < n; i++) scatter(c, sc + RES_N * i, wT);
     } else {
         for (size_t i = 0; i < n; i++) {
             double r[RES_N];
@@ -534,7 +587,7 @@ static void all_forces(hf_coupling *c, const hf_particles *p, const double *fo, 
                 if (f_drag) f_drag[3 * i + k] = r[RES_F + k];
                 if (f_pg) f_pg[3 * i + k] = r[RES_PG + k];
             }
-            scatter(c, p->x + 3 * i, r, wT);
+            scatter(c, r, wT);
         }
     }
     c->t_acc += wT;
@@ -556,7 +609,7 @@ static void all_torques(hf_coupling *c, const hf_particles *p, const double *to,
 #endif
     for (long i = 0; i < n; i++) {
         double Tq[3];
-        double tr = particle_torque(c, p, (size_t)i, to ? to + 3 * i : NULL, T, Tq);
+        double tr = particle_torque(c, p, (size_t)i, to ? to + 3 * i : NULL, NULL, T, Tq);
         if (dt > 0.0 && hf_drag_step_regime(dt, tr, res, eq) == HF_DRAG_NEITHER) neither++;
         for (int k = 0; k < 3; k++) out[3 * i + k] = (add ? out[3 * i + k] : 0.0) + Tq[k];
     }
@@ -637,8 +690,8 @@ static void hold_evaluate(hf_coupling *c, const hf_particles *p, const double *f
         tau_min = fmin(tau_min, r[RES_TAU]);
         count_regime(c, r[RES_TAU], (double)h->k * c->par.dt);
         size_t vv[8];
-        double w[8], t[3];
-        vertex_weights(&c->grid, p->x + 3 * i, vv, w, t);
+        double w[8];
+        stencil_of_result(c, r, vv, w);
         for (int q = 0; q < 8; q++) {
             for (int k = 0; k < 3; k++) c->rate_f[3 * vv[q] + k] += w[q] * r[RES_F + k];
             c->rate_b[vv[q]] += w[q] * r[RES_B];
@@ -695,7 +748,8 @@ static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torq
 #endif
         for (long i = 0; i < (long)n; i++) {
             double *th = c->thold + 3 * (size_t)p->id[i];
-            const double tr = particle_torque(c, p, (size_t)i, torque + 3 * i, c->hold.T, th);
+            const double tr = particle_torque(c, p, (size_t)i, torque + 3 * i,
+                                              c->scr + RES_N * (size_t)i, c->hold.T, th);
             if (dtk > 0.0 && hf_drag_step_regime(dtk, tr, res, eq) == HF_DRAG_NEITHER) neither++;
         }
         c->stats.rot_neither += neither;
