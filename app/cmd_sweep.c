@@ -42,20 +42,22 @@ static const char sweep_help[] =
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
     "to each scale. Presets:\n"
     "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 1e-3, 5e-4,\n"
-    "         2.5e-4, 5e-5 (St 1e5 to 0.04), error target 5 %, at most 250 000 steps a run\n"
+    "         2.5e-4, 8e-5 (St 1e5 to 0.07), error target 5 %, at most 400 000 steps a run\n"
     "         (slow runs in gas end there with a larger error): about an hour on 2 cores\n"
+    "         with --jobs 2\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
     "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
     "FILE replaces the preset's case file; --scales its list. Each run has its folder\n"
     "DIR/s<scale>_<vacuum|gas> (default DIR: out/sweep); running the same command again skips\n"
-    "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1),\n"
+    "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1;\n"
+    "the runs in gas start first, smallest scale first: they take longest),\n"
     "each on --threads T threads (default: 2 / N, at least 1). Writes DIR/sweep.csv and\n"
     "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
-static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 5e-5};
-static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=250000"};
+static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 8e-5};
+static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=400000"};
 static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
@@ -370,6 +372,26 @@ int hf_cmd_sweep(int argc, char **argv)
             snprintf(j->dir, sizeof j->dir, "%s/s%.6g_%s", out, scales[k], g ? "gas" : "vacuum");
             j->state = run_done(j->dir) ? 2 : 0;
         }
+    /* the order the runs start in: those in gas first (at small scales they take several times
+     * longer than in vacuum: a slower discharge, and the gas), smallest scale first, then those
+     * in vacuum, so that side by side jobs end together */
+    int *order = calloc((size_t)n_jobs + 1, sizeof *order);
+    if (!order) {
+        free(jl);
+        return 1;
+    }
+    for (int k = 0; k < n_jobs; k++)
+        order[k] = k;
+    for (int a1 = 1; a1 < n_jobs; a1++) /* insertion sort: a dozen runs */
+        for (int b1 = a1; b1 > 0; b1--) {
+            const job *x = &jl[order[b1 - 1]], *y = &jl[order[b1]];
+            const int later = x->gas < y->gas || (x->gas == y->gas && x->scale > y->scale);
+            if (!later)
+                break;
+            const int t = order[b1 - 1];
+            order[b1 - 1] = order[b1];
+            order[b1] = t;
+        }
     volatile int *stop = hf_cli_install_signals();
     const double t_start = now_s();
     job bedjob = {1.0, 0, "", 0, 0, 0.0};
@@ -387,6 +409,7 @@ int hf_cmd_sweep(int argc, char **argv)
             fprintf(stderr, "sweep: %s (see %s/log.txt); run the same command again to %s\n",
                     *stop ? "interrupted while filling" : "filling the bed failed", bedjob.dir,
                     *stop ? "resume" : "retry");
+            free(order);
             free(jl);
             return *stop ? 0 : 1;
         }
@@ -399,14 +422,16 @@ int hf_cmd_sweep(int argc, char **argv)
     double last_print = 0.0;
     fprintf(stderr, "sweep: %d runs, %d done already, %d at a time\n", n_jobs, done, jobs);
     for (;;) {
-        /* start what fits */
-        for (int k = 0; k < n_jobs && running < jobs && !*stop; k++)
+        /* start what fits, the longest first (see order) */
+        for (int o = 0; o < n_jobs && running < jobs && !*stop; o++) {
+            const int k = order[o];
             if (jl[k].state == 0) {
                 jl[k].pid = spawn(&a, &jl[k], bed, 0);
                 jl[k].state = 1;
                 jl[k].t0 = now_s();
                 running++;
             }
+        }
         if (running == 0)
             break;
         int status;
@@ -453,6 +478,7 @@ int hf_cmd_sweep(int argc, char **argv)
     if (*stop) {
         fprintf(stderr, "sweep: interrupted; the runs saved checkpoints. Resume with the same "
                         "command.\n");
+        free(order);
         free(jl);
         return 0;
     }
@@ -463,6 +489,7 @@ int hf_cmd_sweep(int argc, char **argv)
     FILE *f = fopen(path, "w");
     if (!f) {
         fprintf(stderr, "error: %s: cannot write\n", path);
+        free(order);
         free(jl);
         return 1;
     }
@@ -488,6 +515,7 @@ int hf_cmd_sweep(int argc, char **argv)
     printf("sweep            %d of %d runs done%s; %s/sweep.csv, fig6a.png, fig6b.png, fig7.png, "
            "fig3.png\n",
            done, n_jobs, failed ? " (some FAILED: see their log.txt)" : "", out);
+    free(order);
     free(jl);
     return failed ? 1 : 0;
 }
