@@ -12,6 +12,7 @@ fig3.png (simulated outlet profiles against Eq. 24). The theory curves use the m
 density measured in the runs.
 """
 import argparse
+import configparser
 import csv
 import io
 import json
@@ -34,11 +35,26 @@ def rows_of(text):
     return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(text))]
 
 
-def theory_curves(hf, base, scales, rho_b):
+def theory_curves(hf, base, scales, rho_b, viscosity=None):
     cmd = [hf, "theory", base, "--scales", ",".join(f"{s:.6g}" for s in scales), "--csv"]
     if rho_b:
         cmd += ["--set", f"theory.bulk_density={rho_b:.9g}"]
+    if viscosity:
+        cmd += ["--set", f"gas.viscosity={viscosity:.9g}"]
     return rows_of(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+
+
+def base_value(base, section, key):
+    """A value of the sweep's effective configuration (DIR/base.ini)."""
+    cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
+    cp.read(base)
+    return float(cp[section][key].split()[0])
+
+
+# The simulation's drag is Di Felice's: at small Re it is the Stokes drag of Eq. (15) times
+# eps^(1 - chi), chi -> 3.7. Eq. (25) with the viscosity times that factor, at the measured
+# hemisphere voidage, is the theory with the simulation's drag law (not the paper's curve).
+CHI_LOW_RE = 3.7
 
 
 def lambert_v(a):
@@ -87,7 +103,15 @@ def main():
     smin, smax = min(r["scale"] for r in runs), max(r["scale"] for r in runs)
     lo, hi = math.log10(smin) - 0.3, math.log10(smax) + 0.3
     scales = [10 ** (lo + (hi - lo) * i / 80) for i in range(81)]
-    th = theory_curves(args.hopperflow, os.path.join(d, "base.ini"), scales, rho_b)
+    base = os.path.join(d, "base.ini")
+    th = theory_curves(args.hopperflow, base, scales, rho_b)
+    th_df, label_df = None, ""
+    if rho_b:
+        eps_b = 1.0 - rho_b / base_value(base, "particles", "density")
+        factor = eps_b ** (1.0 - CHI_LOW_RE)
+        th_df = theory_curves(args.hopperflow, base, scales, rho_b,
+                              base_value(base, "gas", "viscosity") * factor)
+        label_df = f"Eq. (25), drag × ε_b^(1-χ) = {factor:.2f} (Di Felice, Re → 0)"
     dd = [r["d"] for r in th]
     label_rho = f" (rho_b = {rho_b:.0f} kg/m³ measured)" if rho_b else ""
 
@@ -120,6 +144,8 @@ def main():
     fig, ax = plt.subplots(figsize=(7, 5.2))
     ax.loglog(dd, [r["Q_gas"] for r in th], "C3-", lw=2, label="Eq. (25)" + label_rho)
     ax.loglog(dd, [r["Q_terminal"] for r in th], "C3:", lw=1.5, label="terminal rate, Eq. (28)")
+    if th_df:
+        ax.loglog(dd, [r["Q_gas"] for r in th_df], "C1--", lw=1.5, label=label_df)
     sims(ax, gas, "C3o", "simulation, gas")
     ax.set_xlabel("particle diameter d (m)")
     ax.set_ylabel("discharge rate Q (kg/s)")
@@ -134,6 +160,9 @@ def main():
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     ax.semilogx([r["stokes_number"] for r in th], [r["Q_beverloo"] / r["Q_gas"] for r in th],
                 "k-", label="Eq. (14) / Eq. (25)")
+    if th_df:
+        ax.semilogx([r["stokes_number"] for r in th], [r["Q_beverloo"] / q["Q_gas"] for r, q in zip(th, th_df)],
+                    "C1--", label=label_df.replace("Eq. (25)", "Eq. (14) / Eq. (25)"))
     pairs = [(v, g) for v in vac for g in gas if abs(v["scale"] - g["scale"]) < 1e-12 * v["scale"]]
     if pairs:
         st = [g["St"] for v, g in pairs]
