@@ -14,12 +14,23 @@
  *    each end's transient inflates the variance that the other end's rule sees.
  * 3. Mean over the window and its standard error by blocking (Flyvbjerg & Petersen 1989):
  *    pair neighbouring samples repeatedly; at each level l with n_l blocks the naive
- *    error is sqrt(var_l / (n_l - 1)). Correlated samples make it grow with l until the
- *    blocks are longer than the correlation time, then it levels off. We report the largest
- *    value over the levels that keep at least HF_SERIES_MIN_BLOCKS blocks: conservative,
- *    and exact for uncorrelated data up to the scatter of the estimate itself.
+ *    error is sqrt(var_l / (n_l - 1)), right once the blocks are longer than the
+ *    correlation time. Where the blocks decorrelate is found by Jonsson's test (Phys. Rev.
+ *    E 98, 043304, 2018): with r_i the lag-1 autocorrelation of the blocks at level i, the
+ *    statistic M_j = sum_{i >= j} n_i r_i^2 is chi^2 with (levels from j on) degrees of
+ *    freedom when the blocks from level j on are uncorrelated; j is the first level with at
+ *    least HF_SERIES_MIN_BLOCKS blocks where M_j is below its 99 % quantile. We report the
+ *    largest error over the levels from j on that keep HF_SERIES_MIN_BLOCKS blocks (from
+ *    level 0 when none passes): conservative where the error still grows past j (positive
+ *    correlation, AR(1): the test alone would accept a level early and understate it by
+ *    about 15 %), without the finest levels where short-lag correlations are negative, as
+ *    for the count of particles through a plane: there the finest level's error is the
+ *    largest (a rate series of the default hopper: 2.0 % at the finest level, 1.3-1.4 % on
+ *    the plateau), and the largest over all levels would double the run needed.
  */
 #include "hopperflow.h"
+
+#include <gsl/gsl_cdf.h>
 
 #include <math.h>
 #include <stdlib.h>
@@ -73,6 +84,7 @@ hf_status hf_series_mean_stderr(const double *x, size_t n, double *mean, double 
 {
     if (n < 2 * HF_SERIES_MIN_BLOCKS)
         return HF_EDOM;
+    enum { MAX_LEVELS = 64 };
     double *w = malloc(n * sizeof *w);
     if (!w)
         return HF_ENOMEM;
@@ -81,27 +93,47 @@ hf_status hf_series_mean_stderr(const double *x, size_t n, double *mean, double 
     for (size_t i = 0; i < n; i++)
         s += x[i];
     *mean = s / n;
-    double err = 0.0;
+    /* per level: the naive error and n r^2, r the lag-1 autocorrelation of the blocks */
+    double err[MAX_LEVELS], nr2[MAX_LEVELS];
+    size_t nb[MAX_LEVELS];
     int lev = 0;
-    for (size_t nl = n; nl >= HF_SERIES_MIN_BLOCKS; nl /= 2) {
-        double m = 0.0, v = 0.0;
+    for (size_t nl = n; nl >= 2 && lev < MAX_LEVELS; nl /= 2) {
+        double m = 0.0, v = 0.0, c = 0.0;
         for (size_t i = 0; i < nl; i++)
             m += w[i];
         m /= nl;
         for (size_t i = 0; i < nl; i++)
             v += (w[i] - m) * (w[i] - m);
+        for (size_t i = 0; i + 1 < nl; i++)
+            c += (w[i] - m) * (w[i + 1] - m);
         v /= nl;
-        const double e = sqrt(v / (nl - 1));
-        if (e > err)
-            err = e;
+        c /= nl;
+        err[lev] = sqrt(v / (nl - 1));
+        nr2[lev] = v > 0.0 ? (double)nl * (c / v) * (c / v) : 0.0;
+        nb[lev] = nl;
         lev++;
         for (size_t i = 0; i < nl / 2; i++)
             w[i] = 0.5 * (w[2 * i] + w[2 * i + 1]);
     }
     free(w);
-    *stderr_ = err;
+    /* levels with enough blocks; the first that passes the test; the largest error from
+     * there on (from level 0 when none passes) */
+    int used = 0, first = -1;
+    while (used < lev && nb[used] >= HF_SERIES_MIN_BLOCKS)
+        used++;
+    for (int j = 0; j < used && first < 0; j++) {
+        double M = 0.0;
+        for (int i = j; i < lev; i++)
+            M += nr2[i];
+        if (M < gsl_cdf_chisq_Pinv(0.99, (double)(lev - j)))
+            first = j;
+    }
+    double e = 0.0;
+    for (int j = first >= 0 ? first : 0; j < used; j++)
+        e = err[j] > e ? err[j] : e;
+    *stderr_ = e;
     if (levels)
-        *levels = lev;
+        *levels = used;
     return HF_OK;
 }
 

@@ -31,22 +31,47 @@ static void ar1(gsl_rng *rng, double *x, size_t n, double mu, double phi, double
     }
 }
 
-/* Coverage of the 95 % interval and the median ratio of estimated to true error. */
-static void check_coverage(double phi, size_t n, double min_cover, double lo, double hi)
+/* MA(1): x_i = mu + e_i + theta e_{i-1}, e ~ N(0, s^2): theta < 0 is the short-lag
+ * anticorrelation of a count through a plane. */
+static void ma1(gsl_rng *rng, double *x, size_t n, double mu, double theta, double s)
+{
+    double prev = gsl_ran_gaussian(rng, s);
+    for (size_t i = 0; i < n; i++) {
+        const double e = gsl_ran_gaussian(rng, s);
+        x[i] = mu + e + theta * prev;
+        prev = e;
+    }
+}
+
+/* Coverage of the 95 % interval and the median ratio of estimated to true error, for AR(1)
+ * noise with coefficient phi, or (ma) MA(1) noise with coefficient phi. */
+static void check_coverage_of(int ma, double phi, size_t n, double min_cover, double lo,
+                              double hi)
 {
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
-    gsl_rng_set(rng, 12345u + (unsigned)(phi * 100));
+    gsl_rng_set(rng, 12345u + (unsigned)(phi * 100) + 1000u * (unsigned)ma);
     const int reps = 300;
     double *x = malloc(n * sizeof *x), ratio[300];
-    /* exact variance of the mean of a stationary AR(1) of n samples */
-    const double s = 1.0, var_x = s * s / (1.0 - phi * phi);
-    double sum = 0.0;
-    for (size_t k = 1; k < n; k++)
-        sum += 2.0 * (1.0 - (double)k / n) * pow(phi, (double)k);
-    const double true_err = sqrt(var_x * (1.0 + sum) / n);
+    /* exact variance of the mean of n samples: of a stationary AR(1), or of an MA(1)
+     * (autocovariances s^2 (1 + theta^2) at lag 0 and s^2 theta at lag 1) */
+    const double s = 1.0;
+    double true_err;
+    if (ma) {
+        const double g0 = s * s * (1.0 + phi * phi), g1 = s * s * phi;
+        true_err = sqrt((n * g0 + 2.0 * (n - 1) * g1) / ((double)n * n));
+    } else {
+        const double var_x = s * s / (1.0 - phi * phi);
+        double sum = 0.0;
+        for (size_t k = 1; k < n; k++)
+            sum += 2.0 * (1.0 - (double)k / n) * pow(phi, (double)k);
+        true_err = sqrt(var_x * (1.0 + sum) / n);
+    }
     int covered = 0;
     for (int r = 0; r < reps; r++) {
-        ar1(rng, x, n, 3.0, phi, s);
+        if (ma)
+            ma1(rng, x, n, 3.0, phi, s);
+        else
+            ar1(rng, x, n, 3.0, phi, s);
         double mean, err;
         int levels;
         assert_int_equal(hf_series_mean_stderr(x, n, &mean, &err, &levels), HF_OK);
@@ -56,18 +81,34 @@ static void check_coverage(double phi, size_t n, double min_cover, double lo, do
     qsort(ratio, reps, sizeof ratio[0], cmp_double);
     const double cover = (double)covered / reps, median = ratio[reps / 2];
     if (!(cover >= min_cover && median >= lo && median <= hi))
-        fail_msg("phi=%g: coverage %.3f (min %.2f), median err ratio %.3f (allowed [%g, %g])",
-                 phi, cover, min_cover, median, lo, hi);
+        fail_msg("%s %g: coverage %.3f (min %.2f), median err ratio %.3f (allowed [%g, %g])",
+                 ma ? "MA(1) theta" : "AR(1) phi", phi, cover, min_cover, median, lo, hi);
+    printf("%s %g, n = %zu: coverage %.3f, median estimated/true error %.3f\n",
+           ma ? "MA(1) theta" : "AR(1) phi", phi, n, cover, median);
     free(x);
     gsl_rng_free(rng);
+}
+
+static void check_coverage(double phi, size_t n, double min_cover, double lo, double hi)
+{
+    check_coverage_of(0, phi, n, min_cover, lo, hi);
 }
 
 static void test_white_noise(void **state)
 {
     (void)state;
-    /* exact error for white noise; the max over levels errs on the safe side. 300
-     * replicates: the binomial spread of a 95 % coverage is 1.3 %, so 0.91 is 3 sigma off. */
-    check_coverage(0.0, 4096, 0.91, 0.9, 1.35);
+    /* exact error for white noise. 300 replicates: the binomial spread of a 95 % coverage
+     * is 1.3 %, so 0.91 is 3 sigma off. */
+    check_coverage(0.0, 4096, 0.91, 0.9, 1.2);
+}
+
+static void test_anticorrelated_noise(void **state)
+{
+    (void)state;
+    /* theta = -0.5: the finest level's naive error is sqrt(1.25/0.25) = 2.2 times the true
+     * one (the largest error over the levels would report that); the blocks decorrelate at
+     * coarser levels, which the level test finds */
+    check_coverage_of(1, -0.5, 4096, 0.90, 0.85, 1.3);
 }
 
 static void test_correlated_noise(void **state)
@@ -135,6 +176,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_white_noise),
         cmocka_unit_test(test_correlated_noise),
+        cmocka_unit_test(test_anticorrelated_noise),
         cmocka_unit_test(test_transients),
         cmocka_unit_test(test_stationary_keeps_everything),
         cmocka_unit_test(test_too_short),
