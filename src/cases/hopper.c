@@ -621,10 +621,11 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     hf_hopper_analyse(h);
     h->discharge_steps = h->dem.step - steps0;
     h->discharge_max_overlap = h->dem.max_overlap;
-    h->wall_seconds += wall_now() - t_wall0;
     report(ctl, "discharge", h, h->t[h->ns - 1], t_max, st == HF_OK ? 1.0 : 0.99, t_wall0,
            h->have_steady ? h->steady.mean : NAN,
            h->have_steady ? h->steady.stderr_ / fabs(h->steady.mean) : NAN);
+    /* (after the report, which adds this call's time to wall_seconds itself) */
+    h->wall_seconds += wall_now() - t_wall0;
     return st;
 }
 
