@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The table of docs/results.md from a sweep folder (`hopperflow sweep ... --out DIR`).
 
-    /usr/bin/python3 tools/results_table.py DIR
+    /usr/bin/python3 tools/results_table.py DIR [--hopperflow=PATH]
 
 Reads each run's summary.json (and DIR/sweep.csv when there) and prints, as Markdown: per scale the
 Stokes number, the vacuum and gas flow rates with their standard errors, the Beverloo
@@ -10,10 +10,12 @@ run's measured bulk density and the measured / Eq. (25) ratio; then the least-sq
 log Q_vacuum against log d (5/2 expected) with its standard error, and the spread of C.
 Only the standard library.
 """
+import configparser
 import csv
 import json
 import math
 import os
+import subprocess
 import sys
 
 
@@ -60,16 +62,42 @@ def num(x):
     return v if math.isfinite(v) else None
 
 
+CHI_LOW_RE = 3.7  # Di Felice's exponent as Re -> 0 (as tools/plot_sweep.py)
+
+
+def difelice_q25(hf, d, scale, summ):
+    """Eq. (25) at the gas run's measured bulk density with the viscosity times Di Felice's
+    eps_b^(1 - chi): the theory with the simulation's drag law (None when unavailable)."""
+    base = os.path.join(d, "base.ini")
+    rho_b, rho_p = summ.get("bulk_density_hemisphere"), summ.get("particle_density")
+    if not (hf and os.path.exists(base) and rho_b and rho_p):
+        return None
+    cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
+    cp.read(base)
+    eta = float(cp["gas"]["viscosity"].split()[0])
+    f = (1.0 - rho_b / rho_p) ** (1.0 - CHI_LOW_RE)
+    out = subprocess.run([hf, "theory", base, "--scale", f"{scale:.9g}", "--json",
+                          "--set", f"theory.bulk_density={rho_b:.9g}",
+                          "--set", f"gas.viscosity={eta * f:.9g}"],
+                         capture_output=True, text=True)
+    return json.loads(out.stdout)["Q_gas"] if out.returncode == 0 else None
+
+
 def main():
-    if len(sys.argv) != 2:
+    args = [a for a in sys.argv[1:] if not a.startswith("--hopperflow=")]
+    hfs = [a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--hopperflow=")]
+    if len(args) != 1:
         sys.exit(__doc__)
-    d = sys.argv[1]
+    d = args[0]
+    hf = hfs[0] if hfs else os.path.join(os.path.dirname(os.path.abspath(__file__)), "..",
+                                         "build", "hopperflow")
+    hf = hf if os.path.exists(hf) else None
     runs = run_rows(d)
     scales = sorted({k[0] for k in runs}, reverse=True)
     print("| s | d (m) | St | Q vacuum (kg/s) | C vacuum | Q gas (kg/s) | Q_vac / Q_gas "
-          "| Eq. (14) / Eq. (25) | Eq. (25) (kg/s) | Eq. (28) (kg/s) | gas / Eq. (25) "
-          "| gas run ended |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| Eq. (14) / Eq. (25) | the same, Di Felice drag | Eq. (25) (kg/s) | Eq. (28) (kg/s) "
+          "| gas / Eq. (25) | gas run ended |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     xs, ys, ws, cs = [], [], [], []
     for s in scales:
         v = runs.get((s, 0))
@@ -110,10 +138,12 @@ def main():
                              f"{t:.3g} s)" if t > 0 else "no steady window")
                 cells.append("-")
             cells.append(f"{q14 / q25:.3g}" if q14 and q25 else "-")
+            qdf = difelice_q25(hf, d, s, g[1])
+            cells.append(f"{q14 / qdf:.3g}" if q14 and qdf else "-")
             cells += [f"{q25:.4g}" if q25 else "-", f"{q28:.4g}" if q28 else "-",
                       f"{q / q25:.3f}" if q and q25 else "-", g[1].get("stop_reason", "")]
         else:
-            cells += ["-"] * 7
+            cells += ["-"] * 8
         print("| " + " | ".join(cells) + " |")
     if len(xs) >= 2:
         b, be = fit_slope(xs, ys, ws)
