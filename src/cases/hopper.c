@@ -12,7 +12,7 @@
  * particle is below fill.settle_energy m g d. Particles whose centre lies above H are then
  * removed and the bed settles again: a packed bed of height H. The fill's step is
  * fill.dt_fraction t_c, auto: as large as the explicit tangential damping allows
- * (hf_fill_dt_fraction in src/cases/packing.c; t_c/28 for e = 0.5, t_c/47 for e = 0.3): at
+ * (hf_fill_dt_fraction in src/cases/packing.c; t_c/20 for e = 0.5, t_c/31 for e = 0.3): at
  * 0.05 t_c a bed with e = 0.3 kept a kinetic energy above 1e-4 m g d and never settled.
  *
  * Discharge and measurement: the plug is removed at t = 0. Every measure.sample_interval:

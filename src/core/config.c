@@ -61,7 +61,7 @@ const hf_cfg_key hf_cfg_keys[] = {
      "simulated time allowed for filling and settling, or auto (30 sqrt(H/g))", NULL},
     {"fill", "dt_fraction", HF_CFG_REAL_AUTO, F(fill.dt_fraction), "auto", "", 0.0, 0.2, 0, 1,
      0,
-     "fill time step / contact time, or auto (min(0.05, 1/(12 pi zeta_t)): stable tangential "
+     "fill time step / contact time, or auto (min(0.05, 1/(8 pi zeta_t)): stable tangential "
      "damping)",
      NULL},
     {"measure", "sample_interval", HF_CFG_REAL_AUTO, F(measure.sample_interval), "auto", "s",
