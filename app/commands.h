@@ -32,6 +32,8 @@ void hf_cli_progress(void *user, const hf_progress_info *info);
 volatile int *hf_cli_install_signals(void);
 
 /* Commands implemented in other files of app/ (argv[0] is the command name). */
+/* `hopperflow analyse DIR [--series plane|outlet] [--json]` (app/cmd_analyse.c). */
+int hf_cmd_analyse(int argc, char **argv);
 /* `hopperflow run CASE.ini [--set section.key=value]... --out DIR` (app/cmd_run.c). */
 int hf_cmd_run(int argc, char **argv);
 /* `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]

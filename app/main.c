@@ -386,6 +386,7 @@ static const command commands[] = {
     {"config", cmd_config, "print the effective configuration with units and origins"},
     {"run", hf_cmd_run, "run a case: the hopper discharge (default) or a DEM box"},
     {"sweep", hf_cmd_sweep, "the paper's scaling study: the hopper at many scales, vacuum and gas"},
+    {"analyse", hf_cmd_analyse, "a hopper run's steady flow rate again, at the plane or the outlet"},
     {"bench", hf_cmd_bench, "time the DEM on a settled dense packing (hopperflow bench dem)"},
 };
 

@@ -98,6 +98,20 @@ def main():
         sys.exit("plot_sweep.py: no finished runs in sweep.csv")
     vac = sorted([r for r in runs if r["gas"] == 0], key=lambda r: r["d"])
     gas = sorted([r for r in runs if r["gas"] == 1], key=lambda r: r["d"])
+    # gas runs without a steady window at the plane (slow discharges that ended at
+    # run.max_steps): the flow out of the hopper, from `hopperflow analyse --series outlet`,
+    # drawn as open symbols
+    gas_out = []
+    for r in gas:
+        if math.isfinite(r["flow_rate"]):
+            continue
+        run = os.path.join(d, f"s{r['scale']:.6g}_gas")
+        out = subprocess.run([args.hopperflow, "analyse", run, "--series", "outlet", "--json"],
+                             capture_output=True, text=True)
+        if out.returncode == 0 and json.loads(out.stdout)["steady"]:
+            a = json.loads(out.stdout)
+            gas_out.append(dict(r, flow_rate=a["flow_rate"], flow_rate_stderr=a["flow_rate_stderr"]))
+    gas = [r for r in gas if math.isfinite(r["flow_rate"])]
     rhos = [r["bulk_density_hemisphere"] for r in runs if r["bulk_density_hemisphere"] > 0]
     rho_b = sum(rhos) / len(rhos) if rhos else None
     smin, smax = min(r["scale"] for r in runs), max(r["scale"] for r in runs)
@@ -115,11 +129,11 @@ def main():
     dd = [r["d"] for r in th]
     label_rho = f" (rho_b = {rho_b:.0f} kg/m³ measured)" if rho_b else ""
 
-    def sims(ax, rows, fmt, label):
+    def sims(ax, rows, fmt, label, **kw):
         if rows:
             ax.errorbar([r["d"] for r in rows], [r["flow_rate"] for r in rows],
                         yerr=[r["flow_rate_stderr"] for r in rows], fmt=fmt, ms=6, capsize=3,
-                        label=label)
+                        label=label, **kw)
 
     # Fig. 6a
     fig, ax = plt.subplots(figsize=(7, 5.2))
@@ -131,6 +145,7 @@ def main():
         ax.loglog(dd, [r[key] for r in th], color="C2", ls=ls, label=f"Altenkirch, Eq. (6), α = {a}")
     sims(ax, vac, "ks", "simulation, vacuum")
     sims(ax, gas, "C3o", "simulation, gas")
+    sims(ax, gas_out, "C3o", "simulation, gas, through the outlet (no steady window at the plane)", mfc="none")
     ax.set_xlabel("particle diameter d (m)")
     ax.set_ylabel("discharge rate Q (kg/s)")
     ax.set_title("Flow rate against particle size (Fig. 6a)")
@@ -147,6 +162,7 @@ def main():
     if th_df:
         ax.loglog(dd, [r["Q_gas"] for r in th_df], "C1--", lw=1.5, label=label_df)
     sims(ax, gas, "C3o", "simulation, gas")
+    sims(ax, gas_out, "C3o", "simulation, gas, through the outlet (no steady window at the plane)", mfc="none")
     ax.set_xlabel("particle diameter d (m)")
     ax.set_ylabel("discharge rate Q (kg/s)")
     ax.set_title("Flow rate with gas (Fig. 6b)")
@@ -163,13 +179,17 @@ def main():
     if th_df:
         ax.semilogx([r["stokes_number"] for r in th], [r["Q_beverloo"] / q["Q_gas"] for r, q in zip(th, th_df)],
                     "C1--", label=label_df.replace("Eq. (25)", "Eq. (14) / Eq. (25)"))
-    pairs = [(v, g) for v in vac for g in gas if abs(v["scale"] - g["scale"]) < 1e-12 * v["scale"]]
-    if pairs:
+    for rows, kw, label in ((gas, {}, "simulations"),
+                            (gas_out, {"mfc": "none"}, "simulations, gas through the outlet")):
+        pairs = [(v, g) for v in vac for g in rows
+                 if abs(v["scale"] - g["scale"]) < 1e-12 * v["scale"]]
+        if not pairs:
+            continue
         st = [g["St"] for v, g in pairs]
         ratio = [v["flow_rate"] / g["flow_rate"] for v, g in pairs]
         err = [q * math.hypot(v["flow_rate_stderr"] / v["flow_rate"],
                               g["flow_rate_stderr"] / g["flow_rate"]) for q, (v, g) in zip(ratio, pairs)]
-        ax.errorbar(st, ratio, yerr=err, fmt="C3o", capsize=3, label="simulations")
+        ax.errorbar(st, ratio, yerr=err, fmt="C3o", capsize=3, label=label, **kw)
     ax.axvline(10.0, color="grey", ls="--", label="St = 10")
     ax.set_yscale("log")
     ax.set_xlabel("Stokes number St")

@@ -83,6 +83,18 @@ def difelice_q25(hf, d, scale, summ):
     return json.loads(out.stdout)["Q_gas"] if out.returncode == 0 else None
 
 
+def outlet_rate(hf, run):
+    """(Q, stderr) of the flow out of the hopper of a run, or None (no steady window)."""
+    if not hf:
+        return None
+    out = subprocess.run([hf, "analyse", run, "--series", "outlet", "--json"],
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        return None
+    r = json.loads(out.stdout)
+    return (r["flow_rate"], r["flow_rate_stderr"]) if r["steady"] else None
+
+
 def main():
     args = [a for a in sys.argv[1:] if not a.startswith("--hopperflow=")]
     hfs = [a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--hopperflow=")]
@@ -128,15 +140,22 @@ def main():
                 else:
                     cells.append("-")
             else:
-                # no steady window: the mean rate over the run, start-up included (a bound)
-                t, m = 0.0, 0.0
-                for row in csv.DictReader(open(os.path.join(
-                        d, f"s{s:.6g}_gas", "timeseries.csv"))):
-                    t, m = float(row["t"]), float(row["discharged_mass"])
+                # no steady window at the plane: the flow out of the hopper (`hopperflow
+                # analyse --series outlet`), which has no fall to the plane in it
+                out = outlet_rate(hf, os.path.join(d, f"s{s:.6g}_gas"))
                 n = g[1].get("particles_through_plane", 0)
-                cells.append(f"no steady window ({n} particles out; mean {m / t:.2g} over "
-                             f"{t:.3g} s)" if t > 0 else "no steady window")
-                cells.append("-")
+                if out:
+                    q, e = out
+                    cells.append(f"{q:.4g} ± {e:.2g} (outlet; no steady window at the plane, "
+                                 f"{n} particles through it)")
+                    if qv and ev:
+                        r = qv / q
+                        cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g} (outlet)")
+                    else:
+                        cells.append("-")
+                else:
+                    cells.append(f"no steady window ({n} particles through the plane)")
+                    cells.append("-")
             cells.append(f"{q14 / q25:.3g}" if q14 and q25 else "-")
             qdf = difelice_q25(hf, d, s, g[1])
             cells.append(f"{q14 / qdf:.3g}" if q14 and qdf else "-")

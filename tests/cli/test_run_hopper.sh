@@ -50,6 +50,23 @@ assert len(prof) == 12 and all(float(r["vz_mean"]) < 0 for r in prof[:8])
 PY
 /usr/bin/python3 "$HF_SOURCE_DIR/tools/vtk_check.py" "$tmp/run/hopper.pvd" --arrays velocity,angular_velocity,id,diameter >/dev/null && ok || bad "VTK read-back"
 
+# `hopperflow analyse`: the plane series gives back the run's own result exactly; the flow out
+# of the hopper is the same flux in steady flow (mass conservation between outlet and plane)
+"$HF" analyse "$tmp/run" --json >"$tmp/plane.json" && "$HF" analyse "$tmp/run" --series outlet --json >"$tmp/outlet.json" && ok || bad "analyse failed"
+/usr/bin/python3 - "$tmp/run" "$tmp/plane.json" "$tmp/outlet.json" <<'PY' && ok || bad "analyse results"
+import json, math, sys
+s = json.load(open(f"{sys.argv[1]}/summary.json"))
+p, o = json.load(open(sys.argv[2])), json.load(open(sys.argv[3]))
+# (the csv holds 9 significant digits: the same to about 1e-8)
+assert p["steady"] and abs(p["flow_rate"] / s["flow_rate"] - 1) < 1e-6, (p, s["flow_rate"])
+assert abs(p["flow_rate_stderr"] / s["flow_rate_stderr"] - 1) < 1e-4, (p, s["flow_rate_stderr"])
+assert abs(p["steady_start"] - s["steady_start"]) < 1e-7 and abs(p["steady_end"] - s["steady_end"]) < 1e-7
+assert o["steady"] and o["steady_start"] < p["steady_start"], o  # no fall to the plane in it
+assert abs(o["flow_rate"] - p["flow_rate"]) < 3 * math.hypot(o["flow_rate_stderr"], p["flow_rate_stderr"]), (o, p)
+PY
+out=$("$HF" analyse "$tmp/run" --series middle 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "allowed plane, outlet" <<<"$out" && ok || bad "analyse --series middle: rc=$rc $out"
+
 # bad input: exit 2, nothing run
 out=$("$HF" run --set hopper.lid_height=0.5 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "lid_height = 0.5 m must exceed" <<<"$out" && ok || bad "lid below the bed: rc=$rc $out"

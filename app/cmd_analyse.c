@@ -1,0 +1,210 @@
+/*
+ * `hopperflow analyse DIR [--series plane|outlet] [--json]`: the steady-state analysis of a
+ * finished (or interrupted) hopper run again, from DIR/timeseries.csv, on the mass through the
+ * measurement plane (what the run reports) or through the outlet itself.
+ *
+ * The outlet series is the mass that has left the hopper, (particles at the start - particles
+ * above the base) times the particle mass (one particle size). It has no fall from the outlet
+ * to the plane in it: in gas at small Stokes numbers the particles sink to a plane D0 below at
+ * their terminal velocity, and a run with a step budget may end before the flow through the
+ * plane is steady for long enough, while the flow out of the hopper is. In steady flow the
+ * two are the same flux (mass conservation between them). The analysis is the run's own:
+ * samples until the bed falls below min_bed_height, MSER-5 at both ends, the blocking error
+ * (src/core/series.c), at least 128 samples in the window.
+ */
+#include "commands.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MIN_WINDOW 128 /* as src/cases/hopper.c */
+
+static const char analyse_help[] =
+    "usage: hopperflow analyse DIR [--series plane|outlet] [--json]\n"
+    "\n"
+    "The steady window and the flow rate with its standard error of a hopper run, again, from\n"
+    "DIR/timeseries.csv and DIR/summary.json: through the measurement plane (plane, what the\n"
+    "run reports) or through the outlet (outlet: the mass that has left the hopper; no fall\n"
+    "to the plane in it, useful for slow discharges in gas that ended at run.max_steps).\n"
+    "The csv holds 9 significant digits: the plane's result is the run's to about 1e-7.\n";
+
+/* A number of our own summary.json ("key": value on its own line); NAN when absent. */
+static double json_number(const char *text, const char *key)
+{
+    char pat[128];
+    snprintf(pat, sizeof pat, "\"%s\":", key);
+    const char *p = strstr(text, pat);
+    if (!p)
+        return NAN;
+    p += strlen(pat);
+    char *end;
+    const double v = strtod(p, &end);
+    return end == p ? NAN : v;
+}
+
+static char *slurp(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 1 << 16, n = 0;
+    char *b = malloc(cap);
+    while (b) {
+        n += fread(b + n, 1, cap - n - 1, f);
+        if (n < cap - 1)
+            break;
+        char *t = realloc(b, 2 * cap);
+        if (!t) {
+            free(b);
+            b = NULL;
+            break;
+        }
+        b = t;
+        cap *= 2;
+    }
+    fclose(f);
+    if (b)
+        b[n] = '\0';
+    return b;
+}
+
+int hf_cmd_analyse(int argc, char **argv)
+{
+    const char *dir = NULL, *series = "plane";
+    int json = 0;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            fputs(analyse_help, stdout);
+            return 0;
+        } else if (!strcmp(argv[i], "--series") && i + 1 < argc) {
+            series = argv[++i];
+        } else if (!strcmp(argv[i], "--json")) {
+            json = 1;
+        } else if (argv[i][0] != '-' && !dir) {
+            dir = argv[i];
+        } else {
+            fprintf(stderr, "error: analyse: unknown option '%s'\n%s", argv[i], analyse_help);
+            return 2;
+        }
+    }
+    const int outlet = !strcmp(series, "outlet");
+    if (!dir || !(outlet || !strcmp(series, "plane"))) {
+        fprintf(stderr, "error: analyse: %s\n%s",
+                dir ? "--series: allowed plane, outlet" : "the run folder is missing",
+                analyse_help);
+        return 2;
+    }
+    char path[4200];
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    char *summ = slurp(path);
+    if (!summ) {
+        fprintf(stderr, "error: %s: cannot read (%s)\n", path, strerror(errno));
+        return 2;
+    }
+    const double d = json_number(summ, "particle_diameter"),
+                 rho = json_number(summ, "particle_density"),
+                 min_bed = json_number(summ, "min_bed_height");
+    free(summ);
+    if (!(d > 0.0 && rho > 0.0 && isfinite(min_bed))) {
+        fprintf(stderr, "error: %s: not a hopper run's summary (particle_diameter, "
+                        "particle_density, min_bed_height)\n", path);
+        return 2;
+    }
+    const double mp = rho * M_PI / 6.0 * d * d * d;
+    snprintf(path, sizeof path, "%s/timeseries.csv", dir);
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fprintf(stderr, "error: %s: cannot read (%s)\n", path, strerror(errno));
+        return 2;
+    }
+    char line[1024];
+    if (!fgets(line, sizeof line, f) ||
+        strncmp(line, "t,discharged_mass,rate,particles_in_hopper,bed_height", 53) != 0) {
+        fprintf(stderr, "error: %s:1: header is not t,discharged_mass,rate,particles_in_hopper,"
+                        "bed_height,...\n", path);
+        fclose(f);
+        return 2;
+    }
+    size_t n = 0, cap = 1024;
+    double *t = malloc(cap * sizeof *t), *m = malloc(cap * sizeof *m);
+    double n0 = NAN;
+    int rc = 0;
+    long lineno = 1;
+    while (t && m && fgets(line, sizeof line, f)) {
+        lineno++;
+        double v[5];
+        if (sscanf(line, "%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4]) != 5) {
+            fprintf(stderr, "error: %s:%ld: not five numbers\n", path, lineno);
+            rc = 2;
+            break;
+        }
+        if (v[4] < min_bed) /* as the run: the window ends before the bed is too low */
+            break;
+        if (n == cap) {
+            cap *= 2;
+            double *a = realloc(t, cap * sizeof *t), *b = a ? realloc(m, cap * sizeof *m) : NULL;
+            if (!a || !b) {
+                free(a ? a : t);
+                free(b ? b : m);
+                t = m = NULL;
+                break;
+            }
+            t = a;
+            m = b;
+        }
+        if (n == 0)
+            n0 = v[3];
+        t[n] = v[0];
+        m[n] = outlet ? (n0 - v[3]) * mp : v[1];
+        n++;
+    }
+    fclose(f);
+    if (!t || !m) {
+        free(t);
+        free(m);
+        fprintf(stderr, "error: out of memory\n");
+        return 1;
+    }
+    if (rc) {
+        free(t);
+        free(m);
+        return rc;
+    }
+    /* rates over the sampling intervals, as the run's series */
+    double *q = malloc((n > 1 ? n - 1 : 1) * sizeof *q);
+    for (size_t k = 1; q && k < n; k++)
+        q[k - 1] = (m[k] - m[k - 1]) / (t[k] - t[k - 1]);
+    hf_series_result r;
+    const int ok = q && n > 1 && hf_series_steady(q, n - 1, &r) == HF_OK &&
+                   r.end - r.start >= MIN_WINDOW;
+    const double t0 = ok ? t[r.start] : NAN, t1 = ok ? t[r.end] : NAN;
+    const double Q = ok ? r.mean : NAN, e = ok ? r.stderr_ : NAN;
+    if (json) {
+        printf("{\"series\": \"%s\", \"samples\": %zu, \"steady\": %s", series, n,
+               ok ? "true" : "false");
+        const char *keys[] = {"flow_rate", "flow_rate_stderr", "steady_start", "steady_end",
+                              "mass_out", "time"};
+        const double vals[] = {Q, e, t0, t1, n ? m[n - 1] : 0.0, n ? t[n - 1] : 0.0};
+        for (int k = 0; k < 6; k++) {
+            if (isfinite(vals[k]))
+                printf(", \"%s\": %.17g", keys[k], vals[k]);
+            else
+                printf(", \"%s\": null", keys[k]);
+        }
+        printf(", \"steady_samples\": %zu}\n", ok ? r.end - r.start : (size_t)0);
+    } else if (ok) {
+        printf("%s: Q = %.6g +- %.2g kg/s (%.2g %%), steady from %.4g s to %.4g s (%zu of %zu "
+               "samples)\n",
+               series, Q, e, 100.0 * e / fabs(Q), t0, t1, r.end - r.start, n);
+    } else {
+        printf("%s: no steady window of %d samples in %zu (mass %.4g kg over %.4g s)\n", series,
+               MIN_WINDOW, n, n ? m[n - 1] : 0.0, n ? t[n - 1] : 0.0);
+    }
+    free(q);
+    free(t);
+    free(m);
+    return 0;
+}
