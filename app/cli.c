@@ -2,7 +2,9 @@
 #include "commands.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -94,3 +96,33 @@ int hf_cli_load_case(const hf_cli_config *cc, hf_config *cfg, const char *no_fil
     return bad ? 2 : 0;
 }
 
+
+double hf_cli_json_number(const char *text, const char *key)
+{
+    char pat[128];
+    snprintf(pat, sizeof pat, "\"%s\": ", key);
+    const char *p = strstr(text, pat);
+    if (!p)
+        return NAN;
+    p += strlen(pat);
+    if (!strncmp(p, "null", 4))
+        return NAN;
+    return strtod(p, NULL);
+}
+
+char *hf_cli_read_text(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *t = malloc((size_t)(n > 0 ? n : 0) + 1);
+    if (t) {
+        size_t got = fread(t, 1, (size_t)(n > 0 ? n : 0), f);
+        t[got] = '\0';
+    }
+    fclose(f);
+    return t;
+}

@@ -20,8 +20,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define MIN_WINDOW 128 /* as src/cases/hopper.c */
-
 static const char analyse_help[] =
     "usage: hopperflow analyse DIR [--series plane|outlet] [--json]\n"
     "\n"
@@ -30,46 +28,6 @@ static const char analyse_help[] =
     "run reports) or through the outlet (outlet: the mass that has left the hopper; no fall\n"
     "to the plane in it, useful for slow discharges in gas that ended at run.max_steps).\n"
     "The csv holds 9 significant digits: the plane's result is the run's to about 1e-7.\n";
-
-/* A number of our own summary.json ("key": value on its own line); NAN when absent. */
-static double json_number(const char *text, const char *key)
-{
-    char pat[128];
-    snprintf(pat, sizeof pat, "\"%s\":", key);
-    const char *p = strstr(text, pat);
-    if (!p)
-        return NAN;
-    p += strlen(pat);
-    char *end;
-    const double v = strtod(p, &end);
-    return end == p ? NAN : v;
-}
-
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return NULL;
-    size_t cap = 1 << 16, n = 0;
-    char *b = malloc(cap);
-    while (b) {
-        n += fread(b + n, 1, cap - n - 1, f);
-        if (n < cap - 1)
-            break;
-        char *t = realloc(b, 2 * cap);
-        if (!t) {
-            free(b);
-            b = NULL;
-            break;
-        }
-        b = t;
-        cap *= 2;
-    }
-    fclose(f);
-    if (b)
-        b[n] = '\0';
-    return b;
-}
 
 int hf_cmd_analyse(int argc, char **argv)
 {
@@ -99,14 +57,14 @@ int hf_cmd_analyse(int argc, char **argv)
     }
     char path[4200];
     snprintf(path, sizeof path, "%s/summary.json", dir);
-    char *summ = slurp(path);
+    char *summ = hf_cli_read_text(path);
     if (!summ) {
         fprintf(stderr, "error: %s: cannot read (%s)\n", path, strerror(errno));
         return 2;
     }
-    const double d = json_number(summ, "particle_diameter"),
-                 rho = json_number(summ, "particle_density"),
-                 min_bed = json_number(summ, "min_bed_height");
+    const double d = hf_cli_json_number(summ, "particle_diameter"),
+                 rho = hf_cli_json_number(summ, "particle_density"),
+                 min_bed = hf_cli_json_number(summ, "min_bed_height");
     free(summ);
     if (!(d > 0.0 && rho > 0.0 && isfinite(min_bed))) {
         fprintf(stderr, "error: %s: not a hopper run's summary (particle_diameter, "
@@ -179,7 +137,7 @@ int hf_cmd_analyse(int argc, char **argv)
         q[k - 1] = (m[k] - m[k - 1]) / (t[k] - t[k - 1]);
     hf_series_result r;
     const int ok = q && n > 1 && hf_series_steady(q, n - 1, &r) == HF_OK &&
-                   r.end - r.start >= MIN_WINDOW;
+                   r.end - r.start >= HF_SERIES_MIN_WINDOW;
     const double t0 = ok ? t[r.start] : NAN, t1 = ok ? t[r.end] : NAN;
     const double Q = ok ? r.mean : NAN, e = ok ? r.stderr_ : NAN;
     if (json) {
@@ -201,7 +159,7 @@ int hf_cmd_analyse(int argc, char **argv)
                series, Q, e, 100.0 * e / fabs(Q), t0, t1, r.end - r.start, n);
     } else {
         printf("%s: no steady window of %d samples in %zu (mass %.4g kg over %.4g s)\n", series,
-               MIN_WINDOW, n, n ? m[n - 1] : 0.0, n ? t[n - 1] : 0.0);
+               HF_SERIES_MIN_WINDOW, n, n ? m[n - 1] : 0.0, n ? t[n - 1] : 0.0);
     }
     free(q);
     free(t);

@@ -85,43 +85,12 @@ static int exists(const char *path)
     return stat(path, &st) == 0;
 }
 
-/* A number from our own flat summary.json ("key": value), NaN when absent or null. */
-static double json_number(const char *text, const char *key)
-{
-    char pat[128];
-    snprintf(pat, sizeof pat, "\"%s\": ", key);
-    const char *p = strstr(text, pat);
-    if (!p)
-        return NAN;
-    p += strlen(pat);
-    if (!strncmp(p, "null", 4))
-        return NAN;
-    return strtod(p, NULL);
-}
-
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *t = malloc((size_t)(n > 0 ? n : 0) + 1);
-    if (t) {
-        size_t got = fread(t, 1, (size_t)(n > 0 ? n : 0), f);
-        t[got] = '\0';
-    }
-    fclose(f);
-    return t;
-}
-
 /* A finished run: its summary exists and it was not interrupted. */
 static int run_done(const char *dir)
 {
     char path[700];
     snprintf(path, sizeof path, "%s/summary.json", dir);
-    char *t = read_text(path);
+    char *t = hf_cli_read_text(path);
     int done = t && !strstr(t, "interrupted");
     free(t);
     return done;
@@ -203,12 +172,13 @@ static void csv_row(FILE *f, const hf_config *base, const job *j)
 {
     char path[700];
     snprintf(path, sizeof path, "%s/summary.json", j->dir);
-    char *t = read_text(path);
+    char *t = hf_cli_read_text(path);
     if (!t)
         return;
-    const double Q = json_number(t, "flow_rate"), dQ = json_number(t, "flow_rate_stderr");
-    const double rho_b = json_number(t, "bulk_density_hemisphere");
-    const double wall = json_number(t, "wall_seconds");
+    const double Q = hf_cli_json_number(t, "flow_rate");
+    const double dQ = hf_cli_json_number(t, "flow_rate_stderr");
+    const double rho_b = hf_cli_json_number(t, "bulk_density_hemisphere");
+    const double wall = hf_cli_json_number(t, "wall_seconds");
     free(t);
     hf_config cfg = *base;
     cfg.run.scale = j->scale;

@@ -15,6 +15,10 @@ typedef struct hf_cli_config {
 /* Consume argv[*i] (and its argument) if it is a common option or the FILE:
  * 1 consumed, 0 not ours, -1 malformed (message printed). */
 int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i);
+/* A whole file as a NUL-terminated string (free it), NULL when it cannot be read. */
+char *hf_cli_read_text(const char *path);
+/* A number from our own flat summary.json ("key": value), NaN when absent or null. */
+double hf_cli_json_number(const char *text, const char *key);
 /* mkdir -p: 0 on success. */
 int hf_cli_make_dirs(const char *dir);
 /* Defaults, FILE, --set, --scale, validation; diagnostics to stderr. 0 or exit status 2. */

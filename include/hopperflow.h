@@ -229,6 +229,7 @@ typedef struct hf_run_control {
 /* Time-series analysis (src/core/series.c): steady window and error bar of a sampled rate.   */
 
 #define HF_SERIES_MIN_BLOCKS 16 /* fewest blocks a blocking level may have */
+#define HF_SERIES_MIN_WINDOW 128 /* fewest samples in a steady window the hopper case accepts */
 
 typedef struct hf_series_result {
     size_t start, end; /* steady window [start, end) in samples (MSER-5 at both ends) */

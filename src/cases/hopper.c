@@ -53,8 +53,6 @@
 #include <string.h>
 #include <time.h>
 
-#define MIN_WINDOW_SAMPLES 128
-
 static double wall_now(void)
 {
     struct timespec ts;
@@ -487,7 +485,7 @@ void hf_hopper_analyse(hf_hopper *h)
         return;
     h->steady.start += 1;
     h->steady.end += 1;
-    h->have_steady = h->steady.end - h->steady.start >= MIN_WINDOW_SAMPLES;
+    h->have_steady = h->steady.end - h->steady.start >= HF_SERIES_MIN_WINDOW;
     double mean, err;
     if (hf_series_mean_stderr(h->phi + h->steady.start, h->steady.end - h->steady.start, &mean,
                               &err, NULL) == HF_OK) {
@@ -585,7 +583,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         if (st != HF_OK)
             break;
         double q = NAN, rel = NAN;
-        if (h->ns % 16 == 0 && h->ns > MIN_WINDOW_SAMPLES + 32) {
+        if (h->ns % 16 == 0 && h->ns > HF_SERIES_MIN_WINDOW + 32) {
             hf_hopper_analyse(h);
             if (h->have_steady) {
                 q = h->steady.mean;

@@ -260,8 +260,8 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
 #endif
                     long o;
                     double vm, su, dm;
-                    kick_drift(s, n * (size_t)t / (size_t)nthr,
-                               n * (size_t)(t + 1) / (size_t)nthr, 0, &su, &o, &vm, &dm);
+                    kick_drift(s, hf_dem_range_lo(n, t, nthr), hf_dem_range_lo(n, t + 1, nthr), 0,
+                               &su, &o, &vm, &dm);
                     out += o;
                     v2max = vm > v2max ? vm : v2max;
                     d2max = dm > d2max ? dm : d2max;
@@ -347,8 +347,8 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
 #else
                 const int t = 0;
 #endif
-                const size_t i0 = n2 * (size_t)t / (size_t)nthr2;
-                const size_t i1 = n2 * (size_t)(t + 1) / (size_t)nthr2;
+                const size_t i0 = hf_dem_range_lo(n2, t, nthr2);
+                const size_t i1 = hf_dem_range_lo(n2, t + 1, nthr2);
                 if (drifted) {
                     long o;
                     double vm, su, dm;

@@ -114,6 +114,12 @@ double hf_dem_contact_time_min(const hf_dem *s);
  * work), else s->threads or the OpenMP default. */
 #define HF_DEM_OMP_MIN 2048
 int hf_dem_threads(const hf_dem *s);
+/* The first particle of thread t's range of n particles over nt threads. The force loop and
+ * the integrator use the same ranges, so each particle's data stays with one core. */
+static inline size_t hf_dem_range_lo(size_t n, int t, int nt)
+{
+    return n * (size_t)t / (size_t)nt;
+}
 /* Kinetic energy (translation + rotation), J. */
 double hf_dem_kinetic_energy(const hf_dem *s);
 /* Bytes per particle held by the engine (particles, list, history, buffers). */

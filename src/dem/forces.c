@@ -365,7 +365,7 @@ static contact_stats contact_forces(hf_dem *s, int nt)
         const int t = 0;
 #endif
         /* a static split, fixed for a given n and nt, which is what determinism needs */
-        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        const size_t i0 = hf_dem_range_lo(n, t, nt), i1 = hf_dem_range_lo(n, t + 1, nt);
         const size_t w = we[t] - i0;
         double *ft = fbuf + 6 * (i0 + we[nt + t]), *tt = ft + 3 * w;
         memset(ft, 0, 6 * w * sizeof(double));
@@ -380,9 +380,9 @@ static contact_stats contact_forces(hf_dem *s, int nt)
         for (size_t i = i0; i < i1; i++) {
             double sf[3] = {0.0, 0.0, 0.0}, st[3] = {0.0, 0.0, 0.0};
             for (int b = b0; b <= t; b++) {
-                const size_t bi0 = n * (size_t)b / (size_t)nt;
                 if (i >= we[b])
                     continue;
+                const size_t bi0 = hf_dem_range_lo(n, b, nt);
                 const double *fb = fbuf + 6 * (bi0 + we[nt + b]);
                 const size_t wb = we[b] - bi0, k = 3 * (i - bi0);
                 for (int c = 0; c < 3; c++) {
@@ -424,7 +424,7 @@ static hf_status pair_windows(hf_dem *s, int nt)
     nl->win_end = we;
     size_t extra = 0;
     for (int t = 0; t < nt; t++) {
-        const size_t i0 = n * (size_t)t / (size_t)nt, i1 = n * (size_t)(t + 1) / (size_t)nt;
+        const size_t i0 = hf_dem_range_lo(n, t, nt), i1 = hf_dem_range_lo(n, t + 1, nt);
         size_t e = i1;
         for (size_t q = nl->start[i0]; q < nl->start[i1]; q++)
             e = nl->j[q] + 1 > e ? nl->j[q] + 1 : e;
