@@ -12,7 +12,6 @@ fig3.png (simulated outlet profiles against Eq. 24). The theory curves use the m
 density measured in the runs.
 """
 import argparse
-import configparser
 import csv
 import io
 import json
@@ -20,6 +19,8 @@ import math
 import os
 import subprocess
 import sys
+
+from results_table import base_value, difelice_factor, outlet_rate
 
 try:
     import matplotlib
@@ -42,19 +43,6 @@ def theory_curves(hf, base, scales, rho_b, viscosity=None):
     if viscosity:
         cmd += ["--set", f"gas.viscosity={viscosity:.9g}"]
     return rows_of(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
-
-
-def base_value(base, section, key):
-    """A value of the sweep's effective configuration (DIR/base.ini)."""
-    cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
-    cp.read(base)
-    return float(cp[section][key].split()[0])
-
-
-# The simulation's drag is Di Felice's: at small Re it is the Stokes drag of Eq. (15) times
-# eps^(1 - chi), chi -> 3.7. Eq. (25) with the viscosity times that factor, at the measured
-# hemisphere voidage, is the theory with the simulation's drag law (not the paper's curve).
-CHI_LOW_RE = 3.7
 
 
 def lambert_v(a):
@@ -105,12 +93,9 @@ def main():
     for r in gas:
         if math.isfinite(r["flow_rate"]):
             continue
-        run = os.path.join(d, f"s{r['scale']:.6g}_gas")
-        out = subprocess.run([args.hopperflow, "analyse", run, "--series", "outlet", "--json"],
-                             capture_output=True, text=True)
-        if out.returncode == 0 and json.loads(out.stdout)["steady"]:
-            a = json.loads(out.stdout)
-            gas_out.append(dict(r, flow_rate=a["flow_rate"], flow_rate_stderr=a["flow_rate_stderr"]))
+        out = outlet_rate(args.hopperflow, os.path.join(d, f"s{r['scale']:.6g}_gas"))
+        if out:
+            gas_out.append(dict(r, flow_rate=out[0], flow_rate_stderr=out[1]))
     gas = [r for r in gas if math.isfinite(r["flow_rate"])]
     rhos = [r["bulk_density_hemisphere"] for r in runs if r["bulk_density_hemisphere"] > 0]
     rho_b = sum(rhos) / len(rhos) if rhos else None
@@ -122,7 +107,7 @@ def main():
     th_df, label_df = None, ""
     if rho_b:
         eps_b = 1.0 - rho_b / base_value(base, "particles", "density")
-        factor = eps_b ** (1.0 - CHI_LOW_RE)
+        factor = difelice_factor(eps_b)
         th_df = theory_curves(args.hopperflow, base, scales, rho_b,
                               base_value(base, "gas", "viscosity") * factor)
         label_df = f"Eq. (25), drag × ε_b^(1-χ) = {factor:.2f} (Di Felice, Re → 0)"

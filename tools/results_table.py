@@ -62,7 +62,22 @@ def num(x):
     return v if math.isfinite(v) else None
 
 
-CHI_LOW_RE = 3.7  # Di Felice's exponent as Re -> 0 (as tools/plot_sweep.py)
+# The simulation's drag is Di Felice's: at small Re it is the Stokes drag of Eq. (15) times
+# eps^(1 - chi), chi -> 3.7. Eq. (25) with the viscosity times that factor, at the measured
+# hemisphere voidage, is the theory with the simulation's drag law (not the paper's curve).
+CHI_LOW_RE = 3.7
+
+
+def difelice_factor(eps_b):
+    """Di Felice's drag over the Stokes drag of Eq. (15) as Re -> 0, at voidage eps_b."""
+    return eps_b ** (1.0 - CHI_LOW_RE)
+
+
+def base_value(base, section, key):
+    """A value of a sweep's effective configuration (DIR/base.ini)."""
+    cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
+    cp.read(base)
+    return float(cp[section][key].split()[0])
 
 
 def difelice_q25(hf, d, scale, summ):
@@ -72,13 +87,10 @@ def difelice_q25(hf, d, scale, summ):
     rho_b, rho_p = summ.get("bulk_density_hemisphere"), summ.get("particle_density")
     if not (hf and os.path.exists(base) and rho_b and rho_p):
         return None
-    cp = configparser.ConfigParser(inline_comment_prefixes=(";",))
-    cp.read(base)
-    eta = float(cp["gas"]["viscosity"].split()[0])
-    f = (1.0 - rho_b / rho_p) ** (1.0 - CHI_LOW_RE)
+    eta = base_value(base, "gas", "viscosity") * difelice_factor(1.0 - rho_b / rho_p)
     out = subprocess.run([hf, "theory", base, "--scale", f"{scale:.9g}", "--json",
                           "--set", f"theory.bulk_density={rho_b:.9g}",
-                          "--set", f"gas.viscosity={eta * f:.9g}"],
+                          "--set", f"gas.viscosity={eta:.9g}"],
                          capture_output=True, text=True)
     return json.loads(out.stdout)["Q_gas"] if out.returncode == 0 else None
 
@@ -132,30 +144,25 @@ def main():
         if g:
             q, e = num(g[0]["flow_rate"]), num(g[0]["flow_rate_stderr"])
             q25, q28, q14 = num(g[0]["Q_gas"]), num(g[0]["Q_terminal"]), num(g[0]["Q_beverloo"])
+            where = ""
+            if not (q and e):
+                # no steady window at the plane: the flow out of the hopper (`hopperflow
+                # analyse --series outlet`), which has no fall to the plane in it
+                q, e = outlet_rate(hf, os.path.join(d, f"s{s:.6g}_gas")) or (None, None)
+                where = " (outlet)"
+            n = g[1].get("particles_through_plane", 0)
             if q and e:
-                cells.append(f"{q:.4g} ± {e:.2g}")
+                cells.append(f"{q:.4g} ± {e:.2g}" + (
+                    f" (outlet; no steady window at the plane, {n} particles through it)"
+                    if where else ""))
                 if qv and ev:
                     r = qv / q
-                    cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g}")
+                    cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g}{where}")
                 else:
                     cells.append("-")
             else:
-                # no steady window at the plane: the flow out of the hopper (`hopperflow
-                # analyse --series outlet`), which has no fall to the plane in it
-                out = outlet_rate(hf, os.path.join(d, f"s{s:.6g}_gas"))
-                n = g[1].get("particles_through_plane", 0)
-                if out:
-                    q, e = out
-                    cells.append(f"{q:.4g} ± {e:.2g} (outlet; no steady window at the plane, "
-                                 f"{n} particles through it)")
-                    if qv and ev:
-                        r = qv / q
-                        cells.append(f"{r:.3g} ± {r * math.hypot(ev / qv, e / q):.2g} (outlet)")
-                    else:
-                        cells.append("-")
-                else:
-                    cells.append(f"no steady window ({n} particles through the plane)")
-                    cells.append("-")
+                cells.append(f"no steady window ({n} particles through the plane)")
+                cells.append("-")
             cells.append(f"{q14 / q25:.3g}" if q14 and q25 else "-")
             qdf = difelice_q25(hf, d, s, g[1])
             cells.append(f"{q14 / qdf:.3g}" if q14 and qdf else "-")

@@ -16,19 +16,12 @@ import math
 import os
 import sys
 
+from results_table import fit_slope
+
 
 def load(d):
     with open(os.path.join(d, "summary.json")) as f:
         return json.load(f)
-
-
-def slope(x, y, w):
-    sw = sum(w)
-    mx = sum(a * b for a, b in zip(w, x)) / sw
-    my = sum(a * b for a, b in zip(w, y)) / sw
-    sxx = sum(a * (b - mx) ** 2 for a, b in zip(w, x))
-    sxy = sum(a * (b - mx) * (c - my) for a, b, c in zip(w, x, y))
-    return sxy / sxx, math.sqrt(1.0 / sxx)
 
 
 def main():
@@ -69,7 +62,7 @@ def main():
             cells.append(f"{(q - qr) / math.hypot(e, er):+.2f}" if q and qr and e and er else "-")
         print("| " + " | ".join(cells) + " |")
     if len({p[3] for p in pts}) >= 3:
-        b, be = slope([math.log(p[0]) for p in pts], [math.log(p[1]) for p in pts],
+        b, be = fit_slope([math.log(p[0]) for p in pts], [math.log(p[1]) for p in pts],
                       [(p[1] / p[2]) ** 2 for p in pts])
         print(f"\nslope of log Q against log D_B = {b:.3f} ± {be:.3f} (5/2 expected) over "
               f"{len(pts)} runs")
