@@ -163,16 +163,23 @@ static int run_box(const hf_config *cfg, const char *out, int threads)
 }
 
 /* Draw the PNG pictures with tools/plot_hopper.py when Debian's matplotlib is there. */
-static void draw_pictures(const char *out)
+/* The PNG pictures of a hopper run (tools/plot_hopper.py); 1 when they were drawn. */
+static int draw_pictures(const char *out)
 {
-    char cmd[8400];
-    snprintf(cmd, sizeof cmd,
-             "/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1 && /usr/bin/python3 "
-             "'%s/plot_hopper.py' '%s' >/dev/null",
-             HF_TOOLS_DIR, out);
-    if (system(cmd) != 0)
+    if (system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
         fprintf(stderr, "run: no pictures: tools/plot_hopper.py needs /usr/bin/python3 with "
                         "matplotlib (scripts/install-deps installs python3-matplotlib)\n");
+        return 0;
+    }
+    char cmd[8400];
+    snprintf(cmd, sizeof cmd, "/usr/bin/python3 '%s/plot_hopper.py' '%s' >/dev/null", HF_TOOLS_DIR,
+             out);
+    if (system(cmd) != 0) {
+        fprintf(stderr, "run: no pictures: tools/plot_hopper.py failed on %s (its message is "
+                        "above)\n", out);
+        return 0;
+    }
+    return 1;
 }
 
 static int run_hopper(const hf_config *cfg, const char *out, int threads, const char *restart,
@@ -270,8 +277,7 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     if (h->ns > 0 && hf_hopper_write_results(h, &diag) != HF_OK)
         rc = 1;
     flush_diag(&diag);
-    if (h->ns > 0 && cfg->output.plots)
-        draw_pictures(out);
+    const int pictures = h->ns > 0 && cfg->output.plots && draw_pictures(out);
     if (rc == 0 && h->ns > 0) {
         const double rho_b = h->phi_hemi * g->rho_p;
         const double norm = hf_theory_beverloo(1.0, rho_b, g->g, g->DB);
@@ -314,7 +320,7 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
                h->stop_reason, h->t[h->ns - 1], h->wall_seconds);
         printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,
                cfg->output.vtk ? ", hopper.pvd (ParaView)" : "",
-               cfg->output.plots ? (h->gas ? ", discharge.png, profile.png, slice.png, gas.png"
+               pictures ? (h->gas ? ", discharge.png, profile.png, slice.png, gas.png"
                                            : ", discharge.png, profile.png, slice.png")
                                  : "");
     }

@@ -52,7 +52,9 @@ def plot_discharge(d, s, ts):
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     ax.plot(t, m, "k-", lw=1.5, label="mass through the measurement plane")
     t0, t1, q = s["steady_start"], s["steady_end"], s["flow_rate"]
-    if t1 > t0:
+    if t0 is None or t1 is None or q is None:  # no steady window (null in summary.json)
+        ax.text(0.5, 0.5, "no steady window", transform=ax.transAxes, ha="center")
+    elif t1 > t0:
         # the fitted line passes through the mean of the data inside the window
         inside = [(ti, mi) for ti, mi in zip(t, m) if t0 <= ti <= t1]
         if inside:

@@ -33,5 +33,18 @@ n=0
 for f in discharge profile slice; do
   [[ -s $tmp/$f.png && $(stat -c %s "$tmp/$f.png") -gt 20000 ]] && n=$((n + 1)) || echo "FAIL: $f.png"
 done
-echo "$n passed, $((3 - n)) failed"
-[[ $n -eq 3 ]]
+# a run with no steady window (summary.json holds nulls) still gets its pictures
+/usr/bin/python3 - "$tmp" <<'PY'
+import json, sys
+p = f"{sys.argv[1]}/summary.json"; s = json.load(open(p))
+s.update(flow_rate=None, flow_rate_stderr=None, steady_start=None, steady_end=None)
+json.dump(s, open(p, "w"))
+PY
+rm -f "$tmp"/*.png
+if /usr/bin/python3 "$HF_SOURCE_DIR/tools/plot_hopper.py" "$tmp" >/dev/null && [[ -s $tmp/discharge.png ]]; then
+  n=$((n + 1))
+else
+  echo "FAIL: no pictures without a steady window"
+fi
+echo "$n passed, $((4 - n)) failed"
+[[ $n -eq 4 ]]
