@@ -47,7 +47,9 @@ const hf_cfg_key hf_cfg_keys[] = {
     {"hopper", "beverloo_k", HF_CFG_REAL, F(hopper.beverloo_k), "1.5", "", NONNEG, 0,
      "k in the Beverloo diameter D_B = D0 - k d", NULL},
     {"hopper", "lid_height", HF_CFG_REAL_AUTO, F(hopper.lid_height), "auto", "m", POS,
-     HF_CFG_LENGTH, "height of the closed lid above the base, or auto (1.2 fill_height)", NULL},
+     HF_CFG_LENGTH,
+     "height of the closed lid above the base, or auto (1.2 fill_height, at least 4 d above it)",
+     NULL},
     {"hopper", "plane_depth", HF_CFG_REAL_AUTO, F(hopper.plane_depth), "auto", "m", POS,
      HF_CFG_LENGTH,
      "depth below the outlet of the plane where the mass flow is measured, or auto (D0)", NULL},
@@ -414,6 +416,10 @@ static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
         if (split_words(value, w, 1) != 1)
             return 1;
         int i = choice_index(k->choices, w[0]);
+        /* the usual spellings of a switch */
+        static const char *const other[] = {"false true", "off on", "0 1"};
+        for (int o = 0; i < 0 && o < 3 && !strcmp(k->choices, "no yes"); o++)
+            i = choice_index(other[o], w[0]);
         if (i < 0)
             return 1;
         *(int *)field = i;
@@ -467,7 +473,8 @@ static void expected_text(const hf_cfg_key *k, char *buf, size_t n)
         snprintf(buf, n, "a text of at most %d characters", HF_CONFIG_STR - 1);
         break;
     case HF_CFG_ENUM:
-        snprintf(buf, n, "one of: %s", k->choices);
+        snprintf(buf, n, "one of: %s%s", k->choices,
+                 strcmp(k->choices, "no yes") ? "" : " (or false true, off on, 0 1)");
         break;
     case HF_CFG_FACES:
         snprintf(buf, n, "a list of faces from: %s, or none", k->choices);

@@ -105,6 +105,27 @@ static void test_load_and_origins(void **state)
     hf_diag_free(&d);
 }
 
+static void test_switch_spellings(void **state)
+{
+    (void)state;
+    /* a yes/no switch takes the usual spellings; anything else is an error */
+    const char *on[] = {"yes", "true", "on", "1"}, *off[] = {"no", "false", "off", "0"};
+    for (int i = 0; i < 4; i++) {
+        hf_config cfg;
+        hf_config_init(&cfg);
+        hf_diag d;
+        hf_diag_init(&d);
+        char a[64], b[64];
+        snprintf(a, sizeof a, "gas.enabled=%s", on[i]);
+        snprintf(b, sizeof b, "output.vtk=%s", off[i]);
+        assert_int_equal(hf_config_set(&cfg, a, "--set", &d), HF_OK);
+        assert_int_equal(hf_config_set(&cfg, b, "--set", &d), HF_OK);
+        assert_true(cfg.gas.enabled == 1 && cfg.output.vtk == 0);
+        assert_int_not_equal(hf_config_set(&cfg, "output.vtk=maybe", "--set", &d), HF_OK);
+        hf_diag_free(&d);
+    }
+}
+
 static void test_errors(void **state)
 {
     (void)state;
@@ -156,6 +177,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_table_defaults),
         cmocka_unit_test(test_load_and_origins),
+        cmocka_unit_test(test_switch_spellings),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
