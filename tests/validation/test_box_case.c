@@ -85,6 +85,14 @@ static int setup(void **st)
     return 0;
 }
 
+static int teardown(void **st)
+{
+    (void)st;
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
 static void test_box_run(void **st)
 {
     (void)st;
@@ -164,5 +172,5 @@ int main(void)
         cmocka_unit_test(test_box_errors),
         cmocka_unit_test(test_box_auto),
     };
-    return cmocka_run_group_tests(tests, setup, NULL);
+    return cmocka_run_group_tests(tests, setup, teardown);
 }
