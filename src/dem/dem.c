@@ -46,6 +46,9 @@ void hf_dem_free(hf_dem *s)
     free(s->fbuf);
     s->fbuf = NULL;
     s->fbuf_cap = 0;
+    free(s->wreach);
+    s->wreach = NULL;
+    s->wreach_cap = 0;
 }
 
 hf_status hf_dem_add_wall(hf_dem *s, const hf_wall *w, hf_diag *diag)

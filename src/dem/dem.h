@@ -61,12 +61,14 @@ typedef struct hf_neigh {
      * the particles [n t/win_nt, win_end[t]); win_nt = 0: not computed for this list */
     size_t *win_end;
     int win_nt;
+    int wreach_ok; /* hf_dem.wreach computed for this list (forces.c); 0 after a build */
 } hf_neigh;
 
 typedef struct hf_dem_timers {
     double neigh;     /* neighbour search, re-sort, history carry-over, s */
     double pair;      /* particle-particle contacts, s */
     double wall;      /* particle-wall contacts, s */
+    double external;  /* the external force and torque hooks (the gas coupling), s */
     double integrate; /* velocity Verlet, removal, checks, s */
 } hf_dem_timers;
 
@@ -85,6 +87,12 @@ typedef struct hf_dem {
     hf_neigh nl;             /* neighbour list and contact history */
     double *fbuf;            /* per-thread force+torque buffers over the threads' windows */
     size_t fbuf_cap;         /* doubles allocated in fbuf */
+    /* walls within reach of each particle while the list lasts (forces.c): bit w of
+     * wreach[i] for wall w, valid while nl.wreach_ok and the walls are as in wreach_walls */
+    uint16_t *wreach;
+    size_t wreach_cap;
+    hf_wall wreach_walls[HF_DEM_MAX_WALLS];
+    int wreach_nw;
     int ready;               /* list built and forces of the current state computed */
     long step;               /* steps taken */
     double time;             /* simulated time, s */

@@ -278,8 +278,66 @@ static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
     return 1;
 }
 
+/* Whether a sphere of radius r at x may reach wall w: wall_may_touch with every bound widened
+ * by r (its z range too), so that it holds for any point within r - r0 of x when used with
+ * radius r0 < r. */
+static int wall_in_reach(const hf_wall *w, const double x[3], double r)
+{
+    if (w->type == HF_WALL_CYLINDER) {
+        if (x[2] <= w->zlo - r || x[2] >= w->zhi + r)
+            return 0;
+        const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
+        const double rho2 = dx * dx + dy * dy, lim = w->radius - r;
+        return !(lim > 0.0 && rho2 <= lim * lim);
+    }
+    return wall_may_touch(w, x, r);
+}
+
+/* The walls within reach of each particle while the list lasts. Until the next build a
+ * particle stays within (skin - dt vmax)/2 of x0, its position at the build
+ * (hf_neigh_needs_build), and the wall loop looks for contacts within r + dt vmax / 2; so a
+ * wall beyond r + skin/2 of x0 is out of reach of every test until then, and its contact
+ * history is zero (it is cleared here). The same contacts as testing every wall each step:
+ * bitwise the same forces. Recomputed after a build and when a wall changed (the plug
+ * pulled, the lid moved). */
+static hf_status wall_reach(hf_dem *s)
+{
+    hf_particles *p = &s->p;
+    const int nw = s->n_walls;
+    if (s->nl.wreach_ok && s->wreach_nw == nw &&
+        !memcmp(s->wreach_walls, s->walls, (size_t)nw * sizeof *s->walls))
+        return HF_OK;
+    if (s->wreach_cap < p->n) {
+        const size_t c = p->n + p->n / 4 + 16;
+        uint16_t *m = realloc(s->wreach, c * sizeof *m);
+        if (!m)
+            return HF_ENOMEM;
+        s->wreach = m;
+        s->wreach_cap = c;
+    }
+    const size_t nwh = p->n_wall_hist;
+    const double ext = 0.5 * s->skin * (1.0 + 1e-9); /* the last factor: rounding */
+    for (size_t i = 0; i < p->n; i++) {
+        unsigned m = 0;
+        for (int wi = 0; wi < nw; wi++) {
+            if (wall_in_reach(&s->walls[wi], p->x0 + 3 * i, p->radius[i] + ext)) {
+                m |= 1u << wi;
+            } else {
+                double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
+                h[0] = h[1] = h[2] = h[3] = 0.0;
+            }
+        }
+        s->wreach[i] = (uint16_t)m;
+    }
+    memcpy(s->wreach_walls, s->walls, (size_t)nw * sizeof *s->walls);
+    s->wreach_nw = nw;
+    s->nl.wreach_ok = 1;
+    return HF_OK;
+}
+
 /* Wall forces of particles i0..i1-1, added to p->f, p->torque: particle by particle (one pass
- * over the positions and the wall histories), each particle's walls in their order. */
+ * over the positions and the wall histories), each particle's walls within reach in their
+ * order. */
 static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim)
 {
     hf_particles *p = &s->p;
@@ -291,8 +349,13 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
     double ov = 0.0;
     long nrim = 0;
     for (size_t i = i0; i < i1; i++) {
+        const unsigned reach = s->wreach[i];
+        if (!reach)
+            continue;
         const double *xi = p->x + 3 * i, ri = p->radius[i];
         for (int wi = 0; wi < nw; wi++) {
+            if (!(reach >> wi & 1u))
+                continue;
             const hf_wall *wall = &s->walls[wi];
             double nrm[3], delta;
             int edge;
@@ -453,15 +516,22 @@ hf_status hf_dem_forces(hf_dem *s)
         if (st != HF_OK)
             return st;
     }
+    const double tw = now();
+    hf_status st = wall_reach(s);
+    if (st != HF_OK)
+        return st;
     const double t0 = now();
+    s->t.neigh += t0 - tw;
     const contact_stats cs = contact_forces(s, nt);
+    const double t1 = now();
     if (s->hooks.force)
         s->hooks.force(s->hooks.user, &s->p, s->p.f, s->p.torque);
     if (s->hooks.torque)
         s->hooks.torque(s->hooks.user, &s->p, s->p.f, s->p.torque);
     const double t2 = now();
     s->t.pair += cs.t_mid - t0;
-    s->t.wall += t2 - cs.t_mid;
+    s->t.wall += t1 - cs.t_mid;
+    s->t.external += t2 - t1;
     if (cs.ov_pair > s->max_overlap)
         s->max_overlap = cs.ov_pair;
     if (cs.ov_wall > s->max_overlap)

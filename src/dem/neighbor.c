@@ -119,6 +119,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     nl->n_pairs = 0;
     nl->builds++;
     nl->win_nt = 0;
+    nl->wreach_ok = 0;
     if (n > nl->cap_n || !nl->start) {
         size_t c = n + n / 4 + 16;
         size_t *a = realloc(nl->start, (c + 1) * sizeof *a);
