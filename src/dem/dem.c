@@ -154,6 +154,70 @@ static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag)
     return HF_ENONFINITE;
 }
 
+/* Four particles' twelve components as three vectors (GCC vector extensions: 256 bits with
+ * AVX2, two 128-bit halves on baseline x86-64). */
+typedef double v4d __attribute__((vector_size(32)));
+typedef long long v4l __attribute__((vector_size(32)));
+
+/* unaligned loads and stores (macros: a function passing v4d by value would change the ABI
+ * between the clones) */
+#define LOAD4(v, a) memcpy(&(v), (a), sizeof(v4d))
+#define STORE4(a, v) memcpy((a), &(v), sizeof(v4d))
+
+/* Kick (with kick_first) and drift of the four particles from i, as the scalar loop of
+ * kick_drift does them component by component: the same IEEE operations in the same order,
+ * so the same results; the vectors hold components, so gravity, the masses and the kill box
+ * come in the pattern of x y z x | y z x y | z x y z. Returns the coordinates outside the
+ * kill box; adds kick()'s sum (in another order: it only tells finite from not) to *su. */
+__attribute__((target_clones("avx2", "default")))
+static long kick_drift4(hf_dem *s, size_t i, int kick_first, double *su)
+{
+    hf_particles *p = &s->p;
+    const double dt = s->dt, hdt = 0.5 * dt;
+    const double *im = p->inv_mass + i, *iI = p->inv_inertia + i;
+    const v4d M[3] = {{im[0], im[0], im[0], im[1]}, {im[1], im[1], im[2], im[2]},
+                      {im[2], im[3], im[3], im[3]}};
+    const v4d J[3] = {{iI[0], iI[0], iI[0], iI[1]}, {iI[1], iI[1], iI[2], iI[2]},
+                      {iI[2], iI[3], iI[3], iI[3]}};
+    const double *g = s->g, *lo = s->kill_lo, *hi = s->kill_hi;
+    const v4d G[3] = {{g[0], g[1], g[2], g[0]}, {g[1], g[2], g[0], g[1]},
+                      {g[2], g[0], g[1], g[2]}};
+    const v4d L[3] = {{lo[0], lo[1], lo[2], lo[0]}, {lo[1], lo[2], lo[0], lo[1]},
+                      {lo[2], lo[0], lo[1], lo[2]}};
+    const v4d H[3] = {{hi[0], hi[1], hi[2], hi[0]}, {hi[1], hi[2], hi[0], hi[1]},
+                      {hi[2], hi[0], hi[1], hi[2]}};
+    v4l o = {0, 0, 0, 0};
+    v4d sum = {0.0, 0.0, 0.0, 0.0};
+    for (int b = 0; b < 3; b++) {
+        const size_t c = 3 * i + 4 * (size_t)b;
+        v4d f, tq, v, w, x;
+        LOAD4(f, p->f + c);
+        LOAD4(tq, p->torque + c);
+        LOAD4(v, p->v + c);
+        LOAD4(w, p->omega + c);
+        LOAD4(x, p->x + c);
+        const v4d a = f * M[b] + G[b];
+        if (kick_first) {
+            v += hdt * a;
+            w += hdt * tq * J[b];
+            sum += x + v + w;
+        }
+        const v4d vh = v + hdt * a, vp = vh + hdt * a;
+        STORE4(p->v + c, vh);
+        STORE4(p->vp + c, vp);
+        x += dt * vh;
+        STORE4(p->x + c, x);
+        const v4d al = tq * J[b];
+        const v4d wh = w + hdt * al, wp = wh + hdt * al;
+        STORE4(p->omega + c, wh);
+        STORE4(p->wp + c, wp);
+        o -= (x < L[b]) | (x > H[b]); /* a true lane is -1 */
+    }
+    if (kick_first)
+        *su += (sum[0] + sum[1]) + (sum[2] + sum[3]);
+    return (long)(o[0] + o[1] + o[2] + o[3]);
+}
+
 /* First half kick and drift of particles i0..i1-1; counts coordinates outside the kill box
  * and finds the largest squared predicted speed and the largest squared displacement since the
  * neighbour list's build. With kick_first, the second half kick of the step
@@ -168,7 +232,20 @@ static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *
     const double gx = s->g[0], gy = s->g[1], gz = s->g[2];
     long o = 0;
     double vm = 0.0, su = 0.0, dm = 0.0;
-    for (size_t i = i0; i < i1; i++) {
+    size_t i = i0;
+    for (; i + 4 <= i1; i += 4) {
+        o += kick_drift4(s, i, kick_first, &su);
+        for (size_t k = i; k < i + 4; k++) {
+            const double v2 = hf_contact_dot3(p->vp + 3 * k, p->vp + 3 * k);
+            vm = v2 > vm ? v2 : vm;
+            const double dx = p->x[3 * k] - p->x0[3 * k],
+                         dy = p->x[3 * k + 1] - p->x0[3 * k + 1],
+                         dz = p->x[3 * k + 2] - p->x0[3 * k + 2];
+            const double d2 = dx * dx + dy * dy + dz * dz;
+            dm = d2 > dm ? d2 : dm;
+        }
+    }
+    for (; i < i1; i++) { /* the last up to three, one by one */
         const double im = p->inv_mass[i], iI = p->inv_inertia[i];
         const double a[3] = {p->f[3 * i] * im + gx, p->f[3 * i + 1] * im + gy,
                              p->f[3 * i + 2] * im + gz};
