@@ -32,8 +32,8 @@ typedef struct hf_dem_hooks {
 /* Verlet neighbour list (half list: each pair once, j > i in the cell-sorted order) with the
  * tangential contact history next to each pair. */
 typedef struct hf_neigh_kept {
-    uint64_t key; /* lower id << 32 | higher id */
-    double h[4];  /* tangential spring force on the lower-id particle, N; previous F_n */
+    uint64_t partner; /* index before the build of the pair's other particle */
+    double h[4];      /* the pair's history as the list held it (on its owner), N; F_n */
 } hf_neigh_kept;
 
 typedef struct hf_neigh {
@@ -52,9 +52,13 @@ typedef struct hf_neigh {
     size_t *cell_of;    /* cell of each particle (n) */
     size_t *perm;       /* permutation scratch (n) */
     double *tmp;        /* scratch, 4n doubles */
-    /* saved histories, keyed by (lower id, higher id) */
-    struct hf_neigh_kept *kept; /* sorted by key: spring force on the lower-id particle */
+    /* the non-zero histories saved at the start of a build, by owner's index before it:
+     * kept[kstart[a] .. kstart[a+1]) (only meaningful during a build) */
+    struct hf_neigh_kept *kept;
     size_t n_kept, cap_kept;
+    size_t *kstart;     /* n_built + 1 of the list before the build */
+    uint32_t *old_of;   /* scratch: index before the compaction of each kept particle */
+    size_t cap_old;     /* entries allocated in kstart and old_of */
     size_t n_built;     /* particles at the last build */
     long builds;        /* number of builds */
     /* pair-force windows of the threaded force loop (forces.c): thread t of win_nt writes

@@ -11,7 +11,8 @@
  *   dem.walls.plug    int32 per wall: plug state                    (restored)
  *   dem.p.*           the particle arrays as they are (x v omega f torque vp wp x0 radius mass
  *                     inv_mass inv_inertia id whist)
- *   dem.nl.*          the neighbour list as it is: start, j, hist, cell_start, cell_of, kept
+ *   dem.nl.*          the neighbour list as it is: start, j, hist, cell_start, cell_of (kept:
+ *                     empty, read and ignored: older files stored it)
  * Why the list is saved as it is rather than rebuilt at load: a rebuild re-sorts the particles
  * and changes the pair order, hence the order of the force sums, hence the last bits; and the
  * rebuild schedule (displacement since x0) would change. With the arrays, the loaded object is
@@ -157,7 +158,7 @@ hf_status hf_dem_save(const hf_dem *s, hf_ckpt *c)
     h[H_NBUILT] = (int64_t)nbuilt;
     h[H_NPAIRS] = (int64_t)npairs;
     h[H_NCELLS] = (int64_t)ncells;
-    h[H_NKEPT] = (int64_t)nl->n_kept;
+    h[H_NKEPT] = 0; /* the saved histories matter only during a build: none are stored */
     h[H_NC0] = nl->nc[0];
     h[H_NC1] = nl->nc[1];
     h[H_NC2] = nl->nc[2];
@@ -224,7 +225,7 @@ hf_status hf_dem_save(const hf_dem *s, hf_ckpt *c)
         TRY(hf_ckpt_put(c, "dem.nl.hist", nl->hist, npairs * HF_CONTACT_HIST * sizeof(double)));
         TRY(put_sizes(c, "dem.nl.cell_start", nl->cell_start, ncells));
         TRY(put_sizes(c, "dem.nl.cell_of", nl->cell_of, nbuilt));
-        TRY(hf_ckpt_put(c, "dem.nl.kept", nl->kept, nl->n_kept * sizeof *nl->kept));
+        TRY(hf_ckpt_put(c, "dem.nl.kept", nl->kept, 0));
     }
 done:
     free(wi);
@@ -398,9 +399,6 @@ static int list_ok(const hf_neigh *nl, size_t ncells)
     for (size_t i = 0; ncells && i < n; i++)
         if (nl->cell_of[i] >= ncells - 1)
             return 0;
-    for (size_t k = 1; k < nl->n_kept; k++)
-        if (nl->kept[k].key < nl->kept[k - 1].key)
-            return 0;
     return 1;
 }
 
@@ -502,6 +500,7 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
         TRY(get_sizes(c, "dem.nl.cell_start", nn.cell_start, ncells, diag));
         TRY(get_sizes(c, "dem.nl.cell_of", nn.cell_of, nb, diag));
         TRY(get(c, "dem.nl.kept", nn.kept, nkept * sizeof *nn.kept, diag));
+        nn.n_kept = 0; /* older checkpoints stored them; a build saves them afresh */
         if (!list_ok(&nn, ncells)) {
             hf_diag_error(diag, "DEM checkpoint: the neighbour list records are inconsistent "
                                 "(%zu particles, %zu pairs)",

@@ -5,9 +5,11 @@
  * the half list holds every pair (i, j > i) with |x_i - x_j| < r_i + r_j + skin, and it stays
  * valid until some particle has moved more than (skin - margin)/2: two particles then have
  * closed at most skin - margin of the gap, so every pair within r_i + r_j + margin (the
- * distance at which the force loop starts the damping window, margin = dt vmax) is listed. The tangential history of each touching pair is saved before the build keyed
- * by (lower global id, higher global id), oriented as the force on the lower id, and found
- * again by binary search after it, so a rebuild or re-sort never changes a contact.
+ * distance at which the force loop starts the damping window, margin = dt vmax) is listed.
+ * The tangential history of each touching pair is saved before the build under the pair's
+ * indices then (owner, partner), and found again after it through the build's permutation
+ * (and compaction) of the particles, which maps each particle to its index before: a
+ * rebuild or re-sort never changes a contact, and no search over ids is needed.
  */
 #include "dem/dem.h"
 
@@ -27,42 +29,22 @@ void hf_neigh_free(hf_neigh *nl)
     free(nl->perm);
     free(nl->tmp);
     free(nl->kept);
+    free(nl->kstart);
+    free(nl->old_of);
     free(nl->win_end);
     hf_neigh_init(nl);
 }
 
-static int cmp_kept(const void *a, const void *b)
-{
-    const uint64_t ka = ((const hf_neigh_kept *)a)->key, kb = ((const hf_neigh_kept *)b)->key;
-    return ka < kb ? -1 : ka > kb;
-}
-
-static inline uint64_t pair_key(int64_t a, int64_t b)
-{
-    return a < b ? ((uint64_t)a << 32) | (uint64_t)b : ((uint64_t)b << 32) | (uint64_t)a;
-}
-
-static const hf_neigh_kept *find_kept(const hf_neigh *nl, uint64_t key)
-{
-    size_t lo = 0, hi = nl->n_kept;
-    while (lo < hi) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (nl->kept[mid].key < key)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo < nl->n_kept && nl->kept[lo].key == key ? &nl->kept[lo] : NULL;
-}
-
-/* Save the non-zero histories of the current list, keyed by global ids. */
+/* Save the non-zero histories of the current list by owner (kstart) and partner index, in
+ * list order, before the particles are compacted and re-sorted. */
 static hf_status save_history(hf_neigh *nl, const hf_particles *p)
 {
     nl->n_kept = 0;
     if (!nl->start)
         return HF_OK;
+    const size_t nb = nl->n_built < p->n ? nl->n_built : p->n;
     size_t cnt = 0;
-    for (size_t q = 0; q < nl->n_pairs; q++) {
+    for (size_t q = 0; q < nl->start[nb]; q++) {
         const double *h = nl->hist + HF_CONTACT_HIST * q;
         cnt += (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0 || h[3] != 0.0);
     }
@@ -73,22 +55,33 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
         nl->kept = t;
         nl->cap_kept = cnt;
     }
-    for (size_t i = 0; i < nl->n_built && i < p->n; i++) {
-        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+    const size_t need = (nl->n_built > p->n ? nl->n_built : p->n) + 1;
+    if (need > nl->cap_old) {
+        const size_t c = need + need / 4 + 16;
+        size_t *k = realloc(nl->kstart, c * sizeof *k);
+        if (!k)
+            return HF_ENOMEM;
+        nl->kstart = k;
+        uint32_t *o = realloc(nl->old_of, c * sizeof *o);
+        if (!o)
+            return HF_ENOMEM;
+        nl->old_of = o;
+        nl->cap_old = c;
+    }
+    for (size_t a = 0; a < nb; a++) {
+        nl->kstart[a] = nl->n_kept;
+        for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
             const double *h = nl->hist + HF_CONTACT_HIST * q;
             if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
                 continue;
-            const int64_t a = p->id[i], b = p->id[nl->j[q]];
             hf_neigh_kept *k = &nl->kept[nl->n_kept++];
-            k->key = pair_key(a, b);
-            const double sgn = a < b ? 1.0 : -1.0;
-            for (int c = 0; c < 3; c++)
-                k->h[c] = sgn * h[c];
-            k->h[3] = h[3]; /* a scalar: no orientation */
+            k->partner = nl->j[q];
+            memcpy(k->h, h, sizeof k->h);
         }
     }
-    if (nl->n_kept > 1)
-        qsort(nl->kept, nl->n_kept, sizeof *nl->kept, cmp_kept);
+    nl->kstart[nb] = nl->n_kept;
+    for (size_t a = nb; a < nl->n_built; a++) /* particles the list never held: none kept */
+        nl->kstart[a + 1] = nl->n_kept;
     return HF_OK;
 }
 
@@ -111,6 +104,15 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     hf_status st = save_history(nl, p);
     if (st != HF_OK)
         return st;
+    /* the histories are found again through each particle's index before the build: the
+     * compaction keeps the order, old_of maps a compacted index back */
+    const size_t n_old = nl->start ? nl->n_built : 0;
+    if (keep && n_old) {
+        size_t m = 0;
+        for (size_t a = 0; a < p->n; a++)
+            if (keep[a])
+                nl->old_of[m++] = (uint32_t)a;
+    }
     if (keep)
         hf_particles_compact(p, keep);
     const size_t n = p->n;
@@ -272,21 +274,32 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
                 cnt[i] = m;
         }
     }
-    /* carry the history over */
-    for (size_t i = 0; i < n; i++) {
-        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
-            double *h = nl->hist + HF_CONTACT_HIST * q;
-            const hf_neigh_kept *k =
-                nl->n_kept ? find_kept(nl, pair_key(p->id[i], p->id[nl->j[q]])) : NULL;
-            if (k) {
-                const double sgn = p->id[i] < p->id[nl->j[q]] ? 1.0 : -1.0;
-                for (int c = 0; c < 3; c++)
-                    h[c] = sgn * k->h[c];
-                h[3] = k->h[3];
-            } else {
+    /* carry the history over: for the pair (i, j) now, the particles' indices a, b before
+     * the build; the pair was listed under the smaller one, in the saved order */
+    if (nl->n_kept) {
+        for (size_t i = 0; i < n; i++) {
+            const size_t a = keep ? nl->old_of[nl->perm[i]] : nl->perm[i];
+            for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+                double *h = nl->hist + HF_CONTACT_HIST * q;
+                const size_t jq = nl->j[q];
+                const size_t b = keep ? nl->old_of[nl->perm[jq]] : nl->perm[jq];
+                const size_t own = a < b ? a : b, other = a < b ? b : a;
                 h[0] = h[1] = h[2] = h[3] = 0.0;
+                if (own >= n_old)
+                    continue;
+                for (size_t k = nl->kstart[own]; k < nl->kstart[own + 1]; k++) {
+                    if (nl->kept[k].partner != other)
+                        continue;
+                    const double sgn = a == own ? 1.0 : -1.0; /* held as the force on own */
+                    for (int c = 0; c < 3; c++)
+                        h[c] = sgn * nl->kept[k].h[c];
+                    h[3] = nl->kept[k].h[3]; /* a scalar: no orientation */
+                    break;
+                }
             }
         }
+    } else {
+        memset(nl->hist, 0, nl->n_pairs * HF_CONTACT_HIST * sizeof(double));
     }
     return HF_OK;
 }
