@@ -152,11 +152,13 @@ int hf_cmd_analyse(int argc, char **argv)
             else
                 printf(", \"%s\": null", keys[k]);
         }
-        printf(", \"steady_samples\": %zu}\n", ok ? r.end - r.start : (size_t)0);
+        printf(", \"steady_samples\": %zu, \"steady_stationary\": %s}\n",
+               ok ? r.end - r.start : (size_t)0, ok && r.stationary ? "true" : "false");
     } else if (ok) {
         printf("%s: Q = %.6g +- %.2g kg/s (%.2g %%), steady from %.4g s to %.4g s (%zu of %zu "
-               "samples)\n",
-               series, Q, e, 100.0 * e / fabs(Q), t0, t1, r.end - r.start, n);
+               "samples)%s\n",
+               series, Q, e, 100.0 * e / fabs(Q), t0, t1, r.end - r.start, n,
+               r.stationary ? "" : "; the rate still drifts over it (stationarity test failed)");
     } else {
         printf("%s: no steady window of %d samples in %zu (mass %.4g kg over %.4g s)\n", series,
                HF_SERIES_MIN_WINDOW, n, n ? m[n - 1] : 0.0, n ? t[n - 1] : 0.0);

@@ -286,6 +286,10 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
             const double Q = h->steady.mean, dQ = h->steady.stderr_;
             printf("flow rate        Q = %.5g +- %.2g kg/s (%.1f %%), steady from %.3g s to %.3g s\n",
                    Q, dQ, 100.0 * dQ / Q, h->t[h->steady.start - 1], h->t[h->steady.end - 1]);
+            if (!h->steady.stationary)
+                printf("                 (warning: the rate still drifts over that window, "
+                       "Cramer-von Mises W = %.2f > 0.46: run longer, run.duration)\n",
+                       h->steady.cvm);
             printf("bulk density     rho_b = %.5g kg/m^3 in the free-fall hemisphere (solid "
                    "fraction %.4f)\n",
                    rho_b, h->phi_hemi);

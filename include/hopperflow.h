@@ -236,6 +236,8 @@ typedef struct hf_series_result {
     double mean;       /* mean over the window */
     double stderr_;    /* standard error of the mean, blocking (Flyvbjerg-Petersen) */
     int levels;        /* blocking levels examined */
+    int stationary;    /* the window passed Schruben's test (after dropping its head) */
+    double cvm;        /* the test's last Cramer-von Mises statistic (0.46 at 5 %) */
 } hf_series_result;
 
 /* Mean of x[0..n) and its standard error accounting for correlation (blocking); HF_EDOM
@@ -243,7 +245,8 @@ typedef struct hf_series_result {
 hf_status hf_series_mean_stderr(const double *x, size_t n, double *mean, double *stderr_,
                                 int *levels);
 /* Steady window of a uniformly sampled rate q[0..n): start-up and end transients cut by
- * MSER-5, then the mean and its error over what is left. */
+ * MSER-5, the head dropped in tenths until the window passes a stationarity test
+ * (Heidelberger-Welch), then the mean and its error over what is left. */
 hf_status hf_series_steady(const double *q, size_t n, hf_series_result *r);
 
 /* ------------------------------------------------------------------------------------------ */

@@ -24,10 +24,11 @@
  *   - the vertical velocities of the particles in the slab |z| < d/2 of the outlet plane,
  *     in rings of radius r;
  *   - the bed height H n_in/n_initial (n_in: particles above the base).
- * The steady window is found on the rate series by MSER-5 at both ends, and the flow rate is
+ * The steady window is found on the rate series by MSER-5 at both ends and a stationarity
+ * test (Heidelberger-Welch: its head dropped in tenths until it passes), and the flow rate is
  * its mean with a blocking standard error (src/core/series.c). The run stops when that error
- * is below measure.target_error (with at least 128 samples in the window), when the bed falls
- * below measure.min_bed_height, or at run.duration.
+ * is below measure.target_error in a window that passed the test (with at least 128
+ * samples), when the bed falls below measure.min_bed_height, or at run.duration.
  *
  * Departure from the issue text: the steady window is bounded by min_bed_height, by default
  * min(D, max(D0, H/2)), not by D alone: for the default case H = D, and a window ending when
@@ -74,7 +75,8 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     g->d = hf_config_length(cfg, cfg->particles.diameter);
     g->DB = g->D0 - cfg->hopper.beverloo_k * g->d;
     g->RB = 0.5 * g->DB;
-    g->lid = auto_or(hf_config_length(cfg, cfg->hopper.lid_height), 1.2 * g->H);
+    g->lid = auto_or(hf_config_length(cfg, cfg->hopper.lid_height),
+                     fmax(1.2 * g->H, g->H + 4.0 * g->d));
     g->plane_z = -auto_or(hf_config_length(cfg, cfg->hopper.plane_depth), g->D0);
     g->kill_z = g->plane_z - 2.0 * g->d;
     g->min_bed = auto_or(hf_config_length(cfg, cfg->measure.min_bed_height),
@@ -588,7 +590,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             if (h->have_steady) {
                 q = h->steady.mean;
                 rel = h->steady.stderr_ / fabs(q);
-                if (rel <= h->cfg.measure.target_error) {
+                if (rel <= h->cfg.measure.target_error && h->steady.stationary) {
                     h->stop_reason = "the flow rate reached measure.target_error";
                     break;
                 }
@@ -1035,6 +1037,8 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_number(&j, "steady_start", h->have_steady ? h->t[h->steady.start - 1] : NAN);
     hf_json_number(&j, "steady_end", h->have_steady ? h->t[h->steady.end - 1] : NAN);
     hf_json_int(&j, "steady_samples", h->have_steady ? (long long)(h->steady.end - h->steady.start) : 0);
+    hf_json_bool(&j, "steady_stationary", h->have_steady && h->steady.stationary);
+    hf_json_number(&j, "steady_cvm", h->have_steady ? h->steady.cvm : NAN);
     hf_json_number(&j, "sample_interval", h->sample_dt);
     hf_json_number(&j, "solid_fraction_hemisphere", h->phi_hemi);
     hf_json_number(&j, "solid_fraction_hemisphere_stderr", h->phi_hemi_err);
@@ -1069,6 +1073,7 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_number(&j, "dem_seconds_neighbour", h->dem.t.neigh);
     hf_json_number(&j, "dem_seconds_pairs", h->dem.t.pair);
     hf_json_number(&j, "dem_seconds_walls", h->dem.t.wall);
+    hf_json_number(&j, "dem_seconds_gas_forces", h->dem.t.external);
     hf_json_number(&j, "dem_seconds_integration", h->dem.t.integrate);
     hf_json_int(&j, "neighbour_builds", h->dem.nl.builds);
     hf_json_number(&j, "scale", h->cfg.run.scale);

@@ -27,6 +27,15 @@
  *    for the count of particles through a plane: there the finest level's error is the
  *    largest (a rate series of the default hopper: 2.0 % at the finest level, 1.3-1.4 % on
  *    the plateau), and the largest over all levels would double the run needed.
+ * 4. Stationarity (Heidelberger & Welch 1983, with Schruben's 1982 test): MSER balances the
+ *    bias of a transient against the noise of the mean, so a slow decay (the hopper's
+ *    start-up overshoot) can survive into the window. The cumulative sums of the window's
+ *    deviations from its mean, scaled by sqrt(n S0) (S0 = n var(mean), the spectral density
+ *    at zero, from the second half of the window by blocking), tend to a Brownian bridge
+ *    when the window is stationary; the Cramer-von Mises statistic W = (1/n) sum_k B_k^2
+ *    then exceeds 0.4614 with probability 5 %. If it does, the first 10 %, 20 %, ... 50 %
+ *    of the window are dropped in turn until the test passes; when none passes the MSER
+ *    window is kept and flagged not stationary.
  */
 #include "hopperflow.h"
 
@@ -37,6 +46,7 @@
 #include <string.h>
 
 #define MSER_BATCH 5
+#define CVM_CRITICAL_95 0.46136 /* P(W > 0.46136) = 5 % for the Brownian bridge */
 
 /* MSER truncation (in samples) of x[0..n): 0 when there are too few batches to judge. */
 static size_t mser_truncation(const double *x, size_t n, int reversed)
@@ -137,6 +147,29 @@ hf_status hf_series_mean_stderr(const double *x, size_t n, double *mean, double 
     return HF_OK;
 }
 
+/* Schruben's Cramer-von Mises statistic of x[0..n) (step 4 above); 0 when the second
+ * half has no variance. */
+static hf_status cvm_statistic(const double *x, size_t n, double *W)
+{
+    const size_t h = n / 2;
+    double mean, err;
+    hf_status st = hf_series_mean_stderr(x + h, n - h, &mean, &err, NULL);
+    if (st != HF_OK)
+        return st;
+    const double S0 = (double)(n - h) * err * err;
+    double m = 0.0;
+    for (size_t i = 0; i < n; i++)
+        m += x[i];
+    m /= n;
+    double S = 0.0, w = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        S += x[i] - m;
+        w += S * S;
+    }
+    *W = S0 > 0.0 ? w / ((double)n * (double)n * S0) : 0.0;
+    return HF_OK;
+}
+
 hf_status hf_series_steady(const double *q, size_t n, hf_series_result *r)
 {
     memset(r, 0, sizeof *r);
@@ -158,6 +191,21 @@ hf_status hf_series_steady(const double *q, size_t n, hf_series_result *r)
     r->end = end;
     if (r->end - r->start < 2 * HF_SERIES_MIN_BLOCKS)
         return HF_EDOM;
+    /* drop the head of the window in tenths until it is stationary (at most half of it) */
+    for (int cut = 0; cut <= 5; cut++) {
+        const size_t s = start + (size_t)cut * (end - start) / 10;
+        if (end - s < 4 * HF_SERIES_MIN_BLOCKS)
+            break;
+        double W;
+        if (cvm_statistic(q + s, end - s, &W) != HF_OK)
+            break;
+        r->cvm = W;
+        if (W < CVM_CRITICAL_95) {
+            r->start = s;
+            r->stationary = 1;
+            break;
+        }
+    }
     return hf_series_mean_stderr(q + r->start, r->end - r->start, &r->mean, &r->stderr_,
                                  &r->levels);
 }

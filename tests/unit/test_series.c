@@ -148,6 +148,64 @@ static void test_transients(void **state)
     gsl_rng_free(rng);
 }
 
+/* Over 300 replicates of q = Q (1 + A exp(-i/tau)) + white noise: the coverage of the 95 %
+ * interval, the mean of (estimate - Q)/error, the fraction flagged stationary and the mean
+ * window start. */
+static void overshoot_stats(double A, double tau, size_t n, unsigned seed, double *cover,
+                            double *bias, double *stationary, double *start)
+{
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, seed);
+    const int reps = 300;
+    const double Q = 10.0;
+    double *q = malloc(n * sizeof *q);
+    *cover = *bias = *stationary = *start = 0.0;
+    for (int r = 0; r < reps; r++) {
+        for (size_t i = 0; i < n; i++)
+            q[i] = Q * (1.0 + A * exp(-(double)i / tau)) + gsl_ran_gaussian(rng, 2.0);
+        hf_series_result s;
+        assert_int_equal(hf_series_steady(q, n, &s), HF_OK);
+        *cover += (fabs(s.mean - Q) <= 1.96 * s.stderr_) / (double)reps;
+        *bias += (s.mean - Q) / s.stderr_ / reps;
+        *stationary += s.stationary / (double)reps;
+        *start += (double)s.start / reps;
+    }
+    free(q);
+    gsl_rng_free(rng);
+}
+
+static void test_slow_overshoot(void **state)
+{
+    (void)state;
+    /* a 20 % overshoot decaying over 150 samples in 1000, 20 % white noise a sample: MSER
+     * alone keeps part of the decay (coverage 0.43, bias 2.1 errors); dropping the head
+     * until the window passes the stationarity test brings these to 0.75 and 1.2. A decay
+     * whose bias is about one error bar cannot be told from noise, so nominal coverage is
+     * out of reach by any test. */
+    double cover, bias, stat, start;
+    overshoot_stats(0.2, 150.0, 1000, 99u, &cover, &bias, &stat, &start);
+    printf("overshoot 0.2, tau 150: coverage %.3f, bias %.2f errors, stationary %.3f, start "
+           "%.0f\n",
+           cover, bias, stat, start);
+    if (!(cover >= 0.65 && bias <= 1.5 && stat >= 0.95))
+        fail_msg("coverage %.3f (min 0.65), bias %.2f errors (max 1.5), stationary %.3f", cover,
+                 bias, stat);
+}
+
+static void test_stationary_rarely_cut(void **state)
+{
+    (void)state;
+    /* no transient: the test at 5 % fires on about one window in twenty and its repeats
+     * almost never all fire, so the window keeps nearly everything */
+    double cover, bias, stat, start;
+    overshoot_stats(0.0, 1.0, 1000, 5u, &cover, &bias, &stat, &start);
+    printf("stationary: coverage %.3f, bias %.2f errors, stationary %.3f, start %.0f\n", cover,
+           bias, stat, start);
+    if (!(cover >= 0.91 && fabs(bias) <= 0.2 && stat >= 0.98 && start <= 40.0))
+        fail_msg("coverage %.3f, bias %.2f, stationary %.3f, mean start %.0f of 1000", cover,
+                 bias, stat, start);
+}
+
 static void test_stationary_keeps_everything(void **state)
 {
     (void)state;
@@ -178,6 +236,8 @@ int main(void)
         cmocka_unit_test(test_correlated_noise),
         cmocka_unit_test(test_anticorrelated_noise),
         cmocka_unit_test(test_transients),
+        cmocka_unit_test(test_slow_overshoot),
+        cmocka_unit_test(test_stationary_rarely_cut),
         cmocka_unit_test(test_stationary_keeps_everything),
         cmocka_unit_test(test_too_short),
     };
