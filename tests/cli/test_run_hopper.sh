@@ -61,7 +61,8 @@ p, o = json.load(open(sys.argv[2])), json.load(open(sys.argv[3]))
 assert p["steady"] and abs(p["flow_rate"] / s["flow_rate"] - 1) < 1e-6, (p, s["flow_rate"])
 assert abs(p["flow_rate_stderr"] / s["flow_rate_stderr"] - 1) < 1e-4, (p, s["flow_rate_stderr"])
 assert abs(p["steady_start"] - s["steady_start"]) < 1e-7 and abs(p["steady_end"] - s["steady_end"]) < 1e-7
-assert o["steady"] and o["steady_start"] < p["steady_start"], o  # no fall to the plane in it
+# everything through the plane left the hopper first
+assert o["steady"] and o["mass_out"] >= p["mass_out"] > 0, (o, p)
 assert abs(o["flow_rate"] - p["flow_rate"]) < 3 * math.hypot(o["flow_rate_stderr"], p["flow_rate_stderr"]), (o, p)
 PY
 out=$("$HF" analyse "$tmp/run" --series middle 2>&1); rc=$?
