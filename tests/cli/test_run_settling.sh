@@ -64,7 +64,7 @@ done
 out=$("$HF" config --set gas.steps_per_gas_step=2.5 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "gas.steps_per_gas_step = 2.5 .* must be auto or an integer" <<<"$out" && ok || bad "steps 2.5: rc=$rc $out"
 out=$("$HF" config --set gas.enabled=maybe 2>&1); rc=$?
-[[ $rc -eq 2 ]] && grep -q "gas.enabled = 'maybe' is not valid (expected one of: no yes)" <<<"$out" && ok || bad "enabled maybe: rc=$rc $out"
+[[ $rc -eq 2 ]] && grep -q "gas.enabled = 'maybe' is not valid (expected one of: no yes (or false true, off on, 0 1))" <<<"$out" && ok || bad "enabled maybe: rc=$rc $out"
 out=$("$HF" config --set gas.solver_tolerance=0 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "gas.solver_tolerance = 0 is out of range: allowed (0, 1)" <<<"$out" && ok || bad "tolerance 0: rc=$rc $out"
 echo "$passes passed, $fails failed"
