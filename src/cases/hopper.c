@@ -275,8 +275,14 @@ static hf_status settle(hf_hopper *h, double max_time, const hf_run_control *ctl
         if (st != HF_OK)
             return st;
         const double ke = hf_dem_kinetic_energy(&h->dem) / (double)(h->dem.p.n ? h->dem.p.n : 1);
+        /* progress for the ETA: the pour ends about 1.4 times the top particle's fall time
+         * after the start (the default bed: 1.17 s against 0.83 s), then the energy decays */
+        const double poured = h->settle_min > 0.0
+                                  ? (h->dem.time - h->settle_t0) / (1.4 * h->settle_min)
+                                  : 0.0;
         report(ctl, "fill", h, h->dem.time, h->settle_t0 + max_time,
-               0.3 * fmin(1.0, threshold / fmax(ke, 1e-300)), t_wall0, NAN, NAN);
+               0.3 * fmin(0.99, fmax(poured, threshold / fmax(ke, 1e-300))), t_wall0, NAN,
+               NAN);
         if (ke < threshold && h->dem.time - h->settle_t0 >= h->settle_min)
             return HF_OK;
     }
