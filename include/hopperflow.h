@@ -230,6 +230,10 @@ typedef struct hf_run_control {
 
 #define HF_SERIES_MIN_BLOCKS 16 /* fewest blocks a blocking level may have */
 #define HF_SERIES_MIN_WINDOW 128 /* fewest samples in a steady window the hopper case accepts */
+/* fewest samples (2.56 sqrt(D0/g) at the hopper's sampling) in a window the hopper's run may
+ * stop on: long against the start-up overshoot of the flow (about 1.5 sqrt(D0/g) after it
+ * reaches the plane), which shorter windows keep too much of (docs/validation.md) */
+#define HF_SERIES_STOP_WINDOW 256
 
 typedef struct hf_series_result {
     size_t start, end; /* steady window [start, end) in samples (MSER-5 at both ends) */

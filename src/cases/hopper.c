@@ -27,8 +27,9 @@
  * The steady window is found on the rate series by MSER-5 at both ends and a stationarity
  * test (Heidelberger-Welch: its head dropped in tenths until it passes), and the flow rate is
  * its mean with a blocking standard error (src/core/series.c). The run stops when that error
- * is below measure.target_error in a window that passed the test (with at least 128
- * samples), when the bed falls below measure.min_bed_height, or at run.duration.
+ * is below measure.target_error in a window that passed the test and holds at least 256
+ * samples (2.56 sqrt(D0/g): long against the start-up overshoot), when the bed falls below
+ * measure.min_bed_height, or at run.duration (a window of 128 samples is then reported).
  *
  * Departure from the issue text: the steady window is bounded by min_bed_height, by default
  * min(D, max(D0, H/2)), not by D alone: for the default case H = D, and a window ending when
@@ -596,7 +597,8 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
             if (h->have_steady) {
                 q = h->steady.mean;
                 rel = h->steady.stderr_ / fabs(q);
-                if (rel <= h->cfg.measure.target_error && h->steady.stationary) {
+                if (rel <= h->cfg.measure.target_error && h->steady.stationary &&
+                    h->steady.end - h->steady.start >= HF_SERIES_STOP_WINDOW) {
                     h->stop_reason = "the flow rate reached measure.target_error";
                     break;
                 }
