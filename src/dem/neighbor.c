@@ -298,7 +298,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
                 }
             }
         }
-    } else {
+    } else if (nl->n_pairs) {
         memset(nl->hist, 0, nl->n_pairs * HF_CONTACT_HIST * sizeof(double));
     }
     return HF_OK;
