@@ -69,16 +69,22 @@ static void test_list_matches_brute_force(void **st)
 }
 
 /* Two spheres pressed together and sheared: the history is the same whether the list is
- * rebuilt (and re-sorted) every step or never. */
-static void sheared_pair(double skin, double out[6], long *builds)
+ * rebuilt (and re-sorted) every step or never, and when a third particle leaves the domain
+ * (remove_far: the rebuild then also compacts the particle arrays). */
+static void sheared_pair(double skin, int remove_far, double out[6], long *builds)
 {
     hf_dem s;
     base(&s, 0);
     s.skin = skin;
     const double d = 0.01;
-    /* a third particle far away, added first, so that sorting moves indices around */
-    const double x0[3] = {1.0, 1.0, 1.0};
-    assert_int_equal(hf_dem_add_particle(&s, x0, NULL, NULL, d, 2500.0, NULL), HF_OK);
+    /* a third particle far away, added first, so that sorting and removal move indices */
+    const double x0[3] = {-1.0, -1.0, -1.0}; /* sorted first: its removal shifts the others */
+    double v0[3] = {0.0, 0.0, 0.0};
+    if (remove_far) { /* out through the bottom after about 5 of the 20 steps */
+        s.kill_lo[2] = -1.005;
+        v0[2] = -0.005 / (5.0 * s.dt);
+    }
+    assert_int_equal(hf_dem_add_particle(&s, x0, v0, NULL, d, 2500.0, NULL), HF_OK);
     const double xa[3] = {0.02, 0, 0}, va[3] = {0, 0.01, 0};
     const double xb[3] = {0.02 - 0.9999 * d, 0, 0}, vb[3] = {0, -0.01, 0};
     assert_int_equal(hf_dem_add_particle(&s, xa, va, NULL, d, 2500.0, NULL), HF_OK);
@@ -94,6 +100,7 @@ static void sheared_pair(double skin, double out[6], long *builds)
     double h[3];
     assert_int_equal(hf_neigh_history(&s.nl, &s.p, 1, 2, h), 1);
     assert_true(fabs(h[1]) > 0.0); /* a spring force along y exists */
+    assert_int_equal(s.removed, remove_far ? 1 : 0);
     *builds = s.nl.builds;
     hf_dem_free(&s);
     hf_diag_free(&diag);
@@ -102,14 +109,17 @@ static void sheared_pair(double skin, double out[6], long *builds)
 static void test_history_survives_rebuild(void **st)
 {
     (void)st;
-    double r1[6], r2[6];
-    long b1, b2;
-    sheared_pair(1e-12, r1, &b1); /* rebuild at every step */
-    sheared_pair(1e-3, r2, &b2);  /* one build */
-    printf("builds %ld vs %ld; v_y %.15g vs %.15g\n", b1, b2, r1[1], r2[1]);
-    assert_true(b1 > 15 && b2 == 1);
-    for (int k = 0; k < 6; k++)
+    double r1[6], r2[6], r3[6];
+    long b1, b2, b3;
+    sheared_pair(1e-12, 0, r1, &b1); /* rebuild at every step */
+    sheared_pair(1e-3, 0, r2, &b2);  /* one build */
+    sheared_pair(1e-3, 1, r3, &b3);  /* builds while the third runs off, the last drops it */
+    printf("builds %ld, %ld, %ld; v_y %.15g, %.15g, %.15g\n", b1, b2, b3, r1[1], r2[1], r3[1]);
+    assert_true(b1 > 15 && b2 == 1 && b3 >= 2); /* the fast one also moves the skin */
+    for (int k = 0; k < 6; k++) {
         assert_true(fabs(r1[k] - r2[k]) <= 1e-12 * (fabs(r2[k]) + 1e-12));
+        assert_true(fabs(r3[k] - r2[k]) <= 1e-12 * (fabs(r2[k]) + 1e-12));
+    }
 }
 
 static void test_tangential_kernel(void **st)
