@@ -9,8 +9,9 @@
  * their terminal velocity, and a run with a step budget may end before the flow through the
  * plane is steady for long enough, while the flow out of the hopper is. In steady flow the
  * two are the same flux (mass conservation between them). The analysis is the run's own:
- * samples until the bed falls below min_bed_height, MSER-5 at both ends, the blocking error
- * (src/core/series.c), at least 128 samples in the window.
+ * samples until the bed falls below min_bed_height, MSER-5 at both ends, the window's head
+ * dropped until it passes the stationarity test, the blocking error (src/core/series.c), at
+ * least 128 samples in the window.
  */
 #include "commands.h"
 

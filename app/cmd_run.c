@@ -162,8 +162,8 @@ static int run_box(const hf_config *cfg, const char *out, int threads)
     return rc;
 }
 
-/* Draw the PNG pictures with tools/plot_hopper.py when Debian's matplotlib is there. */
-/* The PNG pictures of a hopper run (tools/plot_hopper.py); 1 when they were drawn. */
+/* The PNG pictures of a hopper run (tools/plot_hopper.py, with Debian's matplotlib); 1 when
+ * they were drawn. */
 static int draw_pictures(const char *out)
 {
     if (system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
@@ -325,8 +325,8 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
         printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,
                cfg->output.vtk ? ", hopper.pvd (ParaView)" : "",
                pictures ? (h->gas ? ", discharge.png, profile.png, slice.png, gas.png"
-                                           : ", discharge.png, profile.png, slice.png")
-                                 : "");
+                                  : ", discharge.png, profile.png, slice.png")
+                        : "");
     }
     hf_hopper_free(h);
     free(h);

@@ -218,6 +218,19 @@ static long kick_drift4(hf_dem *s, size_t i, int kick_first, double *su)
     return (long)(o[0] + o[1] + o[2] + o[3]);
 }
 
+/* The largest squared predicted speed and squared displacement since the list's build, with
+ * particle k's. */
+static inline void track_speed_and_move(const hf_particles *p, size_t k, double *v2max,
+                                        double *d2max)
+{
+    const double v2 = hf_contact_dot3(p->vp + 3 * k, p->vp + 3 * k);
+    *v2max = v2 > *v2max ? v2 : *v2max;
+    const double dx = p->x[3 * k] - p->x0[3 * k], dy = p->x[3 * k + 1] - p->x0[3 * k + 1],
+                 dz = p->x[3 * k + 2] - p->x0[3 * k + 2];
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    *d2max = d2 > *d2max ? d2 : *d2max;
+}
+
 /* First half kick and drift of particles i0..i1-1; counts coordinates outside the kill box
  * and finds the largest squared predicted speed and the largest squared displacement since the
  * neighbour list's build. With kick_first, the second half kick of the step
@@ -235,15 +248,8 @@ static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *
     size_t i = i0;
     for (; i + 4 <= i1; i += 4) {
         o += kick_drift4(s, i, kick_first, &su);
-        for (size_t k = i; k < i + 4; k++) {
-            const double v2 = hf_contact_dot3(p->vp + 3 * k, p->vp + 3 * k);
-            vm = v2 > vm ? v2 : vm;
-            const double dx = p->x[3 * k] - p->x0[3 * k],
-                         dy = p->x[3 * k + 1] - p->x0[3 * k + 1],
-                         dz = p->x[3 * k + 2] - p->x0[3 * k + 2];
-            const double d2 = dx * dx + dy * dy + dz * dz;
-            dm = d2 > dm ? d2 : dm;
-        }
+        for (size_t k = i; k < i + 4; k++)
+            track_speed_and_move(p, k, &vm, &dm);
     }
     for (; i < i1; i++) { /* the last up to three, one by one */
         const double im = p->inv_mass[i], iI = p->inv_inertia[i];
@@ -269,12 +275,7 @@ static void kick_drift(hf_dem *s, size_t i0, size_t i1, int kick_first, double *
             p->wp[c] = wh + hdt * al;
             o += p->x[c] < s->kill_lo[k] || p->x[c] > s->kill_hi[k];
         }
-        const double v2 = hf_contact_dot3(p->vp + 3 * i, p->vp + 3 * i);
-        vm = v2 > vm ? v2 : vm;
-        const double dx = p->x[3 * i] - p->x0[3 * i], dy = p->x[3 * i + 1] - p->x0[3 * i + 1],
-                     dz = p->x[3 * i + 2] - p->x0[3 * i + 2];
-        const double d2 = dx * dx + dy * dy + dz * dz;
-        dm = d2 > dm ? d2 : dm;
+        track_speed_and_move(p, i, &vm, &dm);
     }
     *out = o;
     *v2max = vm;

@@ -32,7 +32,8 @@ typedef struct hf_dem_hooks {
 /* Verlet neighbour list (half list: each pair once, j > i in the cell-sorted order) with the
  * tangential contact history next to each pair. */
 typedef struct hf_neigh_kept {
-    uint64_t partner; /* index before the build of the pair's other particle */
+    uint64_t partner; /* index before the build of the pair's other particle (64 bits: the
+                       * record size of older checkpoints, which stored this table) */
     double h[4];      /* the pair's history as the list held it (on its owner), N; F_n */
 } hf_neigh_kept;
 

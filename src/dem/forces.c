@@ -254,8 +254,10 @@ static void pair_range(hf_dem *s, size_t i0, size_t i1, double *restrict ft,
 
 /* The first rejection tests of hf_wall_contact (walls.c) for detection radius r, with the
  * same arithmetic, so the same decision: 0 when the sphere surely does not reach the wall.
- * Inlined here, it spares the call for the many particles far from a wall. */
-static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
+ * Inlined here, it spares the call for the many particles far from a wall. zpad widens the
+ * cylinder's z range (0 for the contact test; r for wall_reach, so that the answer holds for
+ * every point within r - r0 of x at the radius r0 < r). */
+static inline int wall_may_touch(const hf_wall *w, const double x[3], double r, double zpad)
 {
     switch (w->type) {
     case HF_WALL_PLANE: {
@@ -264,7 +266,7 @@ static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
         return !(sd >= r || sd <= -r);
     }
     case HF_WALL_CYLINDER: {
-        if (x[2] < w->zlo || x[2] > w->zhi)
+        if (x[2] < w->zlo - zpad || x[2] > w->zhi + zpad)
             return 0;
         const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
         const double rho2 = dx * dx + dy * dy, lim = w->radius - r;
@@ -276,21 +278,6 @@ static inline int wall_may_touch(const hf_wall *w, const double x[3], double r)
     }
     }
     return 1;
-}
-
-/* Whether a sphere of radius r at x may reach wall w: wall_may_touch with every bound widened
- * by r (its z range too), so that it holds for any point within r - r0 of x when used with
- * radius r0 < r. */
-static int wall_in_reach(const hf_wall *w, const double x[3], double r)
-{
-    if (w->type == HF_WALL_CYLINDER) {
-        if (x[2] <= w->zlo - r || x[2] >= w->zhi + r)
-            return 0;
-        const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
-        const double rho2 = dx * dx + dy * dy, lim = w->radius - r;
-        return !(lim > 0.0 && rho2 <= lim * lim);
-    }
-    return wall_may_touch(w, x, r);
 }
 
 /* The walls within reach of each particle while the list lasts. Until the next build a
@@ -320,7 +307,8 @@ static hf_status wall_reach(hf_dem *s)
     for (size_t i = 0; i < p->n; i++) {
         unsigned m = 0;
         for (int wi = 0; wi < nw; wi++) {
-            if (wall_in_reach(&s->walls[wi], p->x0 + 3 * i, p->radius[i] + ext)) {
+            const double r = p->radius[i] + ext;
+            if (wall_may_touch(&s->walls[wi], p->x0 + 3 * i, r, r)) {
                 m |= 1u << wi;
             } else {
                 double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
@@ -360,7 +348,7 @@ static void wall_range(hf_dem *s, size_t i0, size_t i1, double *maxov, long *rim
             double nrm[3], delta;
             int edge;
             double *h = p->whist + HF_CONTACT_HIST * (nwh * i + (size_t)wi);
-            if (!wall_may_touch(wall, xi, ri + margin) ||
+            if (!wall_may_touch(wall, xi, ri + margin, 0.0) ||
                 !hf_wall_contact(wall, xi, ri, margin, nrm, &delta, &edge)) {
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 continue;

@@ -35,6 +35,19 @@ void hf_neigh_free(hf_neigh *nl)
     hf_neigh_init(nl);
 }
 
+static int grow(void **a, size_t *cap, size_t want, size_t elem)
+{
+    if (want <= *cap)
+        return 1;
+    size_t c = want + want / 4 + 16;
+    void *t = realloc(*a, c * elem);
+    if (!t)
+        return 0;
+    *a = t;
+    *cap = c;
+    return 1;
+}
+
 /* Save the non-zero histories of the current list by owner (kstart) and partner index, in
  * list order, before the particles are compacted and re-sorted. */
 static hf_status save_history(hf_neigh *nl, const hf_particles *p)
@@ -56,18 +69,11 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
         nl->cap_kept = cnt;
     }
     const size_t need = (nl->n_built > p->n ? nl->n_built : p->n) + 1;
-    if (need > nl->cap_old) {
-        const size_t c = need + need / 4 + 16;
-        size_t *k = realloc(nl->kstart, c * sizeof *k);
-        if (!k)
-            return HF_ENOMEM;
-        nl->kstart = k;
-        uint32_t *o = realloc(nl->old_of, c * sizeof *o);
-        if (!o)
-            return HF_ENOMEM;
-        nl->old_of = o;
-        nl->cap_old = c;
-    }
+    size_t capk = nl->cap_old, capo = nl->cap_old;
+    if (!grow((void **)&nl->kstart, &capk, need, sizeof *nl->kstart) ||
+        !grow((void **)&nl->old_of, &capo, need, sizeof *nl->old_of))
+        return HF_ENOMEM;
+    nl->cap_old = capk < capo ? capk : capo;
     for (size_t a = 0; a < nb; a++) {
         nl->kstart[a] = nl->n_kept;
         for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
@@ -85,17 +91,12 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
     return HF_OK;
 }
 
-static int grow(void **a, size_t *cap, size_t want, size_t elem)
+
+/* The index before this build of the particle now at k: through the re-sort (perm) and,
+ * when particles were removed, the compaction (old_of). */
+static inline size_t index_before(const hf_neigh *nl, const unsigned char *keep, size_t k)
 {
-    if (want <= *cap)
-        return 1;
-    size_t c = want + want / 4 + 16;
-    void *t = realloc(*a, c * elem);
-    if (!t)
-        return 0;
-    *a = t;
-    *cap = c;
-    return 1;
+    return keep ? nl->old_of[nl->perm[k]] : nl->perm[k];
 }
 
 hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
@@ -278,11 +279,10 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
      * the build; the pair was listed under the smaller one, in the saved order */
     if (nl->n_kept) {
         for (size_t i = 0; i < n; i++) {
-            const size_t a = keep ? nl->old_of[nl->perm[i]] : nl->perm[i];
+            const size_t a = index_before(nl, keep, i);
             for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
                 double *h = nl->hist + HF_CONTACT_HIST * q;
-                const size_t jq = nl->j[q];
-                const size_t b = keep ? nl->old_of[nl->perm[jq]] : nl->perm[jq];
+                const size_t b = index_before(nl, keep, nl->j[q]);
                 const size_t own = a < b ? a : b, other = a < b ? b : a;
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 if (own >= n_old)
