@@ -166,11 +166,13 @@ typedef struct hf_coupling_params {
                                fraction 0 take no particle volume (see docs) */
     double regime_resolve;  /* dt <= this tau: resolved (default 0.2) */
     double regime_equil;    /* dt >= this tau: equilibrium (default 5) */
-    int hold;               /* DEM steps the hooks hold a particle's gas force and torque:
-                               1 (default) every step afresh; K > 1 fixed; 0 auto (see
-                               exchange.c); re-evaluated whenever the gas or voidage changed */
-    double hold_fraction;   /* auto hold: K dt <= this fraction of the shortest drag
-                               relaxation time and of the cell crossing time (default 0.05) */
+    int hold;               /* DEM steps the hooks hold a particle's gas state (the gas at the
+                               particle and its linearised drag, applied every step at the
+                               current velocity): 1 (default) every step afresh; K > 1 fixed;
+                               0 auto (see exchange.c); re-evaluated whenever the gas or the
+                               voidage changed */
+    double hold_fraction;   /* auto hold: K dt <= this fraction of the cell-crossing time and
+                               of the shortest m / (q dc/dq) (default 0.05) */
     int threads;            /* OpenMP threads of the particle loops (0: the OpenMP default;
                                serial below 2048 particles) */
 } hf_coupling_params;

@@ -26,16 +26,22 @@
  * half-step velocities relax as exp(-dt/tau_p) whatever dt/tau_p, and the DEM is handed the
  * equivalent constant force. The same for the spin with tau_r = I / (pi eta d^3).
  *
- * Held forces (par.hold != 1; as the coupling interval of CFD-DEM codes such as CFDEM). The
- * gas force and torque of each particle are evaluated once and held for K DEM steps (K =
- * par.hold, or auto: the largest K with K dt <= hold_fraction of both the shortest drag
- * relaxation time and the time a particle needs to cross a cell at the largest speed, both
- * from the previous evaluation; at most 1000), and evaluated afresh whenever the gas or the
- * voidage changed. The exponential update then integrates the drag over the whole hold
- * (T = K dt), so the held force is the one that relaxes the particle correctly over it for
- * frozen contact forces. The gas receives, every DEM step, exactly the drag the particles
- * receive that step (the held per-vertex rates times the step), so momentum is still
- * exchanged exactly. Held values are stored by global particle id (the DEM re-sorts).
+ * Held gas state (par.hold != 1; the coupling interval of CFD-DEM codes such as CFDEM, with
+ * the drag kept live). Each particle's gas state is evaluated once and held for K DEM steps
+ * (K = par.hold, or auto: the largest K with K dt <= hold_fraction of the cell-crossing time
+ * at the largest speed and of the shortest m / (q dc/dq), the time over which the drag's
+ * nonlinearity in the slip acts; at most 1000), and evaluated afresh whenever the gas or the
+ * voidage changed (every gas step). What is held: the gas velocity, -V grad p, the vorticity,
+ * the stencil, and the drag linearised about the evaluation's slip s0,
+ *   F_d(s) = c s + (q dc/dq) sh (sh . s - q0),   sh = s0 / q0,
+ * (the tangent: exact for Stokes drag, off by O(|s - s0|^2) otherwise). Every step applies it
+ * at the particle's current velocity with the exponential update over that step, so the
+ * particle's relaxation is followed step by step (the hold is not limited by the drag
+ * relaxation time, which the voidage floor makes short in dense beds); the rotational drag,
+ * linear in the spin, likewise. Each particle's drag impulses are summed by id and handed to
+ * the vertices of its held stencil before the gas reads them (hf_coupling_gas_forces) and at
+ * the next evaluation, so the gas receives exactly the drag the particles received. Held
+ * values are stored by global particle id (the DEM re-sorts).
  *
  * Departures from the paper, besides the exponential update: the force on the gas is spread
  * with the trilinear weights (transpose of the interpolation) instead of collocation, so the
@@ -53,6 +59,23 @@
 #endif
 #include <stdlib.h>
 #include <string.h>
+
+/* One particle's held gas state (par.hold != 1), stored by global id: the gas at the
+ * particle and the drag linearised about its velocity at the evaluation. */
+struct held {
+    long id;                 /* the particle's global id */
+    double cc, dcq;          /* drag coefficient c (F_d = c s) and q dc/dq */
+    double sh[3], q0;        /* slip direction and speed */
+    double u[3];             /* interstitial gas velocity */
+    double pf[3];            /* -V grad p (0 without the pressure-gradient force) */
+    double lam, phi;         /* c + max(q dc/dq, 0); the exponential factor over one step */
+    double b;                /* phi c / eps: the gas's beta share (before the weights) */
+    double kr, wg[3], phir;  /* rotational drag: pi eta d^3, omega_g / 2, factor over a step */
+    double J[3];             /* drag impulse since it was last handed to the vertices, N s */
+    double t[3];             /* stencil: fractions and first vertex */
+    double v0;
+    double in;               /* 1 inside the gas box at the evaluation, else 0 */
+};
 
 struct hf_coupling {
     hf_cfd_grid grid;        /* copy (own solid mask) */
@@ -78,18 +101,19 @@ struct hf_coupling {
     struct hold_state {
         long left;           /* DEM steps the current values still apply */
         long k;              /* steps of the current hold */
-        double T;            /* interval the exponential update integrated over, s */
         long gas_steps;      /* gas state (steps, time) and voidage version they were made at */
         double gas_time;
         long eps_version;
-        double tau_min;      /* shortest drag relaxation time at the last evaluation, s */
+        double tau_nl_min;   /* shortest m / (q dc/dq) at the last evaluation, s */
         double v_max;        /* largest particle speed at the last evaluation, m/s */
-        int fresh;           /* evaluated this DEM step (the torque hook follows suit) */
         long evaluations;    /* evaluations so far */
+        long next_id;        /* the particles' next_id at the last evaluation */
     } hold;
-    double *fhold, *thold;   /* held force and torque per global id (3 per id) */
-    size_t hold_ids;         /* ids covered */
-    double *rate_f, *rate_b; /* per vertex: sum w F_d (3 nv) and sum w phi c / eps (nv) */
+    struct held *held;       /* in the particles' order at the last evaluation */
+    size_t n_held, cap_held;
+    long *slot;              /* per global id: its record in held, or -1 */
+    size_t n_slot;
+    double *rate_b;          /* per vertex: sum w phi c / eps of the held values (nv) */
 };
 
 void hf_coupling_params_default(hf_coupling_params *par)
@@ -136,9 +160,8 @@ void hf_coupling_free(hf_coupling *c)
     free(c->ucache);
     free(c->gcache);
     free(c->scr);
-    free(c->fhold);
-    free(c->thold);
-    free(c->rate_f);
+    free(c->held);
+    free(c->slot);
     free(c->rate_b);
     free(c);
 }
@@ -177,7 +200,6 @@ hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
     ok &= (c->uvert = calloc(3 * nv, sizeof(double))) != NULL;
     ok &= (c->ucache = calloc(3 * nv, sizeof(double))) != NULL;
     ok &= (c->gcache = calloc(3 * nv, sizeof(double))) != NULL;
-    ok &= (c->rate_f = calloc(3 * nv, sizeof(double))) != NULL;
     ok &= (c->rate_b = calloc(nv, sizeof(double))) != NULL;
     if (ok && phi) ok &= (c->phi = malloc(nc * sizeof(double))) != NULL;
     if (ok && par->fold_solid) ok &= (c->excl = calloc(nc, 1)) != NULL;
@@ -631,20 +653,32 @@ hf_status hf_coupling_particle_forces(hf_coupling *c, const hf_particles *p,
 
 /* ---- held forces ----------------------------------------------------------------------- */
 
-static int hold_grow(hf_coupling *c, const hf_particles *p)
+/* Room for n records and ids below next_id; 0 when out of memory. */
+static int hold_reserve(hf_coupling *c, size_t n, size_t next_id)
 {
-    const size_t need = p->next_id > 0 ? (size_t)p->next_id : 1;
-    if (need <= c->hold_ids) return 1;
-    double *f = realloc(c->fhold, 3 * need * sizeof(double));
-    if (!f) return 0;
-    c->fhold = f;
-    double *t = realloc(c->thold, 3 * need * sizeof(double));
-    if (!t) return 0;
-    c->thold = t;
-    memset(c->fhold + 3 * c->hold_ids, 0, 3 * (need - c->hold_ids) * sizeof(double));
-    memset(c->thold + 3 * c->hold_ids, 0, 3 * (need - c->hold_ids) * sizeof(double));
-    c->hold_ids = need;
+    if (n > c->cap_held) {
+        struct held *h = realloc(c->held, n * sizeof *h);
+        if (!h) return 0;
+        c->held = h;
+        c->cap_held = n;
+    }
+    if (next_id > c->n_slot) {
+        long *sl = realloc(c->slot, next_id * sizeof *sl);
+        if (!sl) return 0;
+        for (size_t id = c->n_slot; id < next_id; id++) sl[id] = -1;
+        c->slot = sl;
+        c->n_slot = next_id;
+    }
     return 1;
+}
+
+/* The record of particle i: where it was at the evaluation, unless the DEM re-sorted since. */
+static inline struct held *hold_find(const hf_coupling *c, const hf_particles *p, size_t i)
+{
+    const long id = p->id[i];
+    if (i < c->n_held && c->held[i].id == id) return c->held + i;
+    if (id >= 0 && (size_t)id < c->n_slot && c->slot[id] >= 0) return c->held + c->slot[id];
+    return NULL;
 }
 
 /* Steps of the next hold. */
@@ -652,112 +686,194 @@ static long hold_steps(const hf_coupling *c)
 {
     if (c->par.hold > 0) return c->par.hold;
     if (c->hold.evaluations == 0 || !(c->par.dt > 0.0)) return 1;
-    double t = c->par.hold_fraction * c->hold.tau_min;
+    double t = c->par.hold_fraction * c->hold.tau_nl_min;
     if (c->hold.v_max > 0.0) t = fmin(t, c->par.hold_fraction * c->grid.h / c->hold.v_max);
     const double k = floor(t / c->par.dt);
     return k < 1.0 ? 1 : k > 1000.0 ? 1000 : (long)k;
 }
 
-/* Evaluate and hold the forces of all particles (fo: the contact forces). */
-static void hold_evaluate(hf_coupling *c, const hf_particles *p, const double *fo, int first)
+/* Hand the held particles' accumulated drag impulses to their vertices (the gas side of the
+ * exchange), in record order. */
+static void hold_flush(hf_coupling *c)
+{
+    for (size_t r = 0; r < c->n_held; r++) {
+        struct held *H = c->held + r;
+        if (H->in == 0.0 || (H->J[0] == 0.0 && H->J[1] == 0.0 && H->J[2] == 0.0)) continue;
+        size_t vv[8];
+        double w[8];
+        stencil_of(&c->grid, (size_t)H->v0, H->t, vv, w);
+        for (int q = 0; q < 8; q++)
+            for (int k = 0; k < 3; k++) c->imp[3 * vv[q] + k] += w[q] * H->J[k];
+        H->J[0] = H->J[1] = H->J[2] = 0.0;
+    }
+}
+
+/* The held state of particle i at this state (no side effects but on H). */
+static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i, struct held *H)
+{
+    const hf_coupling_params *par = &c->par;
+    const double *x = p->x + 3 * i;
+    memset(H, 0, sizeof *H);
+    H->id = p->id[i];
+    size_t vv[8];
+    double w[8], gp[3], wg[3];
+    if (!gas_at(c, x, vv, w, H->t, H->u, gp, par->rotational ? wg : NULL)) {
+        H->lam = 0.0;
+        return;
+    }
+    H->in = 1.0;
+    H->v0 = (double)vv[0];
+    const double d = 2.0 * p->radius[i], m = p->mass[i];
+    const double V = M_PI * d * d * d / 6.0;
+    if (par->pressure_gradient)
+        for (int k = 0; k < 3; k++) H->pf[k] = -V * gp[k];
+    const double e = hf_coupling_eps_at(c, x);
+    const double *vr = par->exponential ? p->v + 3 * i : p->vp + 3 * i;
+    const double s[3] = {H->u[0] - vr[0], H->u[1] - vr[1], H->u[2] - vr[2]};
+    const double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+    double dcq = 0.0;
+    H->cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->cd_model, &dcq);
+    H->dcq = dcq;
+    H->q0 = q;
+    if (q > 0.0)
+        for (int k = 0; k < 3; k++) H->sh[k] = s[k] / q;
+    H->lam = H->cc + (dcq > 0.0 ? dcq : 0.0);
+    const double a = par->exponential && m > 0.0 ? H->lam * par->dt / m : 0.0;
+    H->phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+    if (par->rotational) {
+        H->kr = M_PI * par->eta * d * d * d;
+        for (int k = 0; k < 3; k++) H->wg[k] = 0.5 * wg[k];
+        const double I = p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0;
+        const double ar = par->exponential && I > 0.0 ? H->kr * par->dt / I : 0.0;
+        H->phir = ar > 1e-300 ? -expm1(-ar) / ar : 1.0;
+    }
+    H->b = H->phi * H->cc / e;
+}
+
+/* Evaluate and hold the gas state of all particles. */
+static void hold_evaluate(hf_coupling *c, const hf_particles *p)
 {
     struct hold_state *h = &c->hold;
+    hold_flush(c); /* the impulses so far go to the stencils they were received on */
     h->k = hold_steps(c);
-    h->T = ((double)h->k - (first ? 0.5 : 0.0)) * c->par.dt;
     const size_t n = p->n, nv = c->grid.n_vertices;
+    for (size_t r = 0; r < c->n_held; r++) c->slot[c->held[r].id] = -1;
+    c->n_held = n;
     c->stats.calls++;
-    double *sc = scratch(c, n);
     const int nt = n_threads(c, n);
     (void)nt;
 #ifdef _OPENMP
 #pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
 #endif
-    for (size_t i = 0; i < n; i++)
-        particle_force(c, p, i, fo ? fo + 3 * i : NULL, h->T, sc + RES_N * i);
-    memset(c->rate_f, 0, 3 * nv * sizeof(double));
+    for (size_t i = 0; i < n; i++) hold_particle(c, p, i, c->held + i);
+    for (size_t i = 0; i < n; i++) c->slot[p->id[i]] = (long)i;
     memset(c->rate_b, 0, nv * sizeof(double));
-    double tau_min = INFINITY, v2max = 0.0;
+    double tnl = INFINITY, v2max = 0.0;
+    const double dt = c->par.dt, res = c->par.regime_resolve, eq = c->par.regime_equil;
     for (size_t i = 0; i < n; i++) {
-        const double *r = sc + RES_N * i, *v = p->v + 3 * i;
-        double *fh = c->fhold + 3 * (size_t)p->id[i];
-        for (int k = 0; k < 3; k++) fh[k] = r[RES_F + k] + r[RES_PG + k];
+        const struct held *H = c->held + i;
+        const double *v = p->v + 3 * i;
         v2max = fmax(v2max, v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
         c->stats.particles++;
-        if (r[RES_IN] == 0.0) {
+        if (H->in == 0.0) {
             c->stats.outside++;
             continue;
         }
-        tau_min = fmin(tau_min, r[RES_TAU]);
-        count_regime(c, r[RES_TAU], (double)h->k * c->par.dt);
+        const double m = p->mass[i];
+        count_regime(c, H->lam > 0.0 ? m / H->lam : INFINITY, dt);
+        if (H->kr > 0.0 && dt > 0.0 && p->inv_inertia[i] > 0.0 &&
+            hf_drag_step_regime(dt, 1.0 / (p->inv_inertia[i] * H->kr), res, eq) ==
+                HF_DRAG_NEITHER)
+            c->stats.rot_neither++;
+        if (H->dcq != 0.0) tnl = fmin(tnl, m / fabs(H->dcq));
         size_t vv[8];
         double w[8];
-        stencil_of_result(c, r, vv, w);
-        for (int q = 0; q < 8; q++) {
-            for (int k = 0; k < 3; k++) c->rate_f[3 * vv[q] + k] += w[q] * r[RES_F + k];
-            c->rate_b[vv[q]] += w[q] * r[RES_B];
-        }
+        stencil_of(&c->grid, (size_t)H->v0, H->t, vv, w);
+        for (int q = 0; q < 8; q++) c->rate_b[vv[q]] += w[q] * H->b;
     }
-    h->tau_min = tau_min;
+    h->tau_nl_min = tnl;
     h->v_max = sqrt(v2max);
     h->left = h->k;
     h->gas_steps = hf_gas_get_stats(c->gas)->steps;
     h->gas_time = hf_gas_time(c->gas);
     h->eps_version = c->eps_version;
-    h->fresh = 1;
+    h->next_id = p->next_id;
     h->evaluations++;
+}
+
+/* The held drag of one particle at its current velocity: the drag linearised about the
+ * evaluation's slip (exact for Stokes drag), integrated exponentially over T (phi: its factor),
+ * with the other forces fo; adds drag and -V grad p to f, the drag impulse (weight wT) to J. */
+static inline void hold_apply(struct held *H, const double *vr, double m, double phi, double wT,
+                              const double g[3], double *f)
+{
+    const double s[3] = {H->u[0] - vr[0], H->u[1] - vr[1], H->u[2] - vr[2]};
+    const double a = H->dcq * (H->sh[0] * s[0] + H->sh[1] * s[1] + H->sh[2] * s[2] - H->q0);
+    for (int k = 0; k < 3; k++) {
+        const double F0 = H->cc * s[k] + a * H->sh[k];
+        const double Fo = f[k] + m * g[k] + H->pf[k];
+        const double Fe = phi * F0 + (phi - 1.0) * Fo;
+        f[k] += Fe + H->pf[k];
+        H->J[k] += Fe * wT;
+    }
 }
 
 static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int first)
 {
     struct hold_state *h = &c->hold;
-    h->fresh = 0;
-    if (!hold_grow(c, p) || !scratch(c, p->n)) {
+    if (!hold_reserve(c, p->n, p->next_id > 0 ? (size_t)p->next_id : 1)) {
         all_forces(c, p, f, first, NULL, NULL, f); /* no memory to hold: every step */
         return;
     }
-    if (first || h->left <= 0 || h->gas_steps != hf_gas_get_stats(c->gas)->steps ||
+    /* new particles (ids are never reused) are evaluated at once */
+    if (first || h->next_id != p->next_id || h->left <= 0 || h->gas_steps != hf_gas_get_stats(c->gas)->steps ||
         h->gas_time != hf_gas_time(c->gas) || h->eps_version != c->eps_version)
-        hold_evaluate(c, p, f, first);
-    for (size_t i = 0; i < p->n; i++) {
-        const double *fh = c->fhold + 3 * (size_t)p->id[i];
-        for (int k = 0; k < 3; k++) f[3 * i + k] += fh[k];
-    }
-    /* the gas gets this step's share: the held rates over the interval this force acts */
+        hold_evaluate(c, p);
     double T, wT;
     intervals(c, first, &T, &wT);
+    const hf_coupling_params *par = &c->par;
+    const double *vel = par->exponential ? p->v : p->vp;
+    const size_t n = p->n;
+    const int nt = n_threads(c, n);
+    (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#endif
+    for (size_t i = 0; i < n; i++) {
+        struct held *H = hold_find(c, p, i);
+        if (!H || H->in == 0.0) continue;
+        double phi = H->phi;
+        if (first && par->exponential) { /* the first step acts over half a step */
+            const double a = p->mass[i] > 0.0 ? H->lam * T / p->mass[i] : 0.0;
+            phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+        }
+        hold_apply(H, vel + 3 * i, p->mass[i], phi, wT, par->gravity, f + 3 * i);
+    }
     const size_t nv = c->grid.n_vertices;
-    for (size_t v = 0; v < 3 * nv; v++) c->imp[v] += c->rate_f[v] * wT;
     for (size_t v = 0; v < nv; v++) c->bsum[v] += c->rate_b[v] * wT;
     c->t_acc += wT;
     h->left--;
 }
 
-static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torque)
+/* The held rotational drag at the current spin (linear: exact for the held gas), integrated
+ * exponentially over the step with the other torques in torque. */
+static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torque, int first)
 {
-    if (!c->fhold) return;
-    if (c->hold.fresh) {
-        /* evaluated with the forces this step: the torques over the same interval */
-        const size_t n = p->n;
-        const int nt = n_threads(c, n);
-        const double res = c->par.regime_resolve, eq = c->par.regime_equil;
-        const double dtk = (double)c->hold.k * c->par.dt;
-        long neither = 0;
-        (void)nt;
-#ifdef _OPENMP
-#pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : neither) if (nt > 1)
-#endif
-        for (long i = 0; i < (long)n; i++) {
-            double *th = c->thold + 3 * (size_t)p->id[i];
-            const double tr = particle_torque(c, p, (size_t)i, torque + 3 * i,
-                                              c->scr + RES_N * (size_t)i, c->hold.T, th);
-            if (dtk > 0.0 && hf_drag_step_regime(dtk, tr, res, eq) == HF_DRAG_NEITHER) neither++;
-        }
-        c->stats.rot_neither += neither;
-        c->hold.fresh = 0;
-    }
+    if (!c->held) return;
+    const hf_coupling_params *par = &c->par;
+    const double *om = par->exponential ? p->omega : p->wp;
     for (size_t i = 0; i < p->n; i++) {
-        const double *th = c->thold + 3 * (size_t)p->id[i];
-        for (int k = 0; k < 3; k++) torque[3 * i + k] += th[k];
+        const struct held *H = hold_find(c, p, i);
+        if (!H || H->in == 0.0 || !(H->kr > 0.0)) continue;
+        double phi = H->phir;
+        if (first && par->exponential && p->inv_inertia[i] > 0.0) {
+            const double a = H->kr * 0.5 * par->dt * p->inv_inertia[i];
+            phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+        }
+        const double *w = om + 3 * i;
+        double *t = torque + 3 * i;
+        for (int k = 0; k < 3; k++) /* the total torque over the step is phi (T0 + others) */
+            t[k] = phi * (H->kr * (H->wg[k] - w[k]) + t[k]);
     }
 }
 
@@ -783,8 +899,8 @@ void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, doubl
     const int first = !c->started_t;
     c->started_t = 1;
     if (!c->gas || !c->par.rotational || !cache_current(c)) return;
-    if (c->par.hold != 1)
-        hold_torque_hook(c, p, torque);
+    if (c->par.hold != 1 && c->held)
+        hold_torque_hook(c, p, torque, first);
     else
         all_torques(c, p, torque, first, torque, 1);
 }
@@ -800,6 +916,7 @@ hf_status hf_coupling_gas_forces(hf_coupling *c, double *f_explicit, double *bet
 {
     const hf_cfd_grid *g = &c->grid;
     const size_t nv = g->n_vertices;
+    if (c->held) hold_flush(c);
     const double T = c->t_acc;
     if (c->gas && T > 0.0) hf_gas_copy_velocity(c->gas, c->uvert);
     else memset(c->uvert, 0, 3 * nv * sizeof(double));
@@ -849,12 +966,10 @@ hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck)
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.imp", c->imp, 3 * nv * sizeof(double));
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.bsum", c->bsum, nv * sizeof(double));
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.stats", &c->stats, sizeof c->stats);
-    const double hs[2] = {(double)c->eps_version, (double)c->hold_ids};
+    const double hs[2] = {(double)c->eps_version, (double)c->n_held};
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold_scalars", hs, sizeof hs);
-    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold", &c->hold, sizeof c->hold);
-    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.fhold", c->fhold, 3 * c->hold_ids * sizeof(double));
-    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.thold", c->thold, 3 * c->hold_ids * sizeof(double));
-    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.rate_f", c->rate_f, 3 * nv * sizeof(double));
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold_state", &c->hold, sizeof c->hold);
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.held", c->held, c->n_held * sizeof *c->held);
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.rate_b", c->rate_b, nv * sizeof(double));
     return st;
 }
@@ -876,33 +991,38 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.imp", imp, 3 * nv * sizeof(double), diag);
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.bsum", bsum, nv * sizeof(double), diag);
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.stats", &stats, sizeof stats, diag);
+    /* the held state; a checkpoint from before the linearised hold (held forces "cpl.fhold")
+     * has none: its hold ends at once and the next step evaluates afresh */
     double hs[2];
     struct hold_state hold;
+    memset(&hold, 0, sizeof hold);
     if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.hold_scalars", hs, sizeof hs, diag);
-    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.hold", &hold, sizeof hold, diag);
-    const size_t ids = st == HF_OK ? (size_t)hs[1] : 0;
-    double *fh = malloc((3 * ids + 1) * sizeof(double)), *th = malloc((3 * ids + 1) * sizeof(double));
-    double *rf = malloc(3 * nv * sizeof(double)), *rb = malloc(nv * sizeof(double));
-    if (st == HF_OK && !(fh && th && rf && rb)) st = HF_ENOMEM;
-    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.fhold", fh, 3 * ids * sizeof(double), diag);
-    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.thold", th, 3 * ids * sizeof(double), diag);
-    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.rate_f", rf, 3 * nv * sizeof(double), diag);
-    if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.rate_b", rb, nv * sizeof(double), diag);
+    const void *dummy;
+    size_t bytes;
+    const int current = st == HF_OK && hf_ckpt_get(ck, "cpl.held", &dummy, &bytes) == HF_OK;
+    const size_t ids = current ? (size_t)hs[1] : 0;
+    struct held *hd = malloc((ids + 1) * sizeof *hd);
+    double *rb = malloc(nv * sizeof(double));
+    if (st == HF_OK && !(hd && rb)) st = HF_ENOMEM;
+    if (st == HF_OK && current) {
+        st = hf_ckpt_get_exact(ck, "cpl.hold_state", &hold, sizeof hold, diag);
+        if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.held", hd, ids * sizeof *hd, diag);
+        if (st == HF_OK) st = hf_ckpt_get_exact(ck, "cpl.rate_b", rb, nv * sizeof(double), diag);
+    }
+    long max_id = -1;
+    for (size_t r = 0; st == HF_OK && r < ids; r++) max_id = hd[r].id > max_id ? hd[r].id : max_id;
+    if (st == HF_OK && !hold_reserve(c, ids, (size_t)(max_id + 1))) st = HF_ENOMEM;
     if (st == HF_OK) {
-        free(c->fhold);
-        free(c->thold);
-        c->fhold = fh;
-        c->thold = th;
-        fh = th = NULL;
-        c->hold_ids = ids;
+        for (size_t r = 0; r < c->n_held; r++) c->slot[c->held[r].id] = -1;
+        if (ids) memcpy(c->held, hd, ids * sizeof *hd);
+        c->n_held = ids;
+        for (size_t r = 0; r < ids; r++) c->slot[hd[r].id] = (long)r;
         c->hold = hold;
         c->eps_version = (long)hs[0];
-        memcpy(c->rate_f, rf, 3 * nv * sizeof(double));
-        memcpy(c->rate_b, rb, nv * sizeof(double));
+        if (current) memcpy(c->rate_b, rb, nv * sizeof(double));
+        else memset(c->rate_b, 0, nv * sizeof(double));
     }
-    free(fh);
-    free(th);
-    free(rf);
+    free(hd);
     free(rb);
     if (st == HF_OK) {
         memcpy(c->eps, eps, nc * sizeof(double));

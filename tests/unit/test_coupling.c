@@ -590,13 +590,19 @@ static void test_momentum(void **state)
 }
 
 
-/* Held forces (par.hold = 4): the hook adds the same force to a particle for 4 steps (found by
- * global id although the particles are re-ordered between steps), evaluates afresh after 4
- * steps and at once when the gas changes, and the gas receives exactly the particles' drag:
- * sum over steps of the particles' drag impulses + the gas's = 0 to round-off. */
-static void test_hold(void **state)
+/* Held gas state (par.hold = 4) against the every-step evaluation (par.hold = 1) on the same
+ * particles, re-ordered between steps (the held values are found by global id), with the
+ * velocities and spins kicked by up to delta each step and the positions fixed:
+ *   - the held drag is the drag linearised about the evaluation's slip, so it differs from the
+ *     every-step drag by O(delta^2): halving delta quarters the difference (3 < ratio < 5; a
+ *     held constant force would give 2); without kicks it is round-off;
+ *   - the rotational drag is linear in the spin: equal to round-off whatever the kicks;
+ *   - it evaluates at steps 0 and 4 (the hold is over) and 6 (the gas changed): 3 evaluations;
+ *   - the gas receives exactly the particles' drag: the sum over steps since the gas step of
+ *     the particles' drag impulses + the gas's = 0 to round-off. */
+static double hold_run(double delta, double *torque_err)
 {
-    (void)state;
+    rng_state = 0x9E3779B97F4A7C15ull;
     hf_cfd_grid g;
     make_grid(&g, 5, 5, 5, 6.4e-3, NULL, NULL);
     hf_gas *gas = NULL;
@@ -608,61 +614,77 @@ static void test_hold(void **state)
     hf_particles p;
     hf_particles_init(&p, 0);
     for (size_t i = 0; i < N; i++) {
-        double x[3], v[3], w[3] = {0, 0, 0};
+        double x[3], v[3], w[3];
         for (int k = 0; k < 3; k++) {
             x[k] = g.lo[k] + urand() * (g.hi[k] - g.lo[k]);
             v[k] = urand() - 0.5;
+            w[k] = 100.0 * (urand() - 0.5);
         }
         hf_particles_add(&p, x, v, w, 2e-3, 2500.0, NULL);
     }
     hf_coupling_params par;
     hf_coupling_params_default(&par);
     par.dt = 1e-4;
+    hf_coupling *ref = NULL, *c = NULL;
+    assert_int_equal(hf_coupling_init(&ref, &g, &par, NULL), HF_OK);
     par.hold = 4;
-    hf_coupling *c = NULL;
     assert_int_equal(hf_coupling_init(&c, &g, &par, NULL), HF_OK);
-    hf_coupling_attach_gas(c, gas);
-    assert_int_equal(hf_coupling_update_gas_voidage(c, gas, &p), HF_OK);
-    double *f = calloc(3 * N, sizeof(double)), *t = calloc(3 * N, sizeof(double));
-    double *prev = calloc(3 * N, sizeof(double)); /* by id */
-    double imp[3] = {0, 0, 0}, sabs = 0.0;
+    hf_coupling *both[2] = {ref, c};
+    for (int q = 0; q < 2; q++) {
+        hf_coupling_attach_gas(both[q], gas);
+        assert_int_equal(hf_coupling_update_gas_voidage(both[q], gas, &p), HF_OK);
+    }
+    double *f[2], *t[2];
+    for (int q = 0; q < 2; q++) {
+        f[q] = malloc(3 * N * sizeof(double));
+        t[q] = malloc(3 * N * sizeof(double));
+    }
+    double imp[3] = {0, 0, 0}, sabs = 0.0, ferr = 0.0, fmaxabs = 0.0, terr = 0.0, tmaxabs = 0.0;
     const size_t nv = g.n_vertices;
     double *fe = malloc(3 * nv * sizeof(double)), *be = malloc(nv * sizeof(double));
     size_t *perm = malloc(N * sizeof(size_t));
     double *tmp = malloc(4 * N * sizeof(double));
     for (size_t i = 0; i < N; i++) perm[i] = N - 1 - i;
+    const double V = M_PI / 6.0 * 8e-9;
     for (int step = 0; step < 8; step++) {
         if (step == 6) { /* the gas changes: evaluated afresh although the hold is not over */
+            assert_int_equal(hf_coupling_gas_forces(ref, fe, be), HF_OK);
             assert_int_equal(hf_coupling_update_gas_forces(c, gas), HF_OK);
             assert_int_equal(hf_gas_step(gas, 1e-4), HF_OK);
             hf_gas_copy_velocity(gas, u);
             imp[0] = imp[1] = imp[2] = sabs = 0.0;
         }
-        /* re-order: reverse the particles (as a neighbour rebuild re-sorts them) */
-        hf_particles_permute(&p, perm, tmp);
-        memset(f, 0, 3 * N * sizeof(double));
-        memset(t, 0, 3 * N * sizeof(double));
-        hf_coupling_force_hook(c, &p, f, t);
-        hf_coupling_torque_hook(c, &p, f, t);
+        hf_particles_permute(&p, perm, tmp); /* as a neighbour rebuild re-sorts them */
+        if (step > 0)
+            for (size_t i = 0; i < 3 * N; i++) {
+                p.v[i] += delta * (2.0 * urand() - 1.0);
+                p.omega[i] += 200.0 * delta * (2.0 * urand() - 1.0);
+            }
+        for (int q = 0; q < 2; q++) {
+            for (size_t i = 0; i < 3 * N; i++) { /* some contact force and torque */
+                f[q][i] = 1e-4 * sin((double)(p.id[i / 3] + 7 * (long)(i % 3)));
+                t[q][i] = 1e-8 * cos((double)(p.id[i / 3] + 5 * (long)(i % 3)));
+            }
+            hf_coupling_force_hook(both[q], &p, f[q], t[q]);
+            hf_coupling_torque_hook(both[q], &p, f[q], t[q]);
+        }
         const double T = (step == 0 ? 0.5 : 1.0) * par.dt;
-        int same = 1;
         for (size_t i = 0; i < N; i++) {
-            const size_t id = (size_t)p.id[i];
-            const double V = M_PI / 6.0 * 8e-9;
             double gp[3];
             assert_int_equal(hf_coupling_gas_at(c, p.x + 3 * i, NULL, gp, NULL), HF_OK);
             for (int k = 0; k < 3; k++) {
-                same &= f[3 * i + k] == prev[3 * id + k];
-                prev[3 * id + k] = f[3 * i + k];
-                const double drag = f[3 * i + k] + V * gp[k]; /* minus the -V grad p part */
+                const size_t j = 3 * i + k;
+                ferr = fmax(ferr, fabs(f[1][j] - f[0][j]));
+                fmaxabs = fmax(fmaxabs, fabs(f[0][j]));
+                terr = fmax(terr, fabs(t[1][j] - t[0][j]));
+                tmaxabs = fmax(tmaxabs, fabs(t[0][j]));
+                const double drag = f[1][j] - 1e-4 * sin((double)(p.id[i] + 7 * k)) + V * gp[k];
                 imp[k] += drag * T;
                 sabs += fabs(drag * T);
             }
         }
-        /* steps 1-3 hold the values of step 0; 4 is afresh; 5 holds; 6 afresh (gas) */
-        const int held = step == 1 || step == 2 || step == 3 || step == 5 || step == 7;
-        assert_int_equal(same, held);
     }
+    assert_int_equal(hf_coupling_get_stats(c)->calls, 3);
     /* what the gas gets since step 6: the same impulse with the opposite sign */
     const double T_acc = 2 * par.dt;
     assert_int_equal(hf_coupling_gas_forces(c, fe, be), HF_OK);
@@ -677,13 +699,32 @@ static void test_hold(void **state)
                 }
         err = fmax(err, fabs(sg - imp[q]));
     }
-    printf("held forces: gas impulse - particle impulse %.2e of sum |J|\n", err / sabs);
+    printf("held state, kicks %g m/s: gas impulse - particle impulse %.2e of sum |J|; force "
+           "%.2e, torque %.2e of the largest\n",
+           delta, err / sabs, ferr / fmaxabs, terr / tmaxabs);
     assert_true(err < 1e-12 * sabs);
-    free(f); free(t); free(prev); free(fe); free(be); free(u); free(perm); free(tmp);
-    hf_coupling_free(c);
+    *torque_err = terr / tmaxabs;
+    for (int q = 0; q < 2; q++) {
+        free(f[q]);
+        free(t[q]);
+        hf_coupling_free(both[q]);
+    }
+    free(fe); free(be); free(u); free(perm); free(tmp);
     hf_particles_free(&p);
     hf_gas_free(gas);
     hf_cfd_grid_free(&g);
+    return ferr / fmaxabs;
+}
+
+static void test_hold(void **state)
+{
+    (void)state;
+    double te0, te1, te2;
+    const double e0 = hold_run(0.0, &te0), e1 = hold_run(0.04, &te1), e2 = hold_run(0.02, &te2);
+    printf("held drag: difference ratio for halved kicks %.3f (second order: 4)\n", e1 / e2);
+    assert_true(e0 < 1e-12);
+    assert_true(e1 / e2 > 3.0 && e1 / e2 < 5.0);
+    assert_true(te0 < 1e-12 && te1 < 1e-12 && te2 < 1e-12);
 }
 
 /* The OpenMP particle loop (2048 particles and more) gives bitwise the same forces, torques
