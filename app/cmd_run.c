@@ -236,8 +236,10 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
         }
         fprintf(stderr, "run: bed %s: %ld particles\n", bed, h->n_initial);
     }
-    st = h->phase < 3 ? hf_hopper_fill(h, &ctl, &diag) : HF_OK;
-    if (st == HF_OK && !h->resumed && !bed) {
+    /* a run resumed while filling finishes the fill here, and saves the bed as well */
+    const int filling = h->phase < 3;
+    st = filling ? hf_hopper_fill(h, &ctl, &diag) : HF_OK;
+    if (st == HF_OK && filling && !bed) {
         fprintf(stderr, "\nrun: filled: %ld particles, bed solid fraction %.4f, %.3g s simulated\n",
                 h->n_initial, h->bed_solid_fraction, h->fill_sim_time);
         snprintf(path, sizeof path, "%s/bed.chk", out);

@@ -42,10 +42,9 @@ static const char sweep_help[] =
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
     "to each scale. Presets:\n"
     "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 1e-3, 5e-4,\n"
-    "         2.5e-4, 8e-5 (St 1e5 to 0.07), error target 5 %, at most 400 000 steps a run\n"
-    "         (slow runs in gas end there with a larger error): 1 h 41 min with --jobs 2\n"
-    "         on a shared 2-core machine (3.2 core-hours of runs; the vacuum runs have\n"
-    "         since grown from 3.5 to 5-6 min each with the longer stop window)\n"
+    "         2.5e-4, 8e-5 (St 1e5 to 0.06), overlap target 0.5 % (k_n / 25, dt x 5; the\n"
+    "         rate is the same within its error from 0.05 to 0.5 %, docs/validation.md),\n"
+    "         error target 5 %, at most 10^6 steps a run\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
     "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
@@ -58,7 +57,8 @@ static const char sweep_help[] =
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
 static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 8e-5};
-static const char *const quick_sets[] = {"measure.target_error=0.05", "run.max_steps=400000"};
+static const char *const quick_sets[] = {"measure.target_error=0.05", "particles.max_overlap=0.005",
+                                         "run.max_steps=1000000"};
 static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
@@ -270,7 +270,7 @@ int hf_cmd_sweep(int argc, char **argv)
     /* the preset's settings first, so that the user's --set still win */
     const int tiny = !strcmp(preset, "tiny"), quick = !strcmp(preset, "quick");
     const char *const *pre = tiny ? tiny_sets : quick ? quick_sets : NULL;
-    const int n_pre = tiny ? 5 : quick ? 2 : 0;
+    const int n_pre = tiny ? 5 : quick ? 3 : 0;
     if (a.n_sets + n_pre > 256) {
         fprintf(stderr, "error: too many --set options\n");
         return 2;

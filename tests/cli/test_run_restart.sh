@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Never lose a run: SIGINT writes a checkpoint and exits 0 with the command that resumes;
 # the resumed run ends bitwise identical to one that was never stopped (interrupted while
-# filling and while discharging); a checkpoint of another configuration or a corrupt one is
-# refused with status 2; a saved bed starts a run at another scale, and only the scale may
+# filling and while discharging; resumed while filling, it still saves the settled bed); a
+# checkpoint of another configuration or a corrupt one is refused with status 2; a saved bed starts a run at another scale, and only the scale may
 # differ.
 set -u
 HF=${1:?usage: test_run_restart.sh path/to/hopperflow}
@@ -26,6 +26,8 @@ for t in 0.6 2; do
   cmp -s "$tmp/a/final.csv" "$d/final.csv" && cmp -s "$tmp/a/timeseries.csv" "$d/timeseries.csv" \
     && ok || bad "resumed run ($t s) differs from the uninterrupted one"
 done
+# the run resumed while filling finished the fill and saved the same bed
+cmp -s "$tmp/a/bed.chk" "$tmp/b0.6/bed.chk" && ok || bad "the run resumed while filling saved no bed.chk, or another"
 # refusals
 out=$("$HF" run "${S[@]}" --set particles.friction=0.5 --restart "$tmp/b2/checkpoint.chk" --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "written with another configuration: it has 'particles.friction=0.3'" <<<"$out" && ok || bad "mismatch: rc=$rc"
