@@ -2,8 +2,8 @@
 # Never lose a run: SIGINT writes a checkpoint and exits 0 with the command that resumes;
 # the resumed run ends bitwise identical to one that was never stopped (interrupted while
 # filling and while discharging; resumed while filling, it still saves the settled bed); a
-# checkpoint of another configuration or a corrupt one is refused with status 2; a saved bed starts a run at another scale, and only the scale may
-# differ.
+# checkpoint of another configuration or a corrupt one is refused with status 2; a saved bed
+# starts a run at another scale, and only the scale may differ.
 set -u
 HF=${1:?usage: test_run_restart.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
