@@ -149,8 +149,8 @@ const hf_cfg_key hf_cfg_keys[] = {
      "simulated time (hopper: of the discharge at most), or auto (hopper only)",
      NULL},
     {"run", "max_steps", HF_CFG_REAL_AUTO, F(run.max_steps), "auto", "", 1.0, 1e15, 1, 1, 0,
-     "hopper: most DEM steps of the discharge (it then ends with the error it reached), or "
-     "auto (no limit)",
+     "hopper: DEM steps of the discharge after which it ends, at the next sample, with the "
+     "error it reached; auto: no limit",
      NULL},
     {"run", "dt", HF_CFG_REAL_AUTO, F(run.dt), "auto", "s", POS, 0,
      "DEM time step, or auto (dt_fraction of the shortest contact time)", NULL},
