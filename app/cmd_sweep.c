@@ -168,6 +168,38 @@ static void format_duration(double s, char *buf, size_t n)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
 }
 
+/* The ETA a running job printed last in its log (the run's own estimate, "ETA 8m41s",
+ * "ETA 47s" or "ETA 1h02m"), s; -1 when there is none yet. */
+static double job_eta(const job *j)
+{
+    char path[700], buf[4096];
+    snprintf(path, sizeof path, "%s/log.txt", j->dir);
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1.0;
+    size_t m = 0;
+    if (fseek(f, 0, SEEK_END) == 0) {
+        const long n = ftell(f), off = n > (long)sizeof buf - 1 ? n - (long)sizeof buf + 1 : 0;
+        if (n >= 0 && fseek(f, off, SEEK_SET) == 0)
+            m = fread(buf, 1, sizeof buf - 1, f);
+    }
+    fclose(f);
+    buf[m] = '\0';
+    const char *e = NULL;
+    for (const char *q = buf; (q = strstr(q, "ETA ")) != NULL; q += 4)
+        e = q + 4;
+    int a = 0, b = 0;
+    char u1 = 0, u2 = 0;
+    const int k = e ? sscanf(e, "%d%c%d%c", &a, &u1, &b, &u2) : 0;
+    if (k >= 2 && u1 == 's')
+        return a;
+    if (k == 4 && u1 == 'm' && u2 == 's')
+        return 60.0 * a + b;
+    if (k == 4 && u1 == 'h' && u2 == 'm')
+        return 3600.0 * a + 60.0 * b;
+    return -1.0;
+}
+
 /* One row of sweep.csv from a finished run, with the theory at its measured bulk density. */
 static void csv_row(FILE *f, const hf_config *base, const job *j)
 {
@@ -438,9 +470,25 @@ int hf_cmd_sweep(int argc, char **argv)
             last_print = t;
             char el[32], eta[32] = "?";
             format_duration(t, el, sizeof el);
-            if (timed)
-                format_duration(run_time / timed * (n_jobs - done - failed) / jobs, eta,
-                                sizeof eta);
+            /* the running runs' own ETAs (the mean run time less their age where they have
+             * printed none), the mean run time for each waiting one; at least the longest
+             * running one's */
+            const double mean = timed ? run_time / timed : -1.0;
+            double left = 0.0, longest = 0.0;
+            int known = 1;
+            for (int k = 0; k < n_jobs; k++) {
+                if (jl[k].state != 0 && jl[k].state != 1)
+                    continue;
+                double r = jl[k].state == 1 ? job_eta(&jl[k]) : -1.0;
+                if (r < 0.0 && mean >= 0.0)
+                    r = fmax(0.0, mean - (jl[k].state == 1 ? now_s() - jl[k].t0 : 0.0));
+                if (r < 0.0)
+                    known = 0;
+                left += r;
+                longest = jl[k].state == 1 ? fmax(longest, r) : longest;
+            }
+            if (known)
+                format_duration(fmax(longest, left / jobs), eta, sizeof eta);
             fprintf(stderr, "sweep: %d/%d done, %d running, elapsed %s, ETA %s\n", done, n_jobs,
                     running, el, eta);
         }
