@@ -169,8 +169,9 @@ static void format_duration(double s, char *buf, size_t n)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
 }
 
-/* The ETA a running job printed last in its log (the run's own estimate, "ETA 8m41s",
- * "ETA 47s" or "ETA 1h02m"), s; -1 when there is none yet. */
+/* The ETA a running job printed last in its log (the run's own estimate, in the formats of
+ * app/progress.c's format_duration: "ETA 8m41s", "ETA 47s" or "ETA 1h02m"), s; -1 when there
+ * is none yet. */
 static double job_eta(const job *j)
 {
     char path[700], buf[4096];

@@ -87,6 +87,9 @@ hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps
  * at its local force balance (a Newton step on it), for T << tau it is F0. */
 double hf_drag_exp_update(double m, double lambda, const double F0[3], const double F_other[3],
                           double T, double F_eq[3]);
+/* The factor phi = (1 - exp(-T/tau)) / (T/tau), tau = m/lambda, of hf_drag_exp_update (1 for
+ * lambda, m or T not positive). */
+double hf_drag_exp_factor(double m, double lambda, double T);
 
 /* How a time step dt relates to a relaxation time tau: RESOLVED when dt <= resolve tau (the
  * explicit integration of the transient is accurate), EQUILIBRIUM when dt >= equil tau (the

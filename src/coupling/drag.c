@@ -172,12 +172,17 @@ hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps
     return st;
 }
 
+double hf_drag_exp_factor(double m, double lambda, double T)
+{
+    const double a = (m > 0.0 && T > 0.0 && lambda > 0.0) ? lambda * T / m : 0.0;
+    /* phi = (1 - e^-a)/a = 1 - a/2 + a^2/6 - ...; expm1 keeps it accurate near 0 */
+    return a > 1e-300 ? -expm1(-a) / a : 1.0;
+}
+
 double hf_drag_exp_update(double m, double lambda, const double F0[3], const double F_other[3],
                           double T, double F_eq[3])
 {
-    double a = (m > 0.0 && T > 0.0 && lambda > 0.0) ? lambda * T / m : 0.0;
-    /* phi = (1 - e^-a)/a = 1 - a/2 + a^2/6 - ...; expm1 keeps it accurate near 0 */
-    double phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+    const double phi = hf_drag_exp_factor(m, lambda, T);
     for (int k = 0; k < 3; k++) F_eq[k] = phi * F0[k] + (phi - 1.0) * F_other[k];
     return phi;
 }

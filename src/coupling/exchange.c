@@ -38,10 +38,11 @@
  * at the particle's current velocity with the exponential update over that step, so the
  * particle's relaxation is followed step by step (the hold is not limited by the drag
  * relaxation time, which the voidage floor makes short in dense beds); the rotational drag,
- * linear in the spin, likewise. Each particle's drag impulses are summed by id and handed to
- * the vertices of its held stencil before the gas reads them (hf_coupling_gas_forces) and at
- * the next evaluation, so the gas receives exactly the drag the particles received. Held
- * values are stored by global particle id (the DEM re-sorts).
+ * linear in the spin, likewise. Each particle's drag impulses are summed in its record and
+ * handed to the vertices of its held stencil before the gas reads them (hf_coupling_gas_forces)
+ * and at the next evaluation, so the gas receives exactly the drag the particles received. The
+ * records are kept in the particles' order at the evaluation with a map from global id to
+ * record, for the steps after a neighbour rebuild has re-sorted the particles.
  *
  * Departures from the paper, besides the exponential update: the force on the gas is spread
  * with the trilinear weights (transpose of the interpolation) instead of collocation, so the
@@ -60,8 +61,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* One particle's held gas state (par.hold != 1), stored by global id: the gas at the
- * particle and the drag linearised about its velocity at the evaluation. */
+/* One particle's held gas state (par.hold != 1): the gas at the particle and the drag
+ * linearised about its velocity at the evaluation. */
 struct held {
     long id;                 /* the particle's global id */
     double cc, dcq;          /* drag coefficient c (F_d = c s) and q dc/dq */
@@ -717,10 +718,7 @@ static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i,
     H->id = p->id[i];
     size_t vv[8];
     double w[8], gp[3], wg[3];
-    if (!gas_at(c, x, vv, w, H->t, H->u, gp, par->rotational ? wg : NULL)) {
-        H->lam = 0.0;
-        return;
-    }
+    if (!gas_at(c, x, vv, w, H->t, H->u, gp, par->rotational ? wg : NULL)) return;
     H->in = 1.0;
     H->v0 = (double)vv[0];
     const double d = 2.0 * p->radius[i], m = p->mass[i];
@@ -738,14 +736,12 @@ static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i,
     if (q > 0.0)
         for (int k = 0; k < 3; k++) H->sh[k] = s[k] / q;
     H->lam = H->cc + (dcq > 0.0 ? dcq : 0.0);
-    const double a = par->exponential && m > 0.0 ? H->lam * par->dt / m : 0.0;
-    H->phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
+    H->phi = par->exponential ? hf_drag_exp_factor(m, H->lam, par->dt) : 1.0;
     if (par->rotational) {
         H->kr = M_PI * par->eta * d * d * d;
         for (int k = 0; k < 3; k++) H->wg[k] = 0.5 * wg[k];
         const double I = p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0;
-        const double ar = par->exponential && I > 0.0 ? H->kr * par->dt / I : 0.0;
-        H->phir = ar > 1e-300 ? -expm1(-ar) / ar : 1.0;
+        H->phir = par->exponential ? hf_drag_exp_factor(I, H->kr, par->dt) : 1.0;
     }
     H->b = H->phi * H->cc / e;
 }
@@ -826,8 +822,9 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
         return;
     }
     /* new particles (ids are never reused) are evaluated at once */
-    if (first || h->next_id != p->next_id || h->left <= 0 || h->gas_steps != hf_gas_get_stats(c->gas)->steps ||
-        h->gas_time != hf_gas_time(c->gas) || h->eps_version != c->eps_version)
+    if (first || h->next_id != p->next_id || h->left <= 0 ||
+        h->gas_steps != hf_gas_get_stats(c->gas)->steps || h->gas_time != hf_gas_time(c->gas) ||
+        h->eps_version != c->eps_version)
         hold_evaluate(c, p);
     double T, wT;
     intervals(c, first, &T, &wT);
@@ -842,11 +839,9 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
     for (size_t i = 0; i < n; i++) {
         struct held *H = hold_find(c, p, i);
         if (!H || H->in == 0.0) continue;
-        double phi = H->phi;
-        if (first && par->exponential) { /* the first step acts over half a step */
-            const double a = p->mass[i] > 0.0 ? H->lam * T / p->mass[i] : 0.0;
-            phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
-        }
+        /* the first step acts over half a step */
+        const double phi = first && par->exponential ? hf_drag_exp_factor(p->mass[i], H->lam, T)
+                                                     : H->phi;
         hold_apply(H, vel + 3 * i, p->mass[i], phi, wT, par->gravity, f + 3 * i);
     }
     const size_t nv = c->grid.n_vertices;
@@ -859,17 +854,15 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
  * exponentially over the step with the other torques in torque. */
 static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torque, int first)
 {
-    if (!c->held) return;
     const hf_coupling_params *par = &c->par;
     const double *om = par->exponential ? p->omega : p->wp;
     for (size_t i = 0; i < p->n; i++) {
         const struct held *H = hold_find(c, p, i);
         if (!H || H->in == 0.0 || !(H->kr > 0.0)) continue;
         double phi = H->phir;
-        if (first && par->exponential && p->inv_inertia[i] > 0.0) {
-            const double a = H->kr * 0.5 * par->dt * p->inv_inertia[i];
-            phi = a > 1e-300 ? -expm1(-a) / a : 1.0;
-        }
+        if (first && par->exponential) /* the first step acts over half a step */
+            phi = hf_drag_exp_factor(p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0,
+                                     H->kr, 0.5 * par->dt);
         const double *w = om + 3 * i;
         double *t = torque + 3 * i;
         for (int k = 0; k < 3; k++) /* the total torque over the step is phi (T0 + others) */
