@@ -159,18 +159,8 @@ static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_
     return pid;
 }
 
-static void format_duration(double s, char *buf, size_t n)
-{
-    if (!isfinite(s) || s < 0)
-        snprintf(buf, n, "?");
-    else if (s < 3600)
-        snprintf(buf, n, "%dm%02ds", (int)(s / 60), (int)fmod(s, 60));
-    else
-        snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
-}
-
-/* The ETA a running job printed last in its log (the run's own estimate, in the formats of
- * app/progress.c's format_duration: "ETA 8m41s", "ETA 47s" or "ETA 1h02m"), s; -1 when there
+/* The ETA a running job printed last in its log (the run's own estimate, as
+ * hf_cli_format_duration writes it: "ETA 8m41s", "ETA 47s" or "ETA 1h02m"), s; -1 when there
  * is none yet. */
 static double job_eta(const job *j)
 {
@@ -190,16 +180,7 @@ static double job_eta(const job *j)
     const char *e = NULL;
     for (const char *q = buf; (q = strstr(q, "ETA ")) != NULL; q += 4)
         e = q + 4;
-    int a = 0, b = 0;
-    char u1 = 0, u2 = 0;
-    const int k = e ? sscanf(e, "%d%c%d%c", &a, &u1, &b, &u2) : 0;
-    if (k >= 2 && u1 == 's')
-        return a;
-    if (k == 4 && u1 == 'm' && u2 == 's')
-        return 60.0 * a + b;
-    if (k == 4 && u1 == 'h' && u2 == 'm')
-        return 3600.0 * a + 60.0 * b;
-    return -1.0;
+    return e ? hf_cli_parse_duration(e) : -1.0;
 }
 
 /* One row of sweep.csv from a finished run, with the theory at its measured bulk density. */
@@ -471,7 +452,7 @@ int hf_cmd_sweep(int argc, char **argv)
         if (t - last_print > 30.0) {
             last_print = t;
             char el[32], eta[32] = "?";
-            format_duration(t, el, sizeof el);
+            hf_cli_format_duration(t, el, sizeof el);
             /* the running runs' own ETAs (the mean run time less their age where they have
              * printed none), the mean run time for each waiting one; at least the longest
              * running one's */
@@ -490,7 +471,7 @@ int hf_cmd_sweep(int argc, char **argv)
                 longest = jl[k].state == 1 ? fmax(longest, r) : longest;
             }
             if (known)
-                format_duration(fmax(longest, left / jobs), eta, sizeof eta);
+                hf_cli_format_duration(fmax(longest, left / jobs), eta, sizeof eta);
             fprintf(stderr, "sweep: %d/%d done, %d running, elapsed %s, ETA %s\n", done, n_jobs,
                     running, el, eta);
         }

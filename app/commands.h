@@ -32,6 +32,12 @@ typedef struct hf_cli_progress_state {
     double last_print; /* wall seconds of the last line printed */
 } hf_cli_progress_state;
 void hf_cli_progress(void *user, const hf_progress_info *info);
+/* A duration as the progress lines write it: "47s", "8m41s", "1h02m"; "?" when s is negative
+ * or not finite. */
+void hf_cli_format_duration(double s, char *buf, size_t n);
+/* The inverse of hf_cli_format_duration on the text at str (to the nearest second or minute),
+ * s; -1 when str does not start with such a duration. */
+double hf_cli_parse_duration(const char *str);
 /* Route SIGINT and SIGTERM to a flag for hf_run_control.stop. */
 volatile int *hf_cli_install_signals(void);
 

@@ -30,7 +30,7 @@ volatile int *hf_cli_install_signals(void)
     return &stop_requested;
 }
 
-static void format_duration(double s, char *buf, size_t n)
+void hf_cli_format_duration(double s, char *buf, size_t n)
 {
     if (!isfinite(s) || s < 0)
         snprintf(buf, n, "?");
@@ -42,6 +42,20 @@ static void format_duration(double s, char *buf, size_t n)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
 }
 
+double hf_cli_parse_duration(const char *str)
+{
+    int a = 0, b = 0;
+    char u1 = 0, u2 = 0;
+    const int k = sscanf(str, "%d%c%d%c", &a, &u1, &b, &u2);
+    if (k >= 2 && u1 == 's')
+        return a;
+    if (k == 4 && u1 == 'm' && u2 == 's')
+        return 60.0 * a + b;
+    if (k == 4 && u1 == 'h' && u2 == 'm')
+        return 3600.0 * a + 60.0 * b;
+    return -1.0;
+}
+
 void hf_cli_progress(void *user, const hf_progress_info *p)
 {
     hf_cli_progress_state *st = user;
@@ -51,11 +65,11 @@ void hf_cli_progress(void *user, const hf_progress_info *p)
     st->last_print = p->wall_seconds;
     char eta[32] = "?", elapsed[32];
     if (p->fraction_done > 0.01 && p->fraction_done < 1.0)
-        format_duration(p->wall_seconds * (1.0 - p->fraction_done) / p->fraction_done, eta,
-                        sizeof eta);
+        hf_cli_format_duration(p->wall_seconds * (1.0 - p->fraction_done) / p->fraction_done,
+                               eta, sizeof eta);
     else if (p->fraction_done >= 1.0)
         snprintf(eta, sizeof eta, "0s");
-    format_duration(p->wall_seconds, elapsed, sizeof elapsed);
+    hf_cli_format_duration(p->wall_seconds, elapsed, sizeof elapsed);
     char rate[64] = "";
     if (isfinite(p->flow_rate))
         snprintf(rate, sizeof rate, "  Q %.4g kg/s%s", p->flow_rate,
