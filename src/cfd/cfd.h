@@ -183,6 +183,9 @@ double hf_gas_cell_divergence(const hf_gas *gas, int i, int j, int k);
 hf_status hf_gas_interp_velocity(const hf_gas *gas, const double x[3], double u[3]);
 hf_status hf_gas_interp_grad_p(const hf_gas *gas, const double x[3], double gp[3]);
 hf_status hf_gas_interp_vorticity(const hf_gas *gas, const double x[3], double w[3]);
+/* The same two fields at vertex (i, j, k) (0..n on each axis), where the interpolants take the
+ * vertex values themselves: u'/eps_v and the vertex gradient of p. */
+void hf_gas_vertex_fields(const hf_gas *gas, int i, int j, int k, double u[3], double gp[3]);
 
 /* ------------------------------------------------------------------------------------------ */
 /* The pressure solver on its own (poisson.c), exposed for the tests and for reuse:

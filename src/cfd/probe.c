@@ -208,6 +208,14 @@ hf_status hf_gas_interp_grad_p(const hf_gas *g, const double x[3], double gp[3])
     return HF_OK;
 }
 
+void hf_gas_vertex_fields(const hf_gas *g, int i, int j, int k, double u[3], double gp[3])
+{
+    const size_t q = VI(g, i, j, k);
+    const double e = vertex_eps(g, i, j, k);
+    for (int d = 0; d < 3; d++) u[d] = g->u[d][q] / e;
+    vertex_gradp(g, i, j, k, gp);
+}
+
 hf_status hf_gas_interp_vorticity(const hf_gas *g, const double x[3], double om[3])
 {
     int c[3];

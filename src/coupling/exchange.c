@@ -279,8 +279,8 @@ double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k)
 
 /* ---------------------------------------------------------------------------------------- */
 /* Gas fields at the vertices, cached once per gas state: the interstitial velocity and the
- * pressure gradient from hf_gas_interp_velocity / hf_gas_interp_grad_p at the vertex positions
- * (where the trilinear interpolants equal their vertex values), so that the per-particle
+ * pressure gradient at each vertex (hf_gas_vertex_fields: the values the probes'
+ * hf_gas_interp_velocity / hf_gas_interp_grad_p interpolate), so that the per-particle
  * interpolation below is the same trilinear field as the probes' to round-off, and the
  * vorticity is the curl of that trilinear velocity over the containing cell, as in
  * hf_gas_interp_vorticity (the test compares all three). */
@@ -292,14 +292,8 @@ hf_status hf_coupling_sync_gas(hf_coupling *c)
     for (int k = 0; k <= g->n[2]; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
-                const int ijk[3] = {i, j, k};
-                double x[3];
-                for (int d = 0; d < 3; d++)
-                    x[d] = ijk[d] == g->n[d] ? g->hi[d] : g->lo[d] + ijk[d] * g->h;
                 const size_t v = hf_cfd_vertex_index(g, i, j, k);
-                if (hf_gas_interp_velocity(c->gas, x, c->ucache + 3 * v) != HF_OK ||
-                    hf_gas_interp_grad_p(c->gas, x, c->gcache + 3 * v) != HF_OK)
-                    return HF_EDOM;
+                hf_gas_vertex_fields(c->gas, i, j, k, c->ucache + 3 * v, c->gcache + 3 * v);
             }
     c->cache_steps = hf_gas_get_stats(c->gas)->steps;
     c->cache_time = hf_gas_time(c->gas);
