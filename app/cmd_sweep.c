@@ -57,9 +57,9 @@ static const char sweep_help[] =
     "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
-static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 8e-5};
+static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 6e-5};
 static const char *const quick_sets[] = {"measure.target_error=0.05", "particles.max_overlap=0.005",
-                                         "run.max_steps=1000000"};
+                                         "run.max_steps=2000000"};
 static const double tiny_scales[] = {1.0, 1e-3};
 static const char *const tiny_sets[] = {
     "hopper.outlet_diameter=0.375", "hopper.diameter=0.75", "hopper.fill_height=0.75",
@@ -72,6 +72,7 @@ typedef struct job {
     pid_t pid;     /* child while running */
     int state;     /* 0 to do, 1 running, 2 done, 3 failed */
     double t0;     /* wall clock at start, s */
+    int slots;     /* of the --jobs slots it takes while running: 1, or all when alone */
 } job;
 
 static double now_s(void)
@@ -102,11 +103,14 @@ typedef struct sweep_args {
     const char *file;        /* the base case file */
     const char *sets[300];   /* --set options passed to every run */
     int n_sets;
-    int threads;             /* threads per run */
+    int threads;             /* threads per run side by side */
+    int threads_alone;       /* threads of a run alone: jobs x threads */
 } sweep_args;
 
-/* Start `hopperflow run` for job j (or the bed when j->scale == 0) with output to log.txt. */
-static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_only)
+/* Start `hopperflow run` for job j (or the bed with fill_only) on n_threads threads, with
+ * output to log.txt. */
+static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_only,
+                   int n_threads)
 {
     char *argv[700];
     int n = 0;
@@ -127,7 +131,7 @@ static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_
         argv[n++] = "--scale";
         argv[n++] = scale;
     }
-    snprintf(threads, sizeof threads, "%d", a->threads);
+    snprintf(threads, sizeof threads, "%d", n_threads);
     argv[n++] = "--threads";
     argv[n++] = threads;
     snprintf(ckpt, sizeof ckpt, "%s/checkpoint.chk", j->dir);
@@ -317,7 +321,9 @@ int hf_cmd_sweep(int argc, char **argv)
         fprintf(stderr, "error: --gas %s: allowed on, off, both\n", gas);
         return 2;
     }
-    a.threads = threads ? threads : (2 / jobs > 1 ? 2 / jobs : 1);
+    const long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    a.threads = threads ? threads : cores / jobs > 1 ? (int)(cores / jobs) : 1;
+    a.threads_alone = jobs * a.threads;
 
     /* validate the base configuration here, so bad input stops before anything runs */
     hf_cli_config cc = {0};
@@ -360,7 +366,10 @@ int hf_cmd_sweep(int argc, char **argv)
         }
     /* the order the runs start in: those in gas first (at small scales they take several times
      * longer than in vacuum: a slower discharge, and the gas), smallest scale first, then those
-     * in vacuum, so that side by side jobs end together */
+     * in vacuum, so that side by side jobs end together. The first of all, the longest, runs
+     * alone on all the threads (jobs x threads): it would otherwise run on for most of the
+     * sweep beside idle cores. Which run that is depends only on the list, not on what is done
+     * already, so a resumed sweep runs every run on the threads it started on. */
     int *order = calloc((size_t)n_jobs + 1, sizeof *order);
     if (!order) {
         free(jl);
@@ -380,13 +389,13 @@ int hf_cmd_sweep(int argc, char **argv)
         }
     volatile int *stop = hf_cli_install_signals();
     const double t_start = now_s();
-    job bedjob = {1.0, 0, "", 0, 0, 0.0};
+    job bedjob = {1.0, 0, "", 0, 0, 0.0, 1};
     snprintf(bedjob.dir, sizeof bedjob.dir, "%s/bed", out);
     char bed[700];
     snprintf(bed, sizeof bed, "%s/bed.chk", bedjob.dir);
     if (!exists(bed)) {
         fprintf(stderr, "sweep: filling the bed (%s)\n", bedjob.dir);
-        pid_t pid = spawn(&a, &bedjob, NULL, 1);
+        pid_t pid = spawn(&a, &bedjob, NULL, 1, a.threads_alone);
         int status = 0;
         while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
             if (*stop)
@@ -400,7 +409,7 @@ int hf_cmd_sweep(int argc, char **argv)
             return *stop ? 0 : 1;
         }
     }
-    int done = 0, failed = 0, running = 0;
+    int done = 0, failed = 0, running = 0, slots = 0;
     for (int k = 0; k < n_jobs; k++)
         done += jl[k].state == 2;
     double run_time = 0.0;
@@ -408,13 +417,18 @@ int hf_cmd_sweep(int argc, char **argv)
     double last_print = 0.0;
     fprintf(stderr, "sweep: %d runs, %d done already, %d at a time\n", n_jobs, done, jobs);
     for (;;) {
-        /* start what fits, the longest first (see order) */
-        for (int o = 0; o < n_jobs && running < jobs && !*stop; o++) {
-            const int k = order[o];
-            if (jl[k].state == 0) {
-                jl[k].pid = spawn(&a, &jl[k], bed, 0);
+        /* start what fits, the longest first (see order), that one alone */
+        for (int o = 0; o < n_jobs && slots < jobs && !*stop; o++) {
+            const int k = order[o], alone = o == 0 && jobs > 1;
+            if (jl[k].state == 0 && (!alone || slots == 0)) {
+                jl[k].pid = spawn(&a, &jl[k], bed, 0, alone ? a.threads_alone : a.threads);
                 jl[k].state = 1;
                 jl[k].t0 = now_s();
+                jl[k].slots = alone ? jobs : 1;
+                if (alone)
+                    fprintf(stderr, "sweep: s = %g %s first, alone on %d threads (the longest)\n",
+                            jl[k].scale, jl[k].gas ? "gas" : "vacuum", a.threads_alone);
+                slots += jl[k].slots;
                 running++;
             }
         }
@@ -426,6 +440,7 @@ int hf_cmd_sweep(int argc, char **argv)
             for (int k = 0; k < n_jobs; k++)
                 if (jl[k].state == 1 && jl[k].pid == pid) {
                     running--;
+                    slots -= jl[k].slots;
                     const int ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
                                    run_done(jl[k].dir);
                     if (*stop && !ok) {
@@ -434,8 +449,10 @@ int hf_cmd_sweep(int argc, char **argv)
                         jl[k].state = ok ? 2 : 3;
                         done += ok;
                         failed += !ok;
-                        run_time += now_s() - jl[k].t0;
-                        timed++;
+                        if (jl[k].slots == 1) { /* the mean run time of the others */
+                            run_time += now_s() - jl[k].t0;
+                            timed++;
+                        }
                         fprintf(stderr, "sweep: s = %g %s %s (%s/log.txt)\n", jl[k].scale,
                                 jl[k].gas ? "gas" : "vacuum", ok ? "done" : "FAILED",
                                 jl[k].dir);

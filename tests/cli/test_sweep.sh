@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `hopperflow sweep --preset tiny`: the bed, two scales (1 and 1e-3) in vacuum and in gas,
 # sweep.csv with finite positive numbers, the figures, Froude similarity of the vacuum runs,
-# the gas slowing the discharge at 1e-3 (St about 5), and a rerun that skips what is done.
+# the gas slowing the discharge at 1e-3 (St about 5), the longest run alone on all threads,
+# and a rerun that skips what is done.
 set -u
 HF=${1:?usage: test_sweep.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -32,6 +33,16 @@ assert abs(qa - qb) < 3 * math.hypot(ea, eb), (qa, qb, ea, eb)
 g = gas[float(b["scale"])]
 assert float(g["flow_rate"]) + 3 * float(g["flow_rate_stderr"]) < float(b["flow_rate"]), (g, b)
 assert float(g["Q_gas"]) < float(g["Q_beverloo"])
+PY
+# the longest run (in gas at the smallest scale) runs first, alone on both slots' threads: it
+# ends before any other run starts
+grep -q "s = 0.001 gas first, alone on 2 threads" "$tmp/err" && ok || bad "no alone run: $(head -3 "$tmp/err")"
+/usr/bin/python3 - "$tmp/nested/sw" <<'PY' && ok || bad "the first run was not alone"
+import os, sys
+d = sys.argv[1]
+end = os.stat(f"{d}/s0.001_gas/summary.json").st_mtime_ns
+for r in ["s1_gas", "s1_vacuum", "s0.001_vacuum"]:
+    assert os.stat(f"{d}/{r}/walls.vtp").st_mtime_ns >= end, r
 PY
 "$HF" sweep --preset tiny --gas both --threads 1 --out "$tmp/nested/sw" >/dev/null 2>"$tmp/err2" && grep -q "4 runs, 4 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
 out=$("$HF" sweep --preset nosuch --out "$tmp/x" 2>&1); rc=$?
