@@ -42,18 +42,19 @@ static const char sweep_help[] =
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
     "to each scale. Presets:\n"
     "  quick  examples/default.ini (D0 = 10 d, 14 000 particles) at s = 1, 1e-2, 1e-3, 5e-4,\n"
-    "         2.5e-4, 8e-5 (St 1e5 to 0.07, 0.11 in gas), overlap target 0.5 % (k_n / 25,\n"
-    "         dt x 5; the rate is the same within its error from 0.05 to 0.5 %,\n"
-    "         docs/validation.md), error target 5 %, at most 10^6 steps a run: 38 min\n"
-    "         with --jobs 2 on two cores\n"
+    "         2.5e-4, 6e-5 (St 1e5 to 0.07), overlap target 0.5 % (k_n / 25, dt x 5;\n"
+    "         the rate is the same within its error from 0.05 to 0.5 %,\n"
+    "         docs/validation.md), error target 5 %, at most 2 x 10^6 steps a run:\n"
+    "         57 min with --jobs 2 on two cores\n"
     "  paper  examples/paper.ini (the paper's base case, 200 000 particles) over Table I:\n"
     "         days on a larger machine\n"
     "  tiny   a small soft hopper at s = 1 and 1e-3 (St about 5), for tests\n"
     "FILE replaces the preset's case file; --scales its list. Each run has its folder\n"
     "DIR/s<scale>_<vacuum|gas> (default DIR: out/sweep); running the same command again skips\n"
-    "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1;\n"
-    "the runs in gas start first, smallest scale first: they take longest),\n"
-    "each on --threads T threads (default: 2 / N, at least 1). Writes DIR/sweep.csv and\n"
+    "finished runs and resumes interrupted ones. --jobs runs N cases side by side (default 1),\n"
+    "each on --threads T threads (default: the cores / N, at least 1); the runs in gas start\n"
+    "first, smallest scale first, because they take longest, and with N > 1 the first of\n"
+    "them runs alone on N x T threads (the bed fill too). Writes DIR/sweep.csv and\n"
     "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
@@ -468,7 +469,7 @@ int hf_cmd_sweep(int argc, char **argv)
         const double t = now_s() - t_start;
         if (t - last_print > 30.0) {
             last_print = t;
-            char el[32], eta[32] = "?";
+            char el[32], eta[48] = "?";
             hf_cli_format_duration(t, el, sizeof el);
             /* the running runs' own ETAs (the mean run time less their age where they have
              * printed none), the mean run time for each waiting one; at least the longest
@@ -487,8 +488,13 @@ int hf_cmd_sweep(int argc, char **argv)
                 left += r;
                 longest = jl[k].state == 1 ? fmax(longest, r) : longest;
             }
-            if (known)
+            if (known) {
                 hf_cli_format_duration(fmax(longest, left / jobs), eta, sizeof eta);
+            } else if (longest > 0.0) { /* runs wait that no finished run has timed yet */
+                char lo[20];
+                hf_cli_format_duration(longest, lo, sizeof lo);
+                snprintf(eta, sizeof eta, "more than %s", lo);
+            }
             fprintf(stderr, "sweep: %d/%d done, %d running, elapsed %s, ETA %s\n", done, n_jobs,
                     running, el, eta);
         }
