@@ -181,7 +181,7 @@ def main():
     ax.set_ylabel("Q (vacuum) / Q (gas)")
     ax.set_title("Inertial to viscous transition (Fig. 7)")
     ax.grid(alpha=0.3, which="both", lw=0.5)
-    ax.legend()
+    ax.legend(fontsize=8, loc="center right")  # the small-St points sit top left
     fig.tight_layout()
     fig.savefig(os.path.join(d, "fig7.png"), dpi=150)
     plt.close(fig)
