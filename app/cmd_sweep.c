@@ -104,8 +104,6 @@ typedef struct sweep_args {
     const char *file;        /* the base case file */
     const char *sets[300];   /* --set options passed to every run */
     int n_sets;
-    int threads;             /* threads per run side by side */
-    int threads_alone;       /* threads of a run alone: jobs x threads */
 } sweep_args;
 
 /* Start `hopperflow run` for job j (or the bed with fill_only) on n_threads threads, with
@@ -323,8 +321,9 @@ int hf_cmd_sweep(int argc, char **argv)
         return 2;
     }
     const long cores = sysconf(_SC_NPROCESSORS_ONLN);
-    a.threads = threads ? threads : cores / jobs > 1 ? (int)(cores / jobs) : 1;
-    a.threads_alone = jobs * a.threads;
+    if (!threads)
+        threads = cores / jobs > 1 ? (int)(cores / jobs) : 1;
+    const int threads_alone = jobs * threads; /* a run alone, and the bed fill */
 
     /* validate the base configuration here, so bad input stops before anything runs */
     hf_cli_config cc = {0};
@@ -396,7 +395,7 @@ int hf_cmd_sweep(int argc, char **argv)
     snprintf(bed, sizeof bed, "%s/bed.chk", bedjob.dir);
     if (!exists(bed)) {
         fprintf(stderr, "sweep: filling the bed (%s)\n", bedjob.dir);
-        pid_t pid = spawn(&a, &bedjob, NULL, 1, a.threads_alone);
+        pid_t pid = spawn(&a, &bedjob, NULL, 1, threads_alone);
         int status = 0;
         while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
             if (*stop)
@@ -422,13 +421,13 @@ int hf_cmd_sweep(int argc, char **argv)
         for (int o = 0; o < n_jobs && slots < jobs && !*stop; o++) {
             const int k = order[o], alone = o == 0 && jobs > 1;
             if (jl[k].state == 0 && (!alone || slots == 0)) {
-                jl[k].pid = spawn(&a, &jl[k], bed, 0, alone ? a.threads_alone : a.threads);
+                jl[k].pid = spawn(&a, &jl[k], bed, 0, alone ? threads_alone : threads);
                 jl[k].state = 1;
                 jl[k].t0 = now_s();
                 jl[k].slots = alone ? jobs : 1;
                 if (alone)
                     fprintf(stderr, "sweep: s = %g %s first, alone on %d threads (the longest)\n",
-                            jl[k].scale, jl[k].gas ? "gas" : "vacuum", a.threads_alone);
+                            jl[k].scale, jl[k].gas ? "gas" : "vacuum", threads_alone);
                 slots += jl[k].slots;
                 running++;
             }

@@ -163,16 +163,19 @@ static void vertex_gradp(const hf_gas *g, int i, int j, int k, double gp[3])
     }
 }
 
+/* The interstitial velocity u'/eps_v at vertex (i, j, k). */
+static void vertex_u(const hf_gas *g, int i, int j, int k, double u[3])
+{
+    const size_t q = VI(g, i, j, k);
+    const double e = vertex_eps(g, i, j, k);
+    for (int d = 0; d < 3; d++) u[d] = g->u[d][q] / e;
+}
+
 static void corner_w(const hf_gas *g, const int c[3], double w[2][2][2][3])
 {
     for (int z = 0; z < 2; z++)
         for (int y = 0; y < 2; y++)
-            for (int x = 0; x < 2; x++) {
-                int i = c[0] + x, j = c[1] + y, k = c[2] + z;
-                size_t q = VI(g, i, j, k);
-                double e = vertex_eps(g, i, j, k);
-                for (int d = 0; d < 3; d++) w[z][y][x][d] = g->u[d][q] / e;
-            }
+            for (int x = 0; x < 2; x++) vertex_u(g, c[0] + x, c[1] + y, c[2] + z, w[z][y][x]);
 }
 
 hf_status hf_gas_interp_velocity(const hf_gas *g, const double x[3], double u[3])
@@ -210,9 +213,7 @@ hf_status hf_gas_interp_grad_p(const hf_gas *g, const double x[3], double gp[3])
 
 void hf_gas_vertex_fields(const hf_gas *g, int i, int j, int k, double u[3], double gp[3])
 {
-    const size_t q = VI(g, i, j, k);
-    const double e = vertex_eps(g, i, j, k);
-    for (int d = 0; d < 3; d++) u[d] = g->u[d][q] / e;
+    vertex_u(g, i, j, k, u);
     vertex_gradp(g, i, j, k, gp);
 }
 
