@@ -12,6 +12,7 @@
 #include "hopperflow.h"
 
 #include "dem/dem.h"
+#include "io/csv.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -37,16 +38,62 @@ static double lcg(unsigned long long *state)
 
 static const char bench_help[] =
     "usage: hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large]\n"
-    "                            [--friction MU]\n"
+    "                            [--friction MU] [--save DIR]\n"
     "       hopperflow bench gas [--help] ...  (the hopper with gas: the time split)\n"
     "\n"
     "Time the DEM on a settled dense packing (N spheres, default 20000; --large 200000) in a\n"
     "cylinder on a plugged base, gravity on. Prints particle-steps/s (total and per core), the\n"
-    "time split and bytes per particle. Timing never makes it fail.\n";
+    "time split and bytes per particle. Timing never makes it fail.\n"
+    "--save DIR writes the settled packing (DIR/packing.csv, the box case's particle format)\n"
+    "and the parameters (DIR/bench.json) before the timed steps, so that another code can\n"
+    "time the same case: tools/lammps_bench.py DIR runs it in LAMMPS.\n";
 
-static int bench_dem(long n, long steps, long settle, int threads, double mu)
+/* The settled packing and the bench's parameters, for running the same case in another code
+ * (tools/lammps_bench.py): DIR/packing.csv (the box case's particle format) and DIR/bench.json. */
+static int save_case(const char *dir, const hf_dem *s, double d, double rho, double R, double e,
+                     long steps)
 {
-    const double d = 0.01, rho = 2500.0, g = 9.8;
+    char path[4096];
+    hf_diag diag;
+    hf_diag_init(&diag);
+    snprintf(path, sizeof path, "%s/packing.csv", dir);
+    if (hf_cli_make_dirs(dir) != 0) {
+        fprintf(stderr, "error: %s: cannot create the directory\n", dir);
+        hf_diag_free(&diag);
+        return 1;
+    }
+    if (hf_csv_write_particles(path, &s->p, 1, &diag) != HF_OK) {
+        fprintf(stderr, "error: %s\n", diag.text ? diag.text : path);
+        hf_diag_free(&diag);
+        return 1;
+    }
+    hf_diag_free(&diag);
+    snprintf(path, sizeof path, "%s/bench.json", dir);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        fprintf(stderr, "error: %s: cannot write\n", path);
+        return 1;
+    }
+    fprintf(f,
+            "{\n  \"particles\": %zu,\n  \"diameter\": %.17g,\n  \"density\": %.17g,\n"
+            "  \"cylinder_radius\": %.17g,\n  \"base_z\": 0,\n  \"gravity\": %.17g,\n"
+            "  \"kn\": %.17g,\n  \"kt\": %.17g,\n  \"restitution\": %.17g,\n"
+            "  \"friction\": %.17g,\n  \"dt\": %.17g,\n  \"skin\": %.17g,\n"
+            "  \"steps\": %ld\n}\n",
+            s->p.n, d, rho, R, -s->g[2], s->law.kn, s->law.kt, e, s->law.mu, s->dt, s->skin,
+            steps);
+    if (fclose(f) != 0) {
+        fprintf(stderr, "error: %s: write error\n", path);
+        return 1;
+    }
+    printf("saved the settled packing to %s/packing.csv and the parameters to %s/bench.json\n",
+           dir, dir);
+    return 0;
+}
+
+static int bench_dem(long n, long steps, long settle, int threads, double mu, const char *save)
+{
+    const double d = 0.01, rho = 2500.0, g = 9.8, e = 0.5;
     const double m = rho * M_PI * d * d * d / 6.0;
     /* cylinder radius for a bed about 20 d high at solid fraction ~0.7 */
     const double height = 20.0 * d;
@@ -58,7 +105,7 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu)
     /* stiffness for 0.1 % overlap at the impact speed sqrt(2 g H) (auto rule) */
     const double v = sqrt(2.0 * g * height);
     const double kn = hf_contact_stiffness_auto(m, 1e-3 * d, v, m * g * height / d);
-    s.law = hf_contact_law_make(kn, 2.0 / 7.0 * kn, 0.5, 1.0, mu);
+    s.law = hf_contact_law_make(kn, 2.0 / 7.0 * kn, e, 1.0, mu);
     hf_wall cyl = hf_wall_cylinder(0.0, 0.0, R, -1.0, 10.0);
     hf_wall base = hf_wall_base(0.0, 0.0, 0.0, 0.25 * R, 1);
     cyl.law = base.law = s.law;
@@ -106,6 +153,8 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu)
         return 1;
     }
     const double t_settle = wall_now() - t0;
+    if (save && save_case(save, &s, d, rho, R, e, steps) != 0)
+        return 1;
     memset(&s.t, 0, sizeof s.t);
     const long builds0 = s.nl.builds;
     const double ke = hf_dem_kinetic_energy(&s);
@@ -115,9 +164,18 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu)
         return 1;
     }
     const double wall = wall_now() - t0;
-    size_t touching = 0;
-    for (size_t q = 0; q < s.nl.n_pairs; q++)
-        touching += s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0;
+    /* pairs with a normal force (the contact law's own count) and pairs that overlap
+     * (|x_i - x_j| < r_i + r_j: what another code counts as a contact) */
+    size_t touching = 0, overlapping = 0;
+    for (size_t i = 0; i < s.p.n; i++)
+        for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++) {
+            const size_t j = s.nl.j[q];
+            const double *xi = s.p.x + 3 * i, *xj = s.p.x + 3 * j;
+            const double dx = xj[0] - xi[0], dy = xj[1] - xi[1], dz = xj[2] - xi[2];
+            const double rs = s.p.radius[i] + s.p.radius[j];
+            touching += s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0;
+            overlapping += dx * dx + dy * dy + dz * dz < rs * rs;
+        }
     const double ps = (double)s.p.n * (double)steps / wall;
     const double tot = s.t.neigh + s.t.pair + s.t.wall + s.t.integrate;
     printf("settled for %ld steps in %.2f s (kinetic energy then %.3g J, %.3g J/particle)\n",
@@ -128,10 +186,10 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu)
            "%.1f %% (%ld list builds)\n",
            100 * s.t.neigh / tot, 100 * s.t.pair / tot, 100 * s.t.wall / tot,
            100 * s.t.integrate / tot, s.nl.builds - builds0);
-    printf("pairs in the list: %.2f per particle, touching: %.2f per particle; largest overlap "
-           "%.3g d\n",
+    printf("pairs in the list: %.2f per particle, with a normal force: %.2f, overlapping: %.2f "
+           "per particle; largest overlap %.3g d\n",
            (double)s.nl.n_pairs / (double)s.p.n, (double)touching / (double)s.p.n,
-           s.max_overlap);
+           (double)overlapping / (double)s.p.n, s.max_overlap);
     printf("memory: %.0f bytes per particle (particles, list, history, buffers)\n",
            hf_dem_bytes_per_particle(&s));
     hf_dem_free(&s);
@@ -144,6 +202,7 @@ int hf_cmd_bench(int argc, char **argv)
     long n = 20000, steps = 500, settle = 2000;
     int threads = 1, which = 0;
     double mu = 0.3;
+    const char *save = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         char *end = NULL;
@@ -160,6 +219,8 @@ int hf_cmd_bench(int argc, char **argv)
                 fprintf(stderr, "error: --friction needs a number >= 0, got '%s'\n", argv[i]);
                 return 2;
             }
+        } else if (!strcmp(a, "--save") && i + 1 < argc) {
+            save = argv[++i];
         } else if (!strcmp(a, "--large")) {
             n = 200000;
         } else if ((!strcmp(a, "--n") || !strcmp(a, "--steps") || !strcmp(a, "--settle") ||
@@ -187,5 +248,5 @@ int hf_cmd_bench(int argc, char **argv)
         fprintf(stderr, "error: bench needs a target (dem)\n%s", bench_help);
         return 2;
     }
-    return bench_dem(n, steps, settle, threads, mu);
+    return bench_dem(n, steps, settle, threads, mu, save);
 }
