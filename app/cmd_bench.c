@@ -14,6 +14,7 @@
 #include "dem/dem.h"
 #include "io/csv.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -57,11 +58,6 @@ static int save_case(const char *dir, const hf_dem *s, double d, double rho, dou
     hf_diag diag;
     hf_diag_init(&diag);
     snprintf(path, sizeof path, "%s/packing.csv", dir);
-    if (hf_cli_make_dirs(dir) != 0) {
-        fprintf(stderr, "error: %s: cannot create the directory\n", dir);
-        hf_diag_free(&diag);
-        return 1;
-    }
     if (hf_csv_write_particles(path, &s->p, 1, &diag) != HF_OK) {
         fprintf(stderr, "error: %s\n", diag.text ? diag.text : path);
         hf_diag_free(&diag);
@@ -246,6 +242,11 @@ int hf_cmd_bench(int argc, char **argv)
     }
     if (!which) {
         fprintf(stderr, "error: bench needs a target (dem)\n%s", bench_help);
+        return 2;
+    }
+    if (save && hf_cli_make_dirs(save) != 0) { /* before the run, not after its settling */
+        fprintf(stderr, "error: --save %s: cannot create the directory (%s)\n", save,
+                strerror(errno));
         return 2;
     }
     return bench_dem(n, steps, settle, threads, mu, save);

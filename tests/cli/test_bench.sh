@@ -51,6 +51,9 @@ EOF
 [[ $rc -eq 2 ]] && ok || bad "--steps 0: rc=$rc"
 "$HF" bench dem --save >/dev/null 2>&1; rc=$?
 [[ $rc -eq 2 ]] && ok || bad "--save without DIR: rc=$rc"
+touch "$tmp/file"
+out=$("$HF" bench dem --n 100 --save "$tmp/file/sub" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "cannot create the directory" <<<"$out" && ! grep -q "settled" <<<"$out" && ok || bad "--save into a file: rc=$rc $out"
 out=$($PY "$HF_SOURCE_DIR/tools/lammps_bench.py" "$tmp/none" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "bench.json" <<<"$out" && ok || bad "lammps_bench.py without a saved case: rc=$rc $out"
 
