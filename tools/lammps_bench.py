@@ -2,7 +2,7 @@
 """Time the packing of `hopperflow bench dem --save DIR` in LAMMPS, the same case in another code.
 
     hopperflow bench dem --threads 1 --save DIR
-    tools/lammps_bench.py DIR [--steps N] [--settle N] [--export] [--lmp lmp] [--keep]
+    tools/lammps_bench.py DIR [--steps N] [--settle N] [--np P] [--export] [--lmp lmp] [--keep]
 
 Reads DIR/bench.json and DIR/packing.csv (the settled packing, just before hopperflow's timed
 steps) and runs LAMMPS (Debian's `lammps` package: `lmp`, serial, GRANULAR package) on it:
@@ -19,6 +19,8 @@ is explicit, its tangential spring is a displacement (hopperflow stores a force)
 starts with no tangential history. Both time the same contacts (the script prints LAMMPS's
 count of overlapping pairs before and after), so the figure compares the cost of a step.
 
+--np P runs LAMMPS on P MPI ranks (mpirun; its domain split in space), to set beside
+`hopperflow bench dem --threads P`.
 --settle N runs N untimed steps in LAMMPS first (its own settling of the packing). --export
 writes LAMMPS's state after the timed steps as DIR/lammps_state.csv (hopperflow's particle
 format) and DIR/lammps_state.ini, a box case (base plane, open sides: over a few hundred steps
@@ -92,7 +94,7 @@ def write_data(path, cfg, rows):
     return lo, hi
 
 
-def write_input(path, cfg, rows, steps, settle, export):
+def write_input(path, cfg, rows, steps, settle, export, nprocs):
     d = float(rows[0]["diameter"])
     rho = float(rows[0]["density"])
     m = rho * math.pi * d ** 3 / 6.0
@@ -112,7 +114,7 @@ boundary f f f
 newton off
 comm_modify vel yes
 read_data data.packing
-pair_style gran/hooke/history %(law)s
+%(balance)spair_style gran/hooke/history %(law)s
 pair_coeff * *
 neighbor %(skin).17g bin
 neigh_modify delay 0 every 1 check yes
@@ -128,7 +130,10 @@ thermo_style custom step ke c_rotation c_mean_contacts
 thermo_modify norm no format float %%.10g
 thermo %(steps)d
 """ % {"law": law, "wlaw": wlaw, "skin": cfg["skin"], "dt": cfg["dt"], "g": cfg["gravity"],
-       "R": cfg["cylinder_radius"], "z0": cfg["base_z"], "steps": steps})
+       "R": cfg["cylinder_radius"], "z0": cfg["base_z"], "steps": steps,
+       # the ranks' slabs cut where they hold equal numbers of particles (the box reaches
+       # above the bed)
+       "balance": "balance 1.0 shift xyz 20 1.0\n" if nprocs > 1 else ""})
         if settle:
             f.write("run %d\n" % settle)
         f.write("run %d\n" % steps)
@@ -193,6 +198,8 @@ def main():
     ap.add_argument("--lmp", default="lmp", help="the LAMMPS executable (default lmp)")
     ap.add_argument("--settle", type=int, default=0,
                     help="untimed LAMMPS steps before the timed ones (default 0)")
+    ap.add_argument("--np", type=int, default=1,
+                    help="MPI ranks (default 1: LAMMPS run directly, without mpirun)")
     ap.add_argument("--export", action="store_true",
                     help="write LAMMPS's final state and a box case that times it here")
     ap.add_argument("--keep", action="store_true", help="keep DIR/lammps/")
@@ -203,13 +210,23 @@ def main():
         fail("--steps: %d, needs an integer >= 1" % steps)
     if a.settle < 0:
         fail("--settle: %d, needs an integer >= 0" % a.settle)
+    if a.np < 1:
+        fail("--np: %d, needs an integer >= 1" % a.np)
+    launch = []
+    if a.np > 1:
+        mpirun = shutil.which("mpirun")
+        if mpirun is None:
+            fail("--np %d: mpirun not found (apt-get install openmpi-bin)" % a.np)
+        launch = [mpirun, "-np", str(a.np), "--oversubscribe"]
+        if os.geteuid() == 0:
+            launch.append("--allow-run-as-root")
     if shutil.which(a.lmp) is None:
         fail("%s: not found (apt-get install lammps)" % a.lmp)
     work = os.path.join(a.dir, "lammps")
     os.makedirs(work, exist_ok=True)
     write_data(os.path.join(work, "data.packing"), cfg, rows)
-    write_input(os.path.join(work, "in.bench"), cfg, rows, steps, a.settle, a.export)
-    r = subprocess.run([a.lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"],
+    write_input(os.path.join(work, "in.bench"), cfg, rows, steps, a.settle, a.export, a.np)
+    r = subprocess.run(launch + [a.lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"],
                        cwd=work, capture_output=True, text=True)
     try:
         with open(os.path.join(work, "log.lammps")) as f:

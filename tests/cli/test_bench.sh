@@ -96,6 +96,9 @@ s = json.load(open(sys.argv[1]))
 assert s["particles_in"] == 2000 and s["particles_out"] == 0 and s["steps"] == 10, s
 assert s["particle_steps_per_second"] > 0
 PY
+  # on two MPI ranks (the bench's domain split in two slabs of equal particle counts)
+  out=$($PY "$HF_SOURCE_DIR/tools/lammps_bench.py" "$tmp/b" --np 2 --steps 10 2>&1); rc=$?
+  [[ $rc -eq 0 ]] && grep -q "on 2 procs" <<<"$out" && grep -q "0.4675 at the start" <<<"$out" && ok || bad "lammps_bench.py --np 2: rc=$rc $out"
   out=$($PY "$HF_SOURCE_DIR/tools/lammps_bench.py" "$tmp/b" --settle -1 2>&1); rc=$?
   [[ $rc -eq 2 ]] && grep -q "settle" <<<"$out" && ok || bad "--settle -1: rc=$rc $out"
 else
