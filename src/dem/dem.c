@@ -376,6 +376,13 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                     keep[i] = 1;
                 s->removed += !keep[i];
             }
+            /* the largest speed and displacement over the particles that stay: those that
+             * leave (the fastest, falling out of the hopper) would otherwise force the build
+             * that hf_neigh_compact spares */
+            v2max = d2max = 0.0;
+            for (size_t i = 0; i < n; i++)
+                if (keep[i])
+                    track_speed_and_move(p, i, &v2max, &d2max);
         }
         s->vmax = sqrt(v2max);
         if (!isfinite(v2max)) {
@@ -384,7 +391,11 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         double t1 = now();
         s->t.integrate += t1 - t0;
-        if (out || hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
+        /* particles that left: dropped from the list without a build while it holds */
+        const int compacted = out && !hf_neigh_needs_build(&s->nl, p->n, s->skin,
+                                                           dt * s->vmax, d2max) &&
+                              hf_neigh_compact(&s->nl, p, keep) == HF_OK;
+        if (!compacted && hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
             st = hf_neigh_build(&s->nl, p, s->skin, nthr, out ? keep : NULL);
             if (st == HF_ENONFINITE) {
                 free(keep);

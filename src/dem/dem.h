@@ -62,6 +62,8 @@ typedef struct hf_neigh {
     size_t cap_old;     /* entries allocated in kstart and old_of */
     size_t n_built;     /* particles at the last build */
     long builds;        /* number of builds */
+    long compactions;   /* removals without a build (hf_neigh_compact) since hf_neigh_init
+                         * (not checkpointed) */
     /* pair-force windows of the threaded force loop (forces.c): thread t of win_nt writes
      * the particles [n t/win_nt, win_end[t]); win_nt = 0: not computed for this list */
     size_t *win_end;
@@ -148,6 +150,11 @@ void hf_neigh_free(hf_neigh *nl);
  * keep[i] == 0 are removed first (after their histories are saved). */
 hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
                          const unsigned char *keep);
+/* Remove the particles with keep[i] = 0 from p and from the list without a build (the list
+ * must hold p's particles: n_built = n): the order of the particles left is kept, the pairs
+ * with a removed particle go, the others keep their history. The list stays valid under the
+ * same displacement test (x0 goes with the particles). */
+hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *keep);
 /* Largest displacement since the last build exceeds (skin - margin)/2? (margin: the distance
  * inside which the force loop must see a pair, dt vmax; d2max: the largest squared
  * displacement of the n particles since the build, which the integrator finds in its pass

@@ -10,6 +10,12 @@
  * indices then (owner, partner), and found again after it through the build's permutation
  * (and compaction) of the particles, which maps each particle to its index before: a
  * rebuild or re-sort never changes a contact, and no search over ids is needed.
+ *
+ * Particles that leave through an open face do not force a build: hf_neigh_compact drops
+ * them from the particles and the list (their pairs go, the others keep their place and
+ * history), which keeps the list valid under the same displacement test, at the cost of one
+ * pass over the list instead of a build. In a discharge a particle leaves every few tens of
+ * steps, and a build costs several steps.
  */
 #include "dem/dem.h"
 
@@ -301,6 +307,46 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     } else if (nl->n_pairs) {
         memset(nl->hist, 0, nl->n_pairs * HF_CONTACT_HIST * sizeof(double));
     }
+    return HF_OK;
+}
+
+hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *keep)
+{
+    const size_t n = p->n;
+    if (!nl->start || nl->n_built != n)
+        return HF_EINVAL; /* the list must hold exactly these particles */
+    size_t *new_of = nl->perm; /* scratch of the build, n entries */
+    size_t m = 0;
+    for (size_t a = 0; a < n; a++)
+        new_of[a] = keep[a] ? m++ : SIZE_MAX;
+    /* in place, front to back: particle a's pairs move to new_of[a] <= a, so nothing is
+     * overwritten before it is read (start[a], start[a + 1] are read before start[new_of[a]]
+     * is written) */
+    size_t w = 0;
+    for (size_t a = 0; a < n; a++) {
+        const size_t q0 = nl->start[a], q1 = nl->start[a + 1];
+        if (!keep[a])
+            continue;
+        nl->start[new_of[a]] = w;
+        nl->cell_of[new_of[a]] = nl->cell_of[a];
+        for (size_t q = q0; q < q1; q++) {
+            const size_t j = nl->j[q];
+            if (!keep[j])
+                continue;
+            nl->j[w] = (uint32_t)new_of[j];
+            if (w != q)
+                memcpy(nl->hist + HF_CONTACT_HIST * w, nl->hist + HF_CONTACT_HIST * q,
+                       HF_CONTACT_HIST * sizeof(double));
+            w++;
+        }
+    }
+    nl->start[m] = w;
+    hf_particles_compact(p, keep);
+    nl->n_built = m;
+    nl->n_pairs = w;
+    nl->win_nt = 0;
+    nl->wreach_ok = 0;
+    nl->compactions++;
     return HF_OK;
 }
 

@@ -1,6 +1,6 @@
 /*
  * Unit tests of the DEM engine's parts: neighbour list against brute force, contact history
- * across rebuilds and re-sorts, the stateless tangential kernel (Coulomb truncation as a
+ * across rebuilds and re-sorts, removal of particles from the list without a build, the stateless tangential kernel (Coulomb truncation as a
  * vector, rotation of the history into the tangent plane), removal through open faces,
  * non-finite detection, and the memory per particle.
  */
@@ -13,6 +13,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static double lcg(unsigned long long *state)
@@ -31,40 +32,124 @@ static void base(hf_dem *s, int walls)
     s->threads = 1;
 }
 
-static void test_list_matches_brute_force(void **st)
+/* Random spheres in a box: n of them, seeded. */
+static void random_spheres(hf_dem *s, int n, double lx, unsigned long long seed)
 {
-    (void)st;
-    hf_dem s;
-    base(&s, 0);
-    unsigned long long seed = 3;
-    for (int i = 0; i < 3000; i++) {
-        const double x[3] = {0.2 * lcg(&seed), 0.1 * lcg(&seed), 0.05 * lcg(&seed)};
-        assert_int_equal(hf_dem_add_particle(&s, x, NULL, NULL, 0.004 + 0.004 * lcg(&seed),
+    for (int i = 0; i < n; i++) {
+        const double x[3] = {lx * lcg(&seed), 0.1 * lcg(&seed), 0.05 * lcg(&seed)};
+        assert_int_equal(hf_dem_add_particle(s, x, NULL, NULL, 0.004 + 0.004 * lcg(&seed),
                                              2500.0, NULL),
                          HF_OK);
     }
-    assert_int_equal(hf_neigh_build(&s.nl, &s.p, s.skin, 1, NULL), HF_OK);
-    const hf_particles *p = &s.p;
+}
+
+/* Every pair within the cutoff of positions x (brute force) is in the list once, under
+ * the smaller index; returns how many there are. */
+static size_t assert_listed(const hf_dem *s, const double *x)
+{
+    const hf_particles *p = &s->p;
     size_t want = 0;
     for (size_t i = 0; i < p->n; i++)
         for (size_t j = i + 1; j < p->n; j++) {
             double d2 = 0.0;
             for (int k = 0; k < 3; k++)
-                d2 += pow(p->x[3 * j + k] - p->x[3 * i + k], 2);
-            const double rc = p->radius[i] + p->radius[j] + s.skin;
+                d2 += pow(x[3 * j + k] - x[3 * i + k], 2);
+            const double rc = p->radius[i] + p->radius[j] + s->skin;
             if (d2 < rc * rc) {
                 want++;
-                /* present in i's list (j > i in the sorted order) */
                 int found = 0;
-                for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++)
-                    found += s.nl.j[q] == j;
+                for (size_t q = s->nl.start[i]; q < s->nl.start[i + 1]; q++)
+                    found += s->nl.j[q] == j;
                 assert_int_equal(found, 1);
             }
         }
+    return want;
+}
+
+static void test_list_matches_brute_force(void **st)
+{
+    (void)st;
+    hf_dem s;
+    base(&s, 0);
+    random_spheres(&s, 3000, 0.2, 3);
+    assert_int_equal(hf_neigh_build(&s.nl, &s.p, s.skin, 1, NULL), HF_OK);
+    const hf_particles *p = &s.p;
+    const size_t want = assert_listed(&s, p->x);
     assert_int_equal(s.nl.n_pairs, want);
     /* sorted by cell: cell index non-decreasing along the particles */
     for (size_t i = 1; i < p->n; i++)
         assert_true(s.nl.cell_of[i] >= s.nl.cell_of[i - 1]);
+    hf_dem_free(&s);
+}
+
+/* Removal without a build (hf_neigh_compact): the particles left keep their order, the list
+ * holds exactly the pairs of the list before between particles left, each with its history,
+ * and so still every pair within the cutoff of the positions at the build. */
+static void test_compact_keeps_pairs(void **st)
+{
+    (void)st;
+    hf_dem s;
+    base(&s, 0);
+    random_spheres(&s, 2000, 0.1, 11);
+    unsigned long long seed = 12;
+    hf_particles *p = &s.p;
+    assert_int_equal(hf_neigh_build(&s.nl, p, s.skin, 1, NULL), HF_OK);
+    /* a history that names its pair: (id_i, id_j, id_i + id_j, 1) */
+    const size_t n0 = p->n, np0 = s.nl.n_pairs;
+    int64_t *pi = malloc(np0 * sizeof *pi), *pj = malloc(np0 * sizeof *pj);
+    for (size_t i = 0; i < n0; i++)
+        for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++) {
+            double *h = s.nl.hist + HF_CONTACT_HIST * q;
+            pi[q] = p->id[i];
+            pj[q] = p->id[s.nl.j[q]];
+            h[0] = (double)pi[q];
+            h[1] = (double)pj[q];
+            h[2] = (double)(pi[q] + pj[q]);
+            h[3] = 1.0;
+        }
+    unsigned char *keep = malloc(n0), *gone = calloc((size_t)p->next_id, 1);
+    int64_t *ids0 = malloc(n0 * sizeof *ids0);
+    for (size_t i = 0; i < n0; i++) {
+        keep[i] = lcg(&seed) > 0.3;
+        gone[p->id[i]] = !keep[i];
+        ids0[i] = p->id[i];
+    }
+    size_t want_pairs = 0;
+    for (size_t q = 0; q < np0; q++)
+        want_pairs += !gone[pi[q]] && !gone[pj[q]];
+    const long builds = s.nl.builds;
+    assert_int_equal(hf_neigh_compact(&s.nl, p, keep), HF_OK);
+    assert_int_equal(s.nl.builds, builds); /* no build */
+    assert_int_equal(s.nl.n_built, p->n);
+    assert_int_equal(s.nl.n_pairs, want_pairs);
+    /* the particles left, in their order */
+    size_t m = 0;
+    for (size_t i = 0; i < n0; i++)
+        if (keep[i])
+            assert_int_equal(p->id[m++], ids0[i]);
+    assert_int_equal(m, p->n);
+    /* every pair left is one of before, with its history; half list order kept */
+    for (size_t i = 0; i < p->n; i++)
+        for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++) {
+            const size_t j = s.nl.j[q];
+            const double *h = s.nl.hist + HF_CONTACT_HIST * q;
+            assert_true(j > i && j < p->n);
+            assert_true(h[0] == (double)p->id[i] && h[1] == (double)p->id[j]);
+            assert_true(h[2] == (double)(p->id[i] + p->id[j]) && h[3] == 1.0);
+        }
+    /* and every pair within the cutoff (of the positions at the build) is listed once */
+    assert_int_equal(assert_listed(&s, p->x0), s.nl.n_pairs);
+    /* a list that does not hold the particles is refused */
+    keep[0] = 1;
+    const size_t nb = s.nl.n_built;
+    s.nl.n_built = nb + 1;
+    assert_int_equal(hf_neigh_compact(&s.nl, p, keep), HF_EINVAL);
+    s.nl.n_built = nb;
+    free(pi);
+    free(pj);
+    free(keep);
+    free(gone);
+    free(ids0);
     hf_dem_free(&s);
 }
 
@@ -101,6 +186,8 @@ static void sheared_pair(double skin, int remove_far, double out[6], long *build
     assert_int_equal(hf_neigh_history(&s.nl, &s.p, 1, 2, h), 1);
     assert_true(fabs(h[1]) > 0.0); /* a spring force along y exists */
     assert_int_equal(s.removed, remove_far ? 1 : 0);
+    /* it leaves while the pair's displacement keeps the list: dropped without a build */
+    assert_int_equal(s.nl.compactions, remove_far ? 1 : 0);
     *builds = s.nl.builds;
     hf_dem_free(&s);
     hf_diag_free(&diag);
@@ -202,6 +289,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_list_matches_brute_force),
         cmocka_unit_test(test_history_survives_rebuild),
+        cmocka_unit_test(test_compact_keeps_pairs),
         cmocka_unit_test(test_tangential_kernel),
         cmocka_unit_test(test_removal_and_nonfinite),
         cmocka_unit_test(test_external_hook),
