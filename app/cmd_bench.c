@@ -1,5 +1,6 @@
 /*
- * `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large] [--friction MU]`
+ * `hopperflow bench dem [--n N] [--steps S] [--settle S] [--threads T] [--large] [--friction MU]
+ *                       [--save DIR]`
  *
  * Times the DEM engine on a dense packing with gravity and walls: N spheres (default 20 000;
  * --large: 200 000) of d = 10 mm on a slightly expanded FCC lattice in a vertical cylinder on
@@ -7,12 +8,14 @@
  * --settle steps (default 2000), then timed over --steps steps (default 500). Prints
  * particle-steps per second, per core, the time split (neighbour search, contacts, walls,
  * integration) and bytes per particle. Never fails on timing (exit 0 unless the run fails).
+ * --save DIR writes the settled packing and the parameters for tools/lammps_bench.py.
  */
 #include "commands.h"
 #include "hopperflow.h"
 
 #include "dem/dem.h"
 #include "io/csv.h"
+#include "io/json.h"
 
 #include <errno.h>
 #include <math.h>
@@ -70,15 +73,23 @@ static int save_case(const char *dir, const hf_dem *s, double d, double rho, dou
         fprintf(stderr, "error: %s: cannot write\n", path);
         return 1;
     }
-    fprintf(f,
-            "{\n  \"particles\": %zu,\n  \"diameter\": %.17g,\n  \"density\": %.17g,\n"
-            "  \"cylinder_radius\": %.17g,\n  \"base_z\": 0,\n  \"gravity\": %.17g,\n"
-            "  \"kn\": %.17g,\n  \"kt\": %.17g,\n  \"restitution\": %.17g,\n"
-            "  \"friction\": %.17g,\n  \"dt\": %.17g,\n  \"skin\": %.17g,\n"
-            "  \"steps\": %ld\n}\n",
-            s->p.n, d, rho, R, -s->g[2], s->law.kn, s->law.kt, e, s->law.mu, s->dt, s->skin,
-            steps);
-    if (fclose(f) != 0) {
+    hf_json j;
+    hf_json_init(&j, f);
+    hf_json_begin_object(&j, NULL);
+    hf_json_int(&j, "particles", (long long)s->p.n);
+    hf_json_number(&j, "diameter", d);
+    hf_json_number(&j, "density", rho);
+    hf_json_number(&j, "cylinder_radius", R);
+    hf_json_number(&j, "base_z", 0.0);
+    hf_json_number(&j, "gravity", -s->g[2]);
+    hf_json_number(&j, "kn", s->law.kn);
+    hf_json_number(&j, "kt", s->law.kt);
+    hf_json_number(&j, "restitution", e);
+    hf_json_number(&j, "friction", s->law.mu);
+    hf_json_number(&j, "dt", s->dt);
+    hf_json_number(&j, "skin", s->skin);
+    hf_json_int(&j, "steps", steps);
+    if (hf_json_finish(&j) != 0) {
         fprintf(stderr, "error: %s: write error\n", path);
         return 1;
     }
