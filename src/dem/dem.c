@@ -391,11 +391,12 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         double t1 = now();
         s->t.integrate += t1 - t0;
-        /* particles that left: dropped from the list without a build while it holds */
-        const int compacted = out && !hf_neigh_needs_build(&s->nl, p->n, s->skin,
-                                                           dt * s->vmax, d2max) &&
-                              hf_neigh_compact(&s->nl, p, keep) == HF_OK;
-        if (!compacted && hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
+        if (!hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
+            /* particles that left: dropped from the list, which holds (so it holds exactly
+             * p's particles, the one condition hf_neigh_compact has) */
+            if (out)
+                hf_neigh_compact(&s->nl, p, keep);
+        } else {
             st = hf_neigh_build(&s->nl, p, s->skin, nthr, out ? keep : NULL);
             if (st == HF_ENONFINITE) {
                 free(keep);
