@@ -5,7 +5,7 @@
     tools/lammps_bench.py DIR [--steps N] [--settle N] [--np P] [--export] [--lmp lmp] [--keep]
 
 Reads DIR/bench.json and DIR/packing.csv (the settled packing, just before hopperflow's timed
-steps) and runs LAMMPS (Debian's `lammps` package: `lmp`, serial, GRANULAR package) on it:
+steps) and runs LAMMPS (Debian's `lammps` package: `lmp`, with the GRANULAR package) on it:
 the same spheres with the same positions, velocities and spins, the same cylinder and flat
 base (the bench's plugged orifice is a flat base), gravity, time step and Verlet skin
 (`neighbor SKIN bin`, checked every step as hopperflow does), for the same number of steps.
@@ -23,8 +23,9 @@ count of overlapping pairs before and after), so the figure compares the cost of
 `hopperflow bench dem --threads P`.
 --settle N runs N untimed steps in LAMMPS first (its own settling of the packing). --export
 writes LAMMPS's state after the timed steps as DIR/lammps_state.csv (hopperflow's particle
-format) and DIR/lammps_state.ini, a box case (base plane, open sides: over a few hundred steps
-the cylinder holds nothing back) with the bench's law, time step and steps, so that
+format) and DIR/lammps_state.ini, a box case with the bench's law, time step and steps (a
+base plane and open sides: the box case has no cylinder, and over a few hundred steps the
+outer particles it no longer holds move by less than a micrometre), so that
 `hopperflow run DIR/lammps_state.ini --threads 1 --out OUT` times the state that LAMMPS
 timed, and OUT/summary.json has hopperflow's particle_steps_per_second for it.
 
