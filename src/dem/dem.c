@@ -107,7 +107,7 @@ hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag)
         return HF_EINVAL;
     }
     double t0 = now();
-    hf_status st = hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s), NULL);
+    hf_status st = hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s));
     s->t.neigh += now() - t0;
     if (st != HF_OK) {
         hf_diag_error(diag, "DEM: out of memory building the neighbour list");
@@ -359,6 +359,9 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                 keep = t;
                 keep_cap = n;
             }
+            /* the largest speed and displacement over the particles that stay: those that
+             * leave (the fastest, falling out of the hopper) would otherwise force a build */
+            v2max = d2max = 0.0;
             for (size_t i = 0; i < n; i++) {
                 keep[i] = 1;
                 for (int k = 0; k < 3 && keep[i]; k++) {
@@ -375,14 +378,9 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                                   isfinite(p->x[3 * i + 2])))
                     keep[i] = 1;
                 s->removed += !keep[i];
-            }
-            /* the largest speed and displacement over the particles that stay: those that
-             * leave (the fastest, falling out of the hopper) would otherwise force the build
-             * that hf_neigh_compact spares */
-            v2max = d2max = 0.0;
-            for (size_t i = 0; i < n; i++)
                 if (keep[i])
                     track_speed_and_move(p, i, &v2max, &d2max);
+            }
         }
         s->vmax = sqrt(v2max);
         if (!isfinite(v2max)) {
@@ -391,13 +389,16 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         double t1 = now();
         s->t.integrate += t1 - t0;
-        if (!hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
-            /* particles that left: dropped from the list, which holds (so it holds exactly
-             * p's particles, the one condition hf_neigh_compact has) */
-            if (out)
-                hf_neigh_compact(&s->nl, p, keep);
-        } else {
-            st = hf_neigh_build(&s->nl, p, s->skin, nthr, out ? keep : NULL);
+        /* particles that left: dropped from the particles and the list, then a build only
+         * if the displacement test asks for one */
+        if (out && (st = hf_neigh_compact(&s->nl, p, keep)) != HF_OK) {
+            free(keep);
+            hf_diag_error(diag, "DEM: the neighbour list holds %zu particles, more than the %zu "
+                                "there are", s->nl.n_built, p->n);
+            return st;
+        }
+        if (hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
+            st = hf_neigh_build(&s->nl, p, s->skin, nthr);
             if (st == HF_ENONFINITE) {
                 free(keep);
                 return report_nonfinite(s, s->step + 1, diag);

@@ -58,8 +58,7 @@ typedef struct hf_neigh {
     struct hf_neigh_kept *kept;
     size_t n_kept, cap_kept;
     size_t *kstart;     /* n_built + 1 of the list before the build */
-    uint32_t *old_of;   /* scratch: index before the compaction of each kept particle */
-    size_t cap_old;     /* entries allocated in kstart and old_of */
+    size_t cap_kstart;  /* entries allocated in kstart */
     size_t n_built;     /* particles at the last build */
     long builds;        /* number of builds */
     long compactions;   /* removals without a build (hf_neigh_compact) since hf_neigh_init
@@ -146,14 +145,12 @@ long hf_dem_find(const hf_dem *s, int64_t id);
 void hf_neigh_init(hf_neigh *nl);
 void hf_neigh_free(hf_neigh *nl);
 /* Re-sort the particles by cell, rebuild the list with cutoff r_i + r_j + skin, and carry the
- * contact history of touching pairs over by global id. keep (may be NULL): particles with
- * keep[i] == 0 are removed first (after their histories are saved). */
-hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
-                         const unsigned char *keep);
+ * contact history of touching pairs over through the re-sort. */
+hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads);
 /* Remove the particles with keep[i] = 0 from p and from the list without a build (the list
- * must hold p's particles: n_built = n): the order of the particles left is kept, the pairs
- * with a removed particle go, the others keep their history. The list stays valid under the
- * same displacement test (x0 goes with the particles). */
+ * holds p's first n_built particles; HF_EINVAL when n_built > n): the order of the particles
+ * left is kept, the pairs with a removed particle go, the others keep their history. The
+ * list stays valid under the same displacement test (x0 goes with the particles). */
 hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *keep);
 /* Largest displacement since the last build exceeds (skin - margin)/2? (margin: the distance
  * inside which the force loop must see a pair, dt vmax; d2max: the largest squared

@@ -8,14 +8,15 @@
  * distance at which the force loop starts the damping window, margin = dt vmax) is listed.
  * The tangential history of each touching pair is saved before the build under the pair's
  * indices then (owner, partner), and found again after it through the build's permutation
- * (and compaction) of the particles, which maps each particle to its index before: a
+ * of the particles, which maps each particle to its index before: a
  * rebuild or re-sort never changes a contact, and no search over ids is needed.
  *
- * Particles that leave through an open face do not force a build: hf_neigh_compact drops
+ * Particles that leave through an open face are removed by hf_neigh_compact, which drops
  * them from the particles and the list (their pairs go, the others keep their place and
- * history), which keeps the list valid under the same displacement test, at the cost of one
+ * history): the list stays valid under the same displacement test, so a removal costs one
  * pass over the list instead of a build. In a discharge a particle leaves every few tens of
- * steps, and a build costs several steps.
+ * steps, and a build costs several steps. A build, when the test asks for one, starts from
+ * the compacted particles and list.
  */
 #include "dem/dem.h"
 
@@ -36,7 +37,6 @@ void hf_neigh_free(hf_neigh *nl)
     free(nl->tmp);
     free(nl->kept);
     free(nl->kstart);
-    free(nl->old_of);
     free(nl->win_end);
     hf_neigh_init(nl);
 }
@@ -55,7 +55,7 @@ static int grow(void **a, size_t *cap, size_t want, size_t elem)
 }
 
 /* Save the non-zero histories of the current list by owner (kstart) and partner index, in
- * list order, before the particles are compacted and re-sorted. */
+ * list order, before the particles are re-sorted. */
 static hf_status save_history(hf_neigh *nl, const hf_particles *p)
 {
     nl->n_kept = 0;
@@ -75,11 +75,8 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
         nl->cap_kept = cnt;
     }
     const size_t need = (nl->n_built > p->n ? nl->n_built : p->n) + 1;
-    size_t capk = nl->cap_old, capo = nl->cap_old;
-    if (!grow((void **)&nl->kstart, &capk, need, sizeof *nl->kstart) ||
-        !grow((void **)&nl->old_of, &capo, need, sizeof *nl->old_of))
+    if (!grow((void **)&nl->kstart, &nl->cap_kstart, need, sizeof *nl->kstart))
         return HF_ENOMEM;
-    nl->cap_old = capk < capo ? capk : capo;
     for (size_t a = 0; a < nb; a++) {
         nl->kstart[a] = nl->n_kept;
         for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
@@ -97,31 +94,13 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
     return HF_OK;
 }
 
-
-/* The index before this build of the particle now at k: through the re-sort (perm) and,
- * when particles were removed, the compaction (old_of). */
-static inline size_t index_before(const hf_neigh *nl, const unsigned char *keep, size_t k)
-{
-    return keep ? nl->old_of[nl->perm[k]] : nl->perm[k];
-}
-
-hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads,
-                         const unsigned char *keep)
+hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads)
 {
     hf_status st = save_history(nl, p);
     if (st != HF_OK)
         return st;
-    /* the histories are found again through each particle's index before the build: the
-     * compaction keeps the order, old_of maps a compacted index back */
+    /* the histories are found again through each particle's index before the build, perm */
     const size_t n_old = nl->start ? nl->n_built : 0;
-    if (keep && n_old) {
-        size_t m = 0;
-        for (size_t a = 0; a < p->n; a++)
-            if (keep[a])
-                nl->old_of[m++] = (uint32_t)a;
-    }
-    if (keep)
-        hf_particles_compact(p, keep);
     const size_t n = p->n;
     const int nthr = threads > 1 ? threads : 1;
     nl->n_built = n;
@@ -285,10 +264,10 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
      * the build; the pair was listed under the smaller one, in the saved order */
     if (nl->n_kept) {
         for (size_t i = 0; i < n; i++) {
-            const size_t a = index_before(nl, keep, i);
+            const size_t a = nl->perm[i];
             for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
                 double *h = nl->hist + HF_CONTACT_HIST * q;
-                const size_t b = index_before(nl, keep, nl->j[q]);
+                const size_t b = nl->perm[nl->j[q]];
                 const size_t own = a < b ? a : b, other = a < b ? b : a;
                 h[0] = h[1] = h[2] = h[3] = 0.0;
                 if (own >= n_old)
@@ -312,18 +291,19 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
 
 hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *keep)
 {
-    const size_t n = p->n;
-    if (!nl->start || nl->n_built != n)
-        return HF_EINVAL; /* the list must hold exactly these particles */
-    size_t *new_of = nl->perm; /* scratch of the build, n entries */
+    const size_t n = p->n, nb = nl->start ? nl->n_built : 0;
+    if (nb > n)
+        return HF_EINVAL; /* a list of particles that p does not hold */
+    /* the list holds particles 0 .. nb - 1 (those added since have no pairs yet) */
+    size_t *new_of = nl->perm; /* scratch of the build, n_built entries */
     size_t m = 0;
-    for (size_t a = 0; a < n; a++)
+    for (size_t a = 0; a < nb; a++)
         new_of[a] = keep[a] ? m++ : SIZE_MAX;
     /* in place, front to back: particle a's pairs move to new_of[a] <= a, so nothing is
      * overwritten before it is read (start[a], start[a + 1] are read before start[new_of[a]]
      * is written) */
     size_t w = 0;
-    for (size_t a = 0; a < n; a++) {
+    for (size_t a = 0; a < nb; a++) {
         const size_t q0 = nl->start[a], q1 = nl->start[a + 1];
         if (!keep[a])
             continue;
@@ -340,10 +320,12 @@ hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *k
             w++;
         }
     }
-    nl->start[m] = w;
+    if (nl->start) {
+        nl->start[m] = w;
+        nl->n_built = m;
+        nl->n_pairs = w;
+    }
     hf_particles_compact(p, keep);
-    nl->n_built = m;
-    nl->n_pairs = w;
     nl->win_nt = 0;
     nl->wreach_ok = 0;
     nl->compactions++;

@@ -1,7 +1,8 @@
 /*
  * Unit tests of the DEM engine's parts: neighbour list against brute force, contact history
- * across rebuilds and re-sorts, removal of particles from the list without a build, the stateless tangential kernel (Coulomb truncation as a
- * vector, rotation of the history into the tangent plane), removal through open faces,
+ * across rebuilds and re-sorts, removal of particles from the list without a build, the
+ * stateless tangential kernel (Coulomb truncation as a vector, rotation of the history into
+ * the tangent plane), removal through open faces,
  * non-finite detection, and the memory per particle.
  */
 #include <setjmp.h>
@@ -72,7 +73,7 @@ static void test_list_matches_brute_force(void **st)
     hf_dem s;
     base(&s, 0);
     random_spheres(&s, 3000, 0.2, 3);
-    assert_int_equal(hf_neigh_build(&s.nl, &s.p, s.skin, 1, NULL), HF_OK);
+    assert_int_equal(hf_neigh_build(&s.nl, &s.p, s.skin, 1), HF_OK);
     const hf_particles *p = &s.p;
     const size_t want = assert_listed(&s, p->x);
     assert_int_equal(s.nl.n_pairs, want);
@@ -93,7 +94,7 @@ static void test_compact_keeps_pairs(void **st)
     random_spheres(&s, 2000, 0.1, 11);
     unsigned long long seed = 12;
     hf_particles *p = &s.p;
-    assert_int_equal(hf_neigh_build(&s.nl, p, s.skin, 1, NULL), HF_OK);
+    assert_int_equal(hf_neigh_build(&s.nl, p, s.skin, 1), HF_OK);
     /* a history that names its pair: (id_i, id_j, id_i + id_j, 1) */
     const size_t n0 = p->n, np0 = s.nl.n_pairs;
     int64_t *pi = malloc(np0 * sizeof *pi), *pj = malloc(np0 * sizeof *pj);
@@ -155,7 +156,7 @@ static void test_compact_keeps_pairs(void **st)
 
 /* Two spheres pressed together and sheared: the history is the same whether the list is
  * rebuilt (and re-sorted) every step or never, and when a third particle leaves the domain
- * (remove_far: the rebuild then also compacts the particle arrays). */
+ * (remove_far: its removal then compacts the particle arrays and the list). */
 static void sheared_pair(double skin, int remove_far, double out[6], long *builds)
 {
     hf_dem s;
