@@ -74,12 +74,11 @@ def read_case(d):
 
 
 def write_data(path, cfg, rows):
-    lo = [min(float(r[k]) for r in rows) for k in "xyz"]
-    hi = [max(float(r[k]) for r in rows) for k in "xyz"]
+    top = max(float(r["z"]) for r in rows)
     R = cfg["cylinder_radius"]
     d = cfg["diameter"]
     # a fixed box around the cylinder and the bed (LAMMPS needs one; no particle leaves it)
-    box = [(-R - d, R + d), (-R - d, R + d), (cfg["base_z"] - d, hi[2] + 20 * d)]
+    box = [(-R - d, R + d), (-R - d, R + d), (cfg["base_z"] - d, top + 20 * d)]
     with open(path, "w") as f:
         f.write("hopperflow bench dem packing\n\n%d atoms\n1 atom types\n\n" % len(rows))
         for (a, b), ax in zip(box, "xyz"):
@@ -92,13 +91,11 @@ def write_data(path, cfg, rows):
         for n, r in enumerate(rows, 1):
             f.write("%d %s %s %s %s %s %s\n" % (n, r["vx"], r["vy"], r["vz"], r["wx"], r["wy"],
                                               r["wz"]))
-    return lo, hi
 
 
-def write_input(path, cfg, rows, steps, settle, export, nprocs):
-    d = float(rows[0]["diameter"])
-    rho = float(rows[0]["density"])
-    m = rho * math.pi * d ** 3 / 6.0
+def write_input(path, cfg, steps, settle, export, nprocs):
+    d = cfg["diameter"]
+    m = cfg["density"] * math.pi * d ** 3 / 6.0  # the bench's spheres are all alike
     e = cfg["restitution"]
     zeta = 0.0 if e >= 1.0 else -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
     kn, kt = cfg["kn"], cfg["kt"]
@@ -226,7 +223,7 @@ def main():
     work = os.path.join(a.dir, "lammps")
     os.makedirs(work, exist_ok=True)
     write_data(os.path.join(work, "data.packing"), cfg, rows)
-    write_input(os.path.join(work, "in.bench"), cfg, rows, steps, a.settle, a.export, a.np)
+    write_input(os.path.join(work, "in.bench"), cfg, steps, a.settle, a.export, a.np)
     r = subprocess.run(launch + [a.lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"],
                        cwd=work, capture_output=True, text=True)
     try:
