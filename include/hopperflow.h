@@ -143,6 +143,10 @@ typedef struct hf_config {
         int enabled;      /* gas phase on (1) or vacuum (0), default 0 (no) */
         int pressure_gradient_force; /* -V grad p on the particles (Eq. 33), default 1 */
         int rotational_drag;         /* rotational drag torque (Eq. 38), default 1 */
+        int drag;         /* drag law: 0 difelice (default), 1 difelice_paper, 2 stokes
+                             (src/coupling/drag.c, hf_drag_law) */
+        int solve;        /* 1 (default): solve the gas; 0: hold it at rest (no gas step, no
+                             pressure gradient) */
         double cell_size; /* gas cell side, m (scaled by run.scale); 0 = auto (3.2 d) */
         double steps_per_gas_step; /* DEM steps per gas step (an integer); 0 = auto (the gas
                                       solver's stable dt over the DEM dt, re-evaluated) */

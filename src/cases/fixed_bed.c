@@ -223,6 +223,7 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
                             hf_gas **gas_out, hf_coupling **cpl_out, hf_cfd_grid *grid,
                             hf_diag *diag)
 {
+    const hf_drag_law law = (hf_drag_law)cfg->gas.drag;
     hf_cfd_bc bc[6];
     memset(bc, 0, sizeof bc);
     for (int f = 0; f < 4; f++)
@@ -258,9 +259,12 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
      * voidage 0.38 */
     const double Uc = fmax(cfg->gas.superficial_velocity, 1e-300);
     const double beta_est = hf_drag_fixed_bed_dpdz(cfg->gas.density, cfg->gas.viscosity, r->d,
-                                                   0.38, Uc, HF_CD_HOLZER) / Uc;
+                                                   0.38, Uc, law) / Uc;
     const double re = cfg->gas.density * r->d * Uc / cfg->gas.viscosity;
-    const double lag = (1.5 * sqrt(re) + 0.42 * re) / (24.0 + 3.0 * sqrt(re) + 0.42 * re);
+    const double P = hf_drag_re_cd(re, law);
+    const double lag = law == HF_DRAG_STOKES         ? 0.0
+                       : law == HF_DRAG_DIFELICE_PAPER ? 0.42 * re / P
+                                                       : (1.5 * sqrt(re) + 0.42 * re) / P;
     const double dt_cap = fmin(0.05 * h / Uc, 0.25 / lag * cfg->gas.density / beta_est);
     for (long it = 0; it < 20000 && st == HF_OK; it++) {
         st = hf_coupling_particle_forces(c, &s->p, NULL, NULL, 0, NULL, NULL, NULL);
@@ -292,6 +296,7 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
 
 hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag *diag)
 {
+    const hf_drag_law law = (hf_drag_law)cfg->gas.drag;
     memset(r, 0, sizeof *r);
     hf_particles_init(&r->bed, 0);
     r->d = hf_config_length(cfg, cfg->particles.diameter);
@@ -349,7 +354,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
     const double U_t = r->U_target;
     const double eps_guess = r->bed_voidage;
     double p_hyd = cfg->gas.pressure + rho * g * Lz;
-    double pa = p_hyd + hf_drag_fixed_bed_dpdz(rho, eta, r->d, eps_guess, U_t, HF_CD_HOLZER) *
+    double pa = p_hyd + hf_drag_fixed_bed_dpdz(rho, eta, r->d, eps_guess, U_t, law) *
                             r->bed_height;
     double Ua = NAN, pb_prev = NAN, Ub_prev = NAN;
     for (r->iterations = 1; r->iterations <= 30; r->iterations++) {
@@ -395,7 +400,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
                 e += eps[hf_cfd_cell_index(&grid, i, j, k)];
         e /= (double)(grid.n[0] * grid.n[1]);
         const double w = (k == r->k0 || k == r->k1) ? 0.5 : 1.0;
-        const double dpdz = e < 1.0 ? hf_drag_fixed_bed_dpdz(rho, eta, r->d, e, Ua, HF_CD_HOLZER)
+        const double dpdz = e < 1.0 ? hf_drag_fixed_bed_dpdz(rho, eta, r->d, e, Ua, law)
                                     : 0.0;
         dp_model += w * h * dpdz;
         /* interior: layers fully inside the bed, one cell in from floor and top */
@@ -413,7 +418,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
         const double e = hf_coupling_eps_at(cpl, s.p.x + 3 * i);
         const double slip[3] = {0.0, 0.0, Ua / e};
         double F[3];
-        hf_drag_force(rho, eta, 2.0 * s.p.radius[i], e, slip, HF_CD_HOLZER, F);
+        hf_drag_force(rho, eta, 2.0 * s.p.radius[i], e, slip, law, F);
         dp_sph += F[2] / e;
     }
     r->dp_model = dp_sph / (grid.n[0] * grid.n[1] * h * h);
@@ -429,7 +434,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
     }
     r->dpdz_core_ergun = hf_drag_ergun_dpdz(rho, eta, r->d, r->core_voidage, Ua);
     r->dp_model_bulk =
-        hf_drag_fixed_bed_dpdz(rho, eta, r->d, r->bed_voidage, Ua, HF_CD_HOLZER) * r->bed_height;
+        hf_drag_fixed_bed_dpdz(rho, eta, r->d, r->bed_voidage, Ua, law) * r->bed_height;
     r->dp_ergun = hf_drag_ergun_dpdz(rho, eta, r->d, r->bed_voidage, Ua) * r->bed_height;
     r->width = grid.n[0] * h;
 done:

@@ -38,6 +38,7 @@ void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_par
     cp->dt = dt;
     cp->pressure_gradient = cfg->gas.pressure_gradient_force;
     cp->rotational = cfg->gas.rotational_drag;
+    cp->drag = (hf_drag_law)cfg->gas.drag;
     cp->hold = cfg->gas.force_interval > 0.0 ? (int)cfg->gas.force_interval : 0;
 }
 

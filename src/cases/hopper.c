@@ -428,7 +428,7 @@ static hf_status sample(hf_hopper *h)
     h->q[k] = k ? (h->m[k] - h->m[k - 1]) / (h->t[k] - h->t[k - 1]) : 0.0;
     h->vout[k] = h->volume_out;
     if (h->gas) {
-        hf_status st = hf_hopper_gas_sample(h->gas, k);
+        hf_status st = hf_hopper_gas_sample(h->gas, k, p);
         if (st != HF_OK)
             return st;
     }
@@ -461,6 +461,51 @@ static hf_status sample(hf_hopper *h)
     return HF_OK;
 }
 
+/* In gas the auto sample interval follows the measured rate (issue 15). It starts at the
+ * vacuum interval times Eq. (14)/Eq. (25), the theory's slow-down, but the simulated flow in
+ * gas is slower still (docs/results.md: 0.3-0.45 of Eq. 25 below St 3), so those samples
+ * would hold a fraction of the particles a vacuum sample holds. After every sample with an
+ * even last index L >= 64, the outflow rate over the second half of the discharge so far,
+ * (vout[L] - vout[L/2]) / (t[L] - t[L/2]) (through the outlet, so it has no fall delay), is
+ * compared with the vacuum count: when a sample holds fewer than half of the particles a
+ * vacuum sample would (Eq. 1 with C = pi/5 and rho_b = 0.6 rho_p, over 0.01 sqrt(D0/g)), the
+ * interval is doubled and the samples taken so far are merged in pairs (cumulative series
+ * keep the later value, instantaneous ones the mean, the profile sums add up), so the series
+ * stays one of equal intervals. Deterministic; the interval is checkpointed. */
+static int maybe_coarsen(hf_hopper *h)
+{
+    const hf_hopper_geom *g = &h->geo;
+    const size_t L = h->ns - 1;
+    if (!h->gas || h->cfg.measure.sample_interval > 0.0 || L < 64 || L % 2)
+        return 0;
+    const double dt_vac = 0.01 * sqrt(g->D0 / g->g);
+    const double q_vac = hf_theory_beverloo(M_PI / 5.0, 0.6 * g->rho_p, g->g, g->DB);
+    const double q = g->rho_p * (h->vout[L] - h->vout[L / 2]) / (h->t[L] - h->t[L / 2]);
+    if (!(q * h->sample_dt < 0.5 * q_vac * dt_vac))
+        return 0;
+    const size_t nb = (size_t)h->nbins;
+    for (size_t j = 1; j <= L / 2; j++) {
+        const size_t a = 2 * j - 1, b = 2 * j;
+        h->t[j] = h->t[b];
+        h->m[j] = h->m[b];
+        h->vout[j] = h->vout[b];
+        h->bed[j] = h->bed[b];
+        h->phi[j] = 0.5 * (h->phi[a] + h->phi[b]);
+        for (size_t r = 0; r < nb; r++) {
+            h->prof_sum[j * nb + r] = h->prof_sum[a * nb + r] + h->prof_sum[b * nb + r];
+            h->prof_sum2[j * nb + r] = h->prof_sum2[a * nb + r] + h->prof_sum2[b * nb + r];
+            h->prof_n[j * nb + r] = h->prof_n[a * nb + r] + h->prof_n[b * nb + r];
+        }
+    }
+    for (size_t j = 1; j <= L / 2; j++)
+        h->q[j] = (h->m[j] - h->m[j - 1]) / (h->t[j] - h->t[j - 1]);
+    hf_hopper_gas_coarsen(h->gas, h->ns);
+    h->ns = L / 2 + 1;
+    h->steps_per_sample *= 2;
+    h->sample_dt = (double)h->steps_per_sample * h->dt;
+    return 1;
+}
+
 void hf_hopper_window(const hf_hopper *h, size_t *k0, size_t *k1, double *t0, double *t1)
 {
     *k0 = h->have_steady ? h->steady.start - 1 : 0;
@@ -472,6 +517,9 @@ void hf_hopper_window(const hf_hopper *h, size_t *k0, size_t *k1, double *t0, do
 hf_status hf_hopper_theory(const hf_hopper *h, hf_theory_result *r)
 {
     hf_config tc = h->cfg;
+    /* a gas held at rest (gas.solve = no) is the theory's alpha = 0 */
+    if (tc.gas.enabled && !tc.gas.solve)
+        tc.theory.alpha = 0.0;
     const double rho_b = h->phi_hemi * h->geo.rho_p;
     if (rho_b > 0.0) {
         tc.theory.bulk_density = rho_b;
@@ -591,6 +639,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         st = sample(h);
         if (st != HF_OK)
             break;
+        maybe_coarsen(h);
         double q = NAN, rel = NAN;
         if (h->ns % 16 == 0 && h->ns > HF_SERIES_MIN_WINDOW + 32) {
             hf_hopper_analyse(h);
@@ -640,7 +689,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
 /* ------------------------------------------------------------------------------------------ */
 /* Checkpoint, restart and bed files                                                          */
 
-#define HOPPER_CKPT_LAYOUT 2
+#define HOPPER_CKPT_LAYOUT 3
 
 /* Scalars of the case, in one record. */
 typedef struct hopper_state {
@@ -652,6 +701,7 @@ typedef struct hopper_state {
     double discharge_max_overlap, next_vtk, wall_seconds, volume_out;
     uint64_t n_ids, ns, n_entries;
     int gas;
+    long steps_per_sample;
 } hopper_state;
 
 /* The configuration as text, minus what may change on a restart (output, duration, target
@@ -684,7 +734,7 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
                       h->n_through, h->fill_sim_time, h->fill_max_overlap,
                       h->bed_solid_fraction, h->t_open, h->mass_through,
                       h->discharge_max_overlap, h->next_vtk, h->wall_seconds, h->volume_out,
-                      h->n_ids, h->ns, h->n_entries, h->gas != NULL};
+                      h->n_ids, h->ns, h->n_entries, h->gas != NULL, h->steps_per_sample};
     static char fp[32768];
     config_fingerprint(&h->cfg, fp, sizeof fp);
     const size_t nb = h->ns * (size_t)h->nbins;
@@ -794,6 +844,8 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->wall_seconds = s.wall_seconds;
         h->n_ids = s.n_ids;
         h->ns = h->cap = s.ns;
+        h->steps_per_sample = s.steps_per_sample;
+        h->sample_dt = (double)s.steps_per_sample * h->dt;
         h->n_entries = h->cap_entries = s.n_entries;
         const size_t nb = h->ns * (size_t)h->nbins;
         free(h->below);
@@ -987,7 +1039,9 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     /* profile.csv over the steady window */
     if (!(f = open_out(h, "profile.csv", path, sizeof path, diag)))
         return HF_EIO;
-    fprintf(f, "r,r_over_RB,vz_mean,vz_stderr,samples,vz_eq13\n");
+    hf_theory_result tp;
+    const int have_tp = h->gas && hf_hopper_theory(h, &tp) == HF_OK;
+    fprintf(f, "r,r_over_RB,vz_mean,vz_stderr,samples,vz_eq13%s\n", h->gas ? ",vz_eq24" : "");
     const size_t k0 = h->have_steady ? h->steady.start : 0, k1 = h->have_steady ? h->steady.end : h->ns;
     for (int b = 0; b < h->nbins; b++) {
         double s = 0, s2 = 0, n = 0;
@@ -1000,8 +1054,16 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         const double mean = n > 0 ? s / n : NAN;
         const double var = n > 1 ? (s2 - n * mean * mean) / (n - 1) : NAN;
         const double rr = r < g->RB ? g->RB * g->RB - r * r : 0.0;
-        fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.0f,%.9g\n", r, r / g->RB, mean,
+        fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.0f,%.9g", r, r / g->RB, mean,
                 n > 1 ? sqrt(fmax(var, 0.0) / n) : NAN, n, -sqrt(2.0 * g->g) * sqrt(sqrt(rr)));
+        /* Eq. (24): y' = tau_eta g (1 + W(-exp(-k h - 1))), h = sqrt(1 - (r/R_B)^2) */
+        if (h->gas)
+            fprintf(f, ",%.9g",
+                    have_tp ? (r < g->RB ? -tp.tau_eta * g->g *
+                                               hf_theory_profile_drag(tp.k, r / g->RB)
+                                         : 0.0)
+                            : NAN);
+        fputc('\n', f);
     }
     fclose(f);
     /* slice.csv: |y| < d at the last instant */
@@ -1119,6 +1181,23 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         hf_json_number(&j, "pressure_headspace", gm.p_head);
         hf_json_number(&j, "pressure_outlet", gm.p_outlet);
         hf_json_number(&j, "bed_pressure_drop", gm.bed_pressure_drop);
+        hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)h->cfg.gas.drag));
+        hf_json_bool(&j, "gas_solve", h->cfg.gas.solve);
+        hf_json_bool(&j, "pressure_gradient_force", h->cfg.gas.pressure_gradient_force);
+        /* inside the free-fall hemisphere: what Eqs. (16)-(17) assume (up positive) */
+        const double eps_h = 1.0 - h->phi_hemi, vzh = gm.hemi[HF_HEMI_VZ];
+        const double alpha_th = tok ? (h->cfg.gas.solve ? h->cfg.theory.alpha : 0.0) : NAN;
+        const double slip_th = -vzh * (1.0 - alpha_th * (1.0 - eps_h) / eps_h);
+        hf_json_number(&j, "theory_alpha", alpha_th);
+        hf_json_number(&j, "hemisphere_voidage", eps_h);
+        hf_json_number(&j, "hemisphere_gas_flux", gm.hemi[HF_HEMI_GAS_FLUX]);
+        hf_json_number(&j, "hemisphere_solid_flux", gm.hemi[HF_HEMI_SOLID_FLUX]);
+        hf_json_number(&j, "hemisphere_alpha",
+                       gm.hemi[HF_HEMI_GAS_FLUX] / gm.hemi[HF_HEMI_SOLID_FLUX]);
+        hf_json_number(&j, "hemisphere_particle_velocity", vzh);
+        hf_json_number(&j, "hemisphere_slip", gm.hemi[HF_HEMI_SLIP]);
+        hf_json_number(&j, "hemisphere_slip_theory", slip_th);
+        hf_json_number(&j, "hemisphere_slip_ratio", gm.hemi[HF_HEMI_SLIP] / slip_th);
         hf_hopper_gas_summary(h->gas, &j);
     }
     if (hf_json_finish(&j)) {

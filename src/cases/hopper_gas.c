@@ -146,6 +146,8 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     hg->depth_below = n_below * h;
     hg->v_bound = v_bound;
     hg->rho_g = cfg->gas.density;
+    hg->solve = cfg->gas.solve;
+    hg->RB = g->RB;
     memcpy(hg->gvec, cfg->run.gravity, sizeof hg->gvec);
 
     const double lo[3] = {-0.5 * nx * h, -0.5 * nx * h, -(double)hg->k_base * h};
@@ -212,6 +214,7 @@ void hf_hopper_gas_free(hf_hopper_gas *hg)
     free(hg->s_head);
     free(hg->s_outlet);
     free(hg->s_slice);
+    free(hg->s_hemi);
     free(hg);
 }
 
@@ -286,9 +289,10 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
     const long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
                                                    fmax(hg->v_bound, dem->vmax), 1L << 40);
     hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
-    if (st == HF_OK)
+    /* gas.solve = no: the voidage only (the drag law's eps); the gas stays at rest */
+    if (st == HF_OK && hg->solve)
         st = hf_coupling_update_gas_forces(hg->cpl, hg->gas);
-    if (st == HF_OK)
+    if (st == HF_OK && hg->solve)
         st = hf_gascase_gas_advance(hg->gas, (double)nst * dem->dt, &hg->run.substeps, after_step,
                                     hg);
     if (st != HF_OK) {
@@ -303,8 +307,10 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
     }
     const int it = hf_gas_get_stats(hg->gas)->iterations_max;
     hg->run.pcg_max = it > hg->run.pcg_max ? it : hg->run.pcg_max;
-    const double bal = fabs(gas_volume(hg) - hg->run.volume0 + hg->run.outflow);
-    hg->run.balance_max = fmax(hg->run.balance_max, bal);
+    if (hg->solve) {
+        const double bal = fabs(gas_volume(hg) - hg->run.volume0 + hg->run.outflow);
+        hg->run.balance_max = fmax(hg->run.balance_max, bal);
+    }
     hg->run.gas_steps++;
     hg->run.left = hg->run.interval = nst;
     hg->run.time_gas += wall_now() - t0;
@@ -346,6 +352,10 @@ static int grow(hf_hopper_gas *hg, size_t need)
             return 0;
         *a[i] = p;
     }
+    double *ph = realloc(hg->s_hemi, cap * HF_HEMI_N * sizeof(double));
+    if (!ph)
+        return 0;
+    hg->s_hemi = ph;
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     double *p = realloc(hg->s_slice, cap * per * sizeof(double));
     if (!p)
@@ -374,10 +384,72 @@ static double layer_pressure(const hf_hopper_gas *hg, int k)
     return n ? s / (double)n : NAN;
 }
 
-hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k)
+/* The superficial u'_z at x (trilinear in the vertex values; x inside the box). */
+static double superficial_z(const hf_hopper_gas *hg, const double x[3])
+{
+    const hf_cfd_grid *g = &hg->grid;
+    int i0[3];
+    double f[3];
+    for (int d = 0; d < 3; d++) {
+        const double s = (x[d] - g->lo[d]) / g->h;
+        int i = (int)floor(s);
+        i = i < 0 ? 0 : (i >= g->n[d] ? g->n[d] - 1 : i);
+        i0[d] = i;
+        f[d] = fmin(fmax(s - i, 0.0), 1.0);
+    }
+    double u = 0.0;
+    for (int c = 0; c < 8; c++) {
+        const int a = c & 1, b = (c >> 1) & 1, e = (c >> 2) & 1;
+        double uv[3];
+        hf_gas_vertex_velocity(hg->gas, i0[0] + a, i0[1] + b, i0[2] + e, uv);
+        u += (a ? f[0] : 1.0 - f[0]) * (b ? f[1] : 1.0 - f[1]) * (e ? f[2] : 1.0 - f[2]) * uv[2];
+    }
+    return u;
+}
+
+/* The hemisphere's sample (enum hf_hemi_value): the gas flux as the mean of u'_z over the
+ * points of a lattice of spacing R_B/12 inside the hemisphere (midpoint rule), the solid flux,
+ * mean velocity and slip over the particles whose centre is inside. */
+static void sample_hemisphere(const hf_hopper_gas *hg, const hf_particles *p, double out[HF_HEMI_N])
+{
+    const double R = hg->RB, vol = 2.0 / 3.0 * M_PI * R * R * R;
+    const int nq = 12;
+    double jg = 0.0;
+    long nin = 0;
+    for (int c = 0; c < nq; c++)
+        for (int b = -nq; b < nq; b++)
+            for (int a = -nq; a < nq; a++) {
+                const double x[3] = {(a + 0.5) * R / nq, (b + 0.5) * R / nq, (c + 0.5) * R / nq};
+                if (x[0] * x[0] + x[1] * x[1] + x[2] * x[2] >= R * R)
+                    continue;
+                jg += superficial_z(hg, x);
+                nin++;
+            }
+    double js = 0.0, vz = 0.0, slip = 0.0;
+    long n = 0;
+    for (size_t i = 0; i < p->n; i++) {
+        const double *x = p->x + 3 * i;
+        if (!(x[2] > 0.0) || x[0] * x[0] + x[1] * x[1] + x[2] * x[2] >= R * R)
+            continue;
+        const double a = p->radius[i], v = p->v[3 * i + 2];
+        double u[3] = {0.0, 0.0, 0.0};
+        hf_gas_interp_velocity(hg->gas, x, u);
+        js += 4.0 / 3.0 * M_PI * a * a * a * v;
+        vz += v;
+        slip += u[2] - v;
+        n++;
+    }
+    out[HF_HEMI_GAS_FLUX] = nin ? jg / (double)nin : NAN;
+    out[HF_HEMI_SOLID_FLUX] = js / vol;
+    out[HF_HEMI_VZ] = n ? vz / (double)n : NAN;
+    out[HF_HEMI_SLIP] = n ? slip / (double)n : NAN;
+}
+
+hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k, const hf_particles *p)
 {
     if (!grow(hg, k + 1))
         return HF_ENOMEM;
+    sample_hemisphere(hg, p, hg->s_hemi + k * HF_HEMI_N);
     const hf_cfd_grid *g = &hg->grid;
     hg->s_up[k] = hg->run.up_outlet;
     hg->s_head[k] = layer_pressure(hg, hg->k_top);
@@ -396,6 +468,28 @@ hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k)
     return HF_OK;
 }
 
+/* the mean of two samples, or the one that is finite */
+static double mean2(double a, double b)
+{
+    return isfinite(a) && isfinite(b) ? 0.5 * (a + b) : (isfinite(a) ? a : b);
+}
+
+void hf_hopper_gas_coarsen(hf_hopper_gas *hg, size_t ns)
+{
+    const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
+    for (size_t j = 1; 2 * j < ns; j++) {
+        const size_t a = 2 * j - 1, b = 2 * j;
+        hg->s_up[j] = hg->s_up[b];
+        hg->s_head[j] = mean2(hg->s_head[a], hg->s_head[b]);
+        hg->s_outlet[j] = mean2(hg->s_outlet[a], hg->s_outlet[b]);
+        for (size_t q = 0; q < per; q++)
+            hg->s_slice[j * per + q] = mean2(hg->s_slice[a * per + q], hg->s_slice[b * per + q]);
+        for (int q = 0; q < HF_HEMI_N; q++)
+            hg->s_hemi[j * HF_HEMI_N + q] =
+                mean2(hg->s_hemi[a * HF_HEMI_N + q], hg->s_hemi[b * HF_HEMI_N + q]);
+    }
+}
+
 static double mean_of(const double *a, size_t k0, size_t k1)
 {
     double s = 0.0;
@@ -412,6 +506,18 @@ void hf_hopper_gas_means(const hf_hopper_gas *hg, size_t k0, size_t k1, double t
     m->p_head = mean_of(hg->s_head, k0, k1);
     m->p_outlet = mean_of(hg->s_outlet, k0, k1);
     m->bed_pressure_drop = m->p_outlet - m->p_head;
+    for (int q = 0; q < HF_HEMI_N; q++) {
+        double sum = 0.0;
+        size_t n = 0;
+        for (size_t k = k0; k < k1; k++) {
+            const double v = hg->s_hemi[k * HF_HEMI_N + q];
+            if (isfinite(v)) {
+                sum += v;
+                n++;
+            }
+        }
+        m->hemi[q] = n ? sum / (double)n : NAN;
+    }
 }
 
 hf_status hf_hopper_gas_write_vtk(const hf_hopper_gas *hg, const char *path, hf_diag *diag)
@@ -523,7 +629,7 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
     hf_json_int(j, "pcg_iterations_max", hg->run.pcg_max);
     hf_json_number(j, "pcg_iterations_mean",
                    gs->solves ? (double)gs->iterations_total / (double)gs->solves : NAN);
-    hf_json_number(j, "gas_volume_balance_max", hg->run.balance_max);
+    hf_json_number(j, "gas_volume_balance_max", hg->solve ? hg->run.balance_max : NAN);
     hf_json_number(j, "gas_volume_balance_rel",
                    hg->run.flux_abs > 0.0 ? hg->run.balance_max / hg->run.flux_abs : NAN);
     hf_json_number(j, "gas_boundary_outflow", hg->run.outflow);
@@ -558,6 +664,8 @@ hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
     if (st == HF_OK)
         st = hf_ckpt_put(ck, "hgas.slice", hg->s_slice, m * per * sizeof(double));
     if (st == HF_OK)
+        st = hf_ckpt_put(ck, "hgas.hemi", hg->s_hemi, m * HF_HEMI_N * sizeof(double));
+    if (st == HF_OK)
         st = hf_gas_save(hg->gas, ck);
     if (st == HF_OK)
         st = hf_coupling_save(hg->cpl, ck);
@@ -580,6 +688,8 @@ hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf
         st = hf_ckpt_get_exact(ck, "hgas.outlet", hg->s_outlet, ns * sizeof(double), diag);
     if (st == HF_OK)
         st = hf_ckpt_get_exact(ck, "hgas.slice", hg->s_slice, ns * per * sizeof(double), diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(ck, "hgas.hemi", hg->s_hemi, ns * HF_HEMI_N * sizeof(double), diag);
     if (st == HF_OK)
         st = hf_gas_load(hg->gas, ck, diag);
     if (st == HF_OK)

@@ -10,6 +10,18 @@
 struct hf_ckpt;
 struct hf_hopper_geom;
 
+/* What is sampled inside the free-fall hemisphere (radius R_B on the outlet), for the theory's
+ * assumptions (Eqs. 16-17): vertical components, up positive. */
+enum hf_hemi_value {
+    HF_HEMI_GAS_FLUX = 0,  /* gas volume flux density: the mean of the superficial u'_z over
+                              the hemisphere's volume, m/s */
+    HF_HEMI_SOLID_FLUX,    /* solid volume flux density: sum of V_p v_z over the particles whose
+                              centre is inside, over the hemisphere's volume, m/s */
+    HF_HEMI_VZ,            /* mean v_z of those particles, m/s */
+    HF_HEMI_SLIP,          /* their mean slip u_z - v_z (u interstitial at the particle), m/s */
+    HF_HEMI_N
+};
+
 typedef struct hf_hopper_gas {
     hf_cfd_grid grid;       /* the gas grid (solid mask: fluid fraction below 1/2) */
     hf_gas *gas;
@@ -24,6 +36,9 @@ typedef struct hf_hopper_gas {
     double v_bound;         /* particle speed bound of the auto gas step, m/s */
     double rho_g;           /* gas density, kg/m^3 (for the dynamic pressure) */
     double gvec[3];         /* gravity, m/s^2 */
+    int solve;              /* gas.solve: 1 the gas is solved; 0 held at rest (only the
+                               voidage is mapped, for the drag law) */
+    double RB;              /* radius of the free-fall hemisphere on the outlet, m */
 
     /* stepping and totals: checkpointed as one record */
     struct hf_hopper_gas_run {
@@ -49,6 +64,8 @@ typedef struct hf_hopper_gas {
     double *s_outlet;       /* dynamic pressure in the orifice cells, Pa (mean) */
     int slice_n[2];         /* central-plane points: x vertices, z vertices */
     double *s_slice;        /* per sample 2 slice_n[0] slice_n[1] values: u_x, u_z (interstitial) */
+    double *s_hemi;         /* per sample HF_HEMI_N values inside the free-fall hemisphere
+                               (enum hf_hemi_value) */
 } hf_hopper_gas;
 
 /* Build the grid, gas and coupling for the hopper geometry g (lengths in m) from cfg ([gas]
@@ -64,13 +81,19 @@ void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem);
 /* Advance the coupled system by n DEM steps: a gas step whenever the interval is used up. */
 hf_status hf_hopper_gas_advance(hf_hopper_gas *hg, hf_dem *dem, const hf_config *cfg, long n,
                                 hf_diag *diag);
-/* Record sample k (k = the case's sample index; arrays grown as needed). */
-hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k);
+/* Record sample k (k = the case's sample index; arrays grown as needed) of the gas and of the
+ * particles p inside the free-fall hemisphere. */
+hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k, const hf_particles *p);
+/* Merge the ns samples taken so far in pairs (ns odd: sample 0, then (1, 2), (3, 4), ...), as
+ * the case does when it doubles its sample interval: cumulative values keep the later one,
+ * the others the mean. */
+void hf_hopper_gas_coarsen(hf_hopper_gas *hg, size_t ns);
 /* Means over samples [k0, k1) (the steady window) and the flux over times t0..t1. */
 typedef struct hf_hopper_gas_means {
     double volume_flux_outlet;  /* gas volume flux up through the outlet, m^3/s */
     double p_head, p_outlet;    /* dynamic pressures under the lid and in the orifice, Pa */
     double bed_pressure_drop;   /* p_outlet - p_head, Pa */
+    double hemi[HF_HEMI_N];     /* means of the hemisphere's samples (enum hf_hemi_value) */
 } hf_hopper_gas_window;
 void hf_hopper_gas_means(const hf_hopper_gas *hg, size_t k0, size_t k1, double t0, double t1,
                          hf_hopper_gas_window *m);

@@ -110,7 +110,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
                       rho_p, rho);
         return HF_EINVAL;
     }
-    hf_status st = hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, HF_CD_HOLZER,
+    hf_status st = hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, (hf_drag_law)cfg->gas.drag,
                                              &r->vt_pred);
     if (st != HF_OK) {
         hf_diag_error(diag, "settling: no terminal velocity for d = %g m (%s)", d,

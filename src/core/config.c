@@ -121,6 +121,14 @@ const hf_cfg_key hf_cfg_keys[] = {
      "no yes"},
     {"gas", "rotational_drag", HF_CFG_ENUM, F(gas.rotational_drag), "yes", "", ANY, 0,
      "the gas's torque on spinning particles (Eq. 38)", "no yes"},
+    {"gas", "drag", HF_CFG_ENUM, F(gas.drag), "difelice", "", ANY, 0,
+     "drag law: difelice (superficial Re, Holzer C_d), difelice_paper (as printed: interstitial "
+     "Re, C_d = 27/Re + 0.42), stokes (Eq. 15)",
+     "difelice difelice_paper stokes"},
+    {"gas", "solve", HF_CFG_ENUM, F(gas.solve), "yes", "", ANY, 0,
+     "solve the gas, or no: hold it at rest (no gas step, no pressure gradient; the theory's "
+     "alpha = 0)",
+     "no yes"},
     {"gas", "cell_size", HF_CFG_REAL_AUTO, F(gas.cell_size), "auto", "m", POS, HF_CFG_LENGTH,
      "side of the cubic gas cells, or auto (3.2 particles.diameter, the paper's grid)", NULL},
     {"gas", "steps_per_gas_step", HF_CFG_REAL_AUTO, F(gas.steps_per_gas_step), "auto", "", 1.0,
@@ -791,6 +799,26 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
         hf_diag_error(diag, "gas.force_interval = %g (%s) must be auto or an integer in [1, 1e6]",
                       nfi, origin_of(cfg, "gas", "force_interval"));
         bad = 1;
+    }
+    /* a gas held at rest has no pressure gradient to push the particles */
+    if (!cfg->gas.solve) {
+        if (cfg->case_.type == HF_CASE_FIXED_BED) {
+            hf_diag_error(diag,
+                          "gas.solve = no (%s) cannot apply to case.type = fixed_bed: the gas "
+                          "must flow through the bed (allowed: yes)",
+                          origin_of(cfg, "gas", "solve"));
+            bad = 1;
+        } else if (cfg->gas.pressure_gradient_force &&
+                   hf_config_is_set(cfg, "gas", "pressure_gradient_force")) {
+            hf_diag_error(diag,
+                          "gas.pressure_gradient_force = yes (%s) cannot apply with gas.solve = "
+                          "no (%s): the gas held at rest has no pressure gradient (allowed: no, "
+                          "or gas.solve = yes)",
+                          origin_of(cfg, "gas", "pressure_gradient_force"),
+                          origin_of(cfg, "gas", "solve"));
+            bad = 1;
+        }
+        cfg->gas.pressure_gradient_force = 0;
     }
     if (cfg->case_.type == HF_CASE_BOX ||
         ((cfg->case_.type == HF_CASE_SETTLING || cfg->case_.type == HF_CASE_FIXED_BED) &&

@@ -29,40 +29,52 @@
 /* ---------------------------------------------------------------------------------------- */
 /* Drag law (drag.c). All pure. */
 
-typedef enum hf_cd_model {
-    HF_CD_HOLZER = 0, /* C_d = 24/Re + 3/sqrt(Re) + 0.42 (NOTES item 7; the default) */
-    HF_CD_STOKES = 1  /* C_d = 24/Re: linear drag, for verification only */
-} hf_cd_model;
+/* The drag law of one particle (the config key gas.drag). */
+typedef enum hf_drag_law {
+    HF_DRAG_DIFELICE = 0,       /* Di Felice with Re on the superficial slip rho d eps |s| / eta
+                                   (NOTES item 6) and Holzer-Sommerfeld's C_d = 24/Re +
+                                   3/sqrt(Re) + 0.42 (NOTES item 7): eps^(2 - chi); the default */
+    HF_DRAG_DIFELICE_PAPER = 1, /* the law as the paper prints it: Re = rho d |s| / eta on the
+                                   interstitial slip (under Eq. 36), eps^(2 - chi) (Eq. 42),
+                                   C_d = 27/Re + 0.42 (Eq. 37 as printed) */
+    HF_DRAG_STOKES = 2          /* Eq. (15): F = 3 pi eta d s, no voidage factor (the drag the
+                                   theory integrates) */
+} hf_drag_law;
+/* The config name of a law ("difelice", "difelice_paper", "stokes"). */
+const char *hf_drag_law_name(hf_drag_law law);
 
 /* Sphere drag coefficient; Re > 0 (Re <= 0: +infinity). */
 double hf_drag_cd(double re);
-/* Re C_d(Re) = 24 + 3 sqrt(Re) + 0.42 Re (finite at Re = 0), for the given model. */
-double hf_drag_re_cd(double re, hf_cd_model model);
+/* Re C_d(Re) of the law (finite at Re = 0): 24 + 3 sqrt(Re) + 0.42 Re (difelice), 27 + 0.42 Re
+ * (difelice_paper), 24 (stokes). */
+double hf_drag_re_cd(double re, hf_drag_law law);
 /* Di Felice exponent chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2) (Eq. 36); 3.7 at Re <= 0. */
 double hf_drag_chi(double re);
 /* Re chi'(Re) (the derivative of chi with respect to ln Re); 0 at Re <= 0. */
 double hf_drag_re_dchi(double re);
-/* Reynolds number on the superficial slip: rho d eps |s| / eta. */
-double hf_drag_reynolds(double rho, double eta, double d, double eps, double slip);
+/* The law's particle Reynolds number: rho d eps |s| / eta (superficial slip: difelice, stokes)
+ * or rho d |s| / eta (interstitial slip: difelice_paper). */
+double hf_drag_reynolds(double rho, double eta, double d, double eps, double slip,
+                        hf_drag_law law);
 
 /* The scalar drag coefficient c (kg/s) with F = c s, for slip magnitude q = |s| >= 0, and
  * (if dcq is not NULL) q dc/dq, so that dF_parallel/dq = c + q dc/dq. Finite at q = 0. */
-double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_cd_model model,
+double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_drag_law law,
                      double *dcq);
 /* Force F (N) on one sphere of diameter d at voidage eps with interstitial slip s = u - v
  * (m/s); returns c. */
 double hf_drag_force(double rho, double eta, double d, double eps, const double s[3],
-                     hf_cd_model model, double F[3]);
+                     hf_drag_law law, double F[3]);
 /* Jacobian J[3 a + b] = dF_a / ds_b = c delta_ab + (q dc/dq) s_a s_b / q^2; returns its
  * largest eigenvalue c + max(0, q dc/dq) (the stiffness that sets tau_p = m / lambda). */
 double hf_drag_jacobian(double rho, double eta, double d, double eps, const double s[3],
-                        hf_cd_model model, double J[9]);
+                        hf_drag_law law, double J[9]);
 
 /* Fixed bed of spheres at rest, voidage eps, superficial gas velocity U along the flow:
  * the model's pressure gradient -dp/dz = n F / eps with n = 6 (1 - eps)/(pi d^3) and F the
  * drag at interstitial slip U/eps (Pa/m, positive). */
 double hf_drag_fixed_bed_dpdz(double rho, double eta, double d, double eps, double U,
-                              hf_cd_model model);
+                              hf_drag_law law);
 /* Ergun: 150 eta (1-eps)^2 U / (eps^3 d^2) + 1.75 rho (1-eps) U^2 / (eps^3 d) (Pa/m). */
 double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U);
 
@@ -71,7 +83,7 @@ double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U
  * c(v) v = (rho_p - rho) V g, solved with GSL's Brent solver to relative 1e-13.
  * HF_EDOM for rho_p <= rho or non-positive parameters; HF_ECONVERGE. */
 hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
-                                    double g, hf_cd_model model, double *vt);
+                                    double g, hf_drag_law law, double *vt);
 
 /* Exponential drag update over an interval T (s) of a particle of mass m (kg). The drag is
  * linearised about the particle velocity v0 at the start of the interval,
@@ -159,7 +171,7 @@ typedef struct hf_coupling_params {
     double dt;              /* DEM time step, s (required for exponential = 1) */
     double eps_min;         /* voidage clamp (default 0.2) */
     hf_voidage_kernel kernel; /* default HF_KERNEL_CIC */
-    hf_cd_model cd_model;   /* default HF_CD_HOLZER */
+    hf_drag_law drag;       /* default HF_DRAG_DIFELICE */
     int exponential;        /* 1 (default): exponential drag and rotational drag over the
                                DEM step (stable at any dt/tau); 0: explicit c (u - v_p) with
                                the DEM's predicted velocity (stable for dt < 2 tau) */

@@ -1,19 +1,26 @@
 /*
- * The drag law of one particle (stateless). Implements, with NOTES items 5-7:
+ * The drag law of one particle (stateless). Three laws (gas.drag; issue 15), each written as
+ * F = c(|s|) s with s = u - v, u and v the interstitial gas and particle velocities:
  *
- *   Re  = rho_g d eps |u - v| / eta          (superficial slip; NOTES item 6)
- *   C_d = 24/Re + 3/sqrt(Re) + 0.42          (Holzer-Sommerfeld sphere; Eq. 37 as corrected
- *                                             in NOTES item 7; the paper prints 27/Re + 0.42)
- *   chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2)                         (Eq. 36)
- *   F_d = (1/2) C_d rho_g (pi d^2/4) eps^(2 - chi) |u - v| (u - v)        (Eqs. 35, 42)
+ *   difelice (default; NOTES items 5-7):
+ *     Re  = rho_g d eps |s| / eta                (superficial slip; NOTES item 6)
+ *     C_d = 24/Re + 3/sqrt(Re) + 0.42            (Holzer-Sommerfeld; Eq. 37 as corrected in
+ *                                                 NOTES item 7)
+ *     chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2)                        (Eq. 36)
+ *     F   = (1/2) C_d rho_g (pi d^2/4) eps^(2 - chi) |s| s                  (Eqs. 35, 42)
+ *   difelice_paper (the paper as printed):
+ *     Re  = rho_g d |s| / eta (interstitial slip, under Eq. 36), C_d = 27/Re + 0.42 (Eq. 37),
+ *     chi of Eq. (36), F of Eq. (42) with eps^(2 - chi)
+ *   stokes (Eq. 15, the drag the theory integrates): F = 3 pi eta d s, no voidage factor.
  *
- * with u, v the interstitial gas and particle velocities. Eq. (35) as printed has eps^-chi
- * and |u_r|^2 u_r; with u_r read as the superficial slip eps (u - v) and the magnitude-times-
- * vector form it is the same force as Eq. (42), which is the form used on both sides.
+ * Eq. (35) as printed has eps^-chi and |u_r|^2 u_r; with u_r read as the superficial slip
+ * eps (u - v) and the magnitude-times-vector form it is the same force as Eq. (42), which is
+ * the form used on both sides.
  *
- * Written as F = c s with s = u - v and, P(Re) = Re C_d = 24 + 3 sqrt(Re) + 0.42 Re,
- *   c = (pi d eta eps / 8) eps^(-chi) P(Re)        (finite as Re -> 0: 3 pi eta d eps^(1-chi))
- *   q dc/dq = (pi d eta eps / 8) eps^(-chi) [Re P'(Re) - P ln(eps) Re chi'(Re)],  q = |s|.
+ * With P(Re) = Re C_d, q = |s| and C_d q = P eta / (rho d eps) or P eta / (rho d):
+ *   difelice:        c = (pi d eta / 8) eps^(1 - chi) P(Re)  (3 pi eta d eps^(1-chi) at Re -> 0)
+ *   difelice_paper:  c = (pi d eta / 8) eps^(2 - chi) P(Re)  (27/8 pi eta d eps^(2-chi) at 0)
+ *   q dc/dq = c_0 [Re P'(Re) - P ln(eps) Re chi'(Re)],  c_0 = c / P.
  *
  * Also: the fixed-bed pressure gradient of this model (PGF form: -dp/dz = n F / eps, NOTES
  * item 6), Ergun's law for comparison, the terminal velocity of a sphere (GSL Brent), the
@@ -27,23 +34,38 @@
 
 #include <math.h>
 
+const char *hf_drag_law_name(hf_drag_law law)
+{
+    switch (law) {
+    case HF_DRAG_DIFELICE: return "difelice";
+    case HF_DRAG_DIFELICE_PAPER: return "difelice_paper";
+    case HF_DRAG_STOKES: return "stokes";
+    }
+    return "?";
+}
+
 double hf_drag_cd(double re)
 {
     if (!(re > 0.0)) return INFINITY;
     return 24.0 / re + 3.0 / sqrt(re) + 0.42;
 }
 
-double hf_drag_re_cd(double re, hf_cd_model model)
+double hf_drag_re_cd(double re, hf_drag_law law)
 {
     if (!(re > 0.0)) re = 0.0;
-    if (model == HF_CD_STOKES) return 24.0;
+    switch (law) {
+    case HF_DRAG_STOKES: return 24.0;
+    case HF_DRAG_DIFELICE_PAPER: return 27.0 + 0.42 * re;
+    case HF_DRAG_DIFELICE: break;
+    }
     return 24.0 + 3.0 * sqrt(re) + 0.42 * re;
 }
 
 /* Re P'(Re) */
-static double re_dre_cd(double re, hf_cd_model model)
+static double re_dre_cd(double re, hf_drag_law law)
 {
-    if (!(re > 0.0) || model == HF_CD_STOKES) return 0.0;
+    if (!(re > 0.0) || law == HF_DRAG_STOKES) return 0.0;
+    if (law == HF_DRAG_DIFELICE_PAPER) return 0.42 * re;
     return 1.5 * sqrt(re) + 0.42 * re;
 }
 
@@ -61,17 +83,22 @@ double hf_drag_re_dchi(double re)
     return -0.65 * exp(-0.5 * a * a) * a / M_LN10;
 }
 
-double hf_drag_reynolds(double rho, double eta, double d, double eps, double slip)
+double hf_drag_reynolds(double rho, double eta, double d, double eps, double slip,
+                        hf_drag_law law)
 {
-    return rho * d * eps * fabs(slip) / eta;
+    return rho * d * (law == HF_DRAG_DIFELICE_PAPER ? 1.0 : eps) * fabs(slip) / eta;
 }
 
-double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_cd_model model,
+double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_drag_law law,
                      double *dcq)
 {
+    if (law == HF_DRAG_STOKES) {
+        if (dcq) *dcq = 0.0;
+        return 3.0 * M_PI * eta * d;
+    }
     /* hf_drag_chi and hf_drag_re_dchi share one exponential, and eps^-chi is exp(-chi ln eps)
      * with the ln eps of the derivative: three transcendentals per particle instead of six */
-    const double re = hf_drag_reynolds(rho, eta, d, eps, q);
+    const double re = hf_drag_reynolds(rho, eta, d, eps, q, law);
     double chi = 3.7, re_dchi = 0.0;
     if (re > 0.0) {
         const double a = 1.5 - log(re) / M_LN10, g = 0.65 * exp(-0.5 * a * a);
@@ -79,28 +106,30 @@ double hf_drag_coeff(double rho, double eta, double d, double eps, double q, hf_
         re_dchi = -g * a / M_LN10;
     }
     const double lp = log(eps);
-    const double pre = 0.125 * M_PI * d * eta * eps * exp(-chi * lp);
-    const double P = hf_drag_re_cd(re, model);
+    /* eps^(1 - chi) (difelice) or eps^(2 - chi) (difelice_paper) */
+    const double pre = 0.125 * M_PI * d * eta * eps * (law == HF_DRAG_DIFELICE_PAPER ? eps : 1.0) *
+                       exp(-chi * lp);
+    const double P = hf_drag_re_cd(re, law);
     if (dcq)
-        *dcq = pre * (re_dre_cd(re, model) - P * (eps < 1.0 ? lp : 0.0) * re_dchi);
+        *dcq = pre * (re_dre_cd(re, law) - P * (eps < 1.0 ? lp : 0.0) * re_dchi);
     return pre * P;
 }
 
 double hf_drag_force(double rho, double eta, double d, double eps, const double s[3],
-                     hf_cd_model model, double F[3])
+                     hf_drag_law law, double F[3])
 {
     double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
-    double c = hf_drag_coeff(rho, eta, d, eps, q, model, NULL);
+    double c = hf_drag_coeff(rho, eta, d, eps, q, law, NULL);
     for (int k = 0; k < 3; k++) F[k] = c * s[k];
     return c;
 }
 
 double hf_drag_jacobian(double rho, double eta, double d, double eps, const double s[3],
-                        hf_cd_model model, double J[9])
+                        hf_drag_law law, double J[9])
 {
     double q2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2], q = sqrt(q2);
     double dcq = 0.0;
-    double c = hf_drag_coeff(rho, eta, d, eps, q, model, &dcq);
+    double c = hf_drag_coeff(rho, eta, d, eps, q, law, &dcq);
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++)
             J[3 * a + b] = (a == b ? c : 0.0) + (q2 > 0.0 ? dcq * s[a] * s[b] / q2 : 0.0);
@@ -108,11 +137,11 @@ double hf_drag_jacobian(double rho, double eta, double d, double eps, const doub
 }
 
 double hf_drag_fixed_bed_dpdz(double rho, double eta, double d, double eps, double U,
-                              hf_cd_model model)
+                              hf_drag_law law)
 {
     double n = 6.0 * (1.0 - eps) / (M_PI * d * d * d);
     double s = U / eps; /* interstitial slip of particles at rest */
-    double c = hf_drag_coeff(rho, eta, d, eps, fabs(s), model, NULL);
+    double c = hf_drag_coeff(rho, eta, d, eps, fabs(s), law, NULL);
     return n * c * s / eps;
 }
 
@@ -125,24 +154,24 @@ double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U
 
 typedef struct tv_ctx {
     double rho, eta, d, eps, W;
-    hf_cd_model model;
+    hf_drag_law law;
 } tv_ctx;
 
 static double tv_residual(double v, void *vp)
 {
     const tv_ctx *t = vp;
-    return hf_drag_coeff(t->rho, t->eta, t->d, t->eps, v, t->model, NULL) * v - t->W;
+    return hf_drag_coeff(t->rho, t->eta, t->d, t->eps, v, t->law, NULL) * v - t->W;
 }
 
 hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
-                                    double g, hf_cd_model model, double *vt)
+                                    double g, hf_drag_law law, double *vt)
 {
     if (!(rho >= 0.0) || !(eta > 0.0) || !(d > 0.0) || !(eps > 0.0) || !(eps <= 1.0) ||
         !(rho_p > rho) || !(g > 0.0) || !vt)
         return HF_EDOM;
-    tv_ctx t = {rho, eta, d, eps, (rho_p - rho) * M_PI * d * d * d / 6.0 * g, model};
+    tv_ctx t = {rho, eta, d, eps, (rho_p - rho) * M_PI * d * d * d / 6.0 * g, law};
     /* bracket: f(0) = -W < 0; start from the Stokes-limit estimate and double */
-    double hi = t.W / hf_drag_coeff(rho, eta, d, eps, 0.0, model, NULL);
+    double hi = t.W / hf_drag_coeff(rho, eta, d, eps, 0.0, law, NULL);
     int guard = 0;
     while (tv_residual(hi, &t) < 0.0) {
         hi *= 2.0;

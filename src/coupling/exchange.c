@@ -126,7 +126,7 @@ void hf_coupling_params_default(hf_coupling_params *par)
     par->dt = 0.0;
     par->eps_min = 0.2;
     par->kernel = HF_KERNEL_CIC;
-    par->cd_model = HF_CD_HOLZER;
+    par->drag = HF_DRAG_DIFELICE;
     par->exponential = 1;
     par->pressure_gradient = 1;
     par->rotational = 1;
@@ -180,7 +180,7 @@ hf_status hf_coupling_init(hf_coupling **out, const hf_cfd_grid *grid,
     if (!(par->rho >= 0.0) || !(par->eta > 0.0) || !(par->eps_min > 0.0) ||
         !(par->eps_min < 1.0) || !(par->dt >= 0.0) || (par->exponential && !(par->dt > 0.0)) ||
         (par->kernel != HF_KERNEL_CIC && par->kernel != HF_KERNEL_NGP) ||
-        (par->cd_model != HF_CD_HOLZER && par->cd_model != HF_CD_STOKES) ||
+        (par->drag != HF_DRAG_DIFELICE && par->drag != HF_DRAG_DIFELICE_PAPER && par->drag != HF_DRAG_STOKES) ||
         grid->n_cells == 0 || !(grid->h > 0.0) || par->hold < 0 ||
         !(par->hold_fraction > 0.0 && par->hold_fraction <= 1.0))
         return HF_EINVAL;
@@ -457,7 +457,7 @@ static void particle_force(const hf_coupling *c, const hf_particles *p, size_t i
     const double s[3] = {u[0] - vr[0], u[1] - vr[1], u[2] - vr[2]};
     const double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
     double dcq = 0.0;
-    const double cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->cd_model, &dcq);
+    const double cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->drag, &dcq);
     const double lam = cc + (dcq > 0.0 ? dcq : 0.0); /* largest Jacobian eigenvalue */
     const double F0[3] = {cc * s[0], cc * s[1], cc * s[2]};
     r[RES_TAU] = lam > 0.0 ? m / lam : INFINITY;
@@ -724,7 +724,7 @@ static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i,
     const double s[3] = {H->u[0] - vr[0], H->u[1] - vr[1], H->u[2] - vr[2]};
     const double q = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
     double dcq = 0.0;
-    H->cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->cd_model, &dcq);
+    H->cc = hf_drag_coeff(par->rho, par->eta, d, e, q, par->drag, &dcq);
     H->dcq = dcq;
     H->q0 = q;
     if (q > 0.0)

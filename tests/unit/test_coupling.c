@@ -58,7 +58,7 @@ static void test_cd_chi(void **state)
     assert_true(fabs(hf_drag_cd(1e-10) * 1e-10 / 24.0 - 1.0) < 3e-5 / 24.0 * 1.0001 + 1e-15);
     assert_true(fabs(hf_drag_cd(1.0) - 27.42) < 1e-13);
     assert_true(fabs(hf_drag_cd(100.0) - (0.24 + 0.3 + 0.42)) < 1e-14);
-    assert_true(fabs(hf_drag_re_cd(0.0, HF_CD_HOLZER) - 24.0) == 0.0);
+    assert_true(fabs(hf_drag_re_cd(0.0, HF_DRAG_DIFELICE) - 24.0) == 0.0);
     double chi_peak = hf_drag_chi(pow(10.0, 1.5));
     printf("chi(10^1.5) = %.17g (3.05), chi(1e-10) = %.17g, chi(1e10) = %.17g\n", chi_peak,
            hf_drag_chi(1e-10), hf_drag_chi(1e10));
@@ -81,16 +81,16 @@ static void test_cd_chi(void **state)
     double worst = 0.0;
     for (double q = 1e-5; q < 30.0; q *= 2.3) {
         double s[3] = {0.3 * q, -0.5 * q, 0.81 * q}, J[9], F[3], Fp[3], Fm[3];
-        hf_drag_jacobian(RHO, ETA, d, eps, s, HF_CD_HOLZER, J);
-        hf_drag_force(RHO, ETA, d, eps, s, HF_CD_HOLZER, F);
+        hf_drag_jacobian(RHO, ETA, d, eps, s, HF_DRAG_DIFELICE, J);
+        hf_drag_force(RHO, ETA, d, eps, s, HF_DRAG_DIFELICE, F);
         double Fn = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
         double sn = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
         for (int b = 0; b < 3; b++) {
             double hs = 1e-6 * sn, sp[3] = {s[0], s[1], s[2]}, sm[3] = {s[0], s[1], s[2]};
             sp[b] += hs;
             sm[b] -= hs;
-            hf_drag_force(RHO, ETA, d, eps, sp, HF_CD_HOLZER, Fp);
-            hf_drag_force(RHO, ETA, d, eps, sm, HF_CD_HOLZER, Fm);
+            hf_drag_force(RHO, ETA, d, eps, sp, HF_DRAG_DIFELICE, Fp);
+            hf_drag_force(RHO, ETA, d, eps, sm, HF_DRAG_DIFELICE, Fm);
             for (int a = 0; a < 3; a++) {
                 double fd = (Fp[a] - Fm[a]) / (2 * hs);
                 double e = fabs(fd - J[3 * a + b]) / (Fn / sn);
@@ -112,9 +112,9 @@ static void test_stokes_single(void **state)
     const double d = 1e-4;
     for (double q = 1e-6; q < 1e-1; q *= 10.0) {
         double s[3] = {0.0, 0.6 * q, -0.8 * q}, F[3], Fs[3];
-        hf_drag_force(RHO, ETA, d, 1.0, s, HF_CD_HOLZER, F);
-        hf_drag_force(RHO, ETA, d, 1.0, s, HF_CD_STOKES, Fs);
-        double re = hf_drag_reynolds(RHO, ETA, d, 1.0, q);
+        hf_drag_force(RHO, ETA, d, 1.0, s, HF_DRAG_DIFELICE, F);
+        hf_drag_force(RHO, ETA, d, 1.0, s, HF_DRAG_STOKES, Fs);
+        double re = hf_drag_reynolds(RHO, ETA, d, 1.0, q, HF_DRAG_DIFELICE);
         double corr = (3.0 * sqrt(re) + 0.42 * re) / 24.0;
         for (int k = 1; k < 3; k++) {
             double st = 3.0 * M_PI * ETA * d * s[k];
@@ -124,7 +124,7 @@ static void test_stokes_single(void **state)
         if (q == 1e-6) printf("Stokes limit: Re = %.2e, F/F_Stokes - 1 = %.3e\n", re, F[2] / (3.0 * M_PI * ETA * d * s[2]) - 1.0);
     }
     double s[3] = {0, 0, 1e-9}, F[3];
-    hf_drag_force(RHO, ETA, d, 0.5, s, HF_CD_HOLZER, F);
+    hf_drag_force(RHO, ETA, d, 0.5, s, HF_DRAG_DIFELICE, F);
     /* Re = 3.3e-9: chi = 3.7 to 1e-50, correction 3 sqrt(Re)/24 = 7e-6 */
     assert_true(fabs(F[2] / (3.0 * M_PI * ETA * d * 1e-9 * pow(0.5, 1.0 - 3.7)) - 1.0) < 1e-5);
 }
@@ -939,7 +939,7 @@ static void test_fixed_bed_gas(void **state)
         const int ka = kb0 + 3, kz = kb1 - 4;
         double dpdz = -(hf_gas_cell_pressure(gas, 0, 0, kz) - hf_gas_cell_pressure(gas, 0, 0, ka)) /
                       ((kz - ka) * h);
-        double model = hf_drag_fixed_bed_dpdz(RHO, ETA, d, epsb, U, HF_CD_HOLZER);
+        double model = hf_drag_fixed_bed_dpdz(RHO, ETA, d, epsb, U, HF_DRAG_DIFELICE);
         double ergun = hf_drag_ergun_dpdz(RHO, ETA, d, epsb, U);
         printf("fixed bed through the gas: %d steps, U = %.6e m/s (Re %.3f), -dp/dz = %.8g Pa/m, "
                "model %.8g (relative %.1e), Ergun %.6g (model/Ergun %.4f)\n", it, U,
@@ -971,7 +971,7 @@ static void test_fixed_bed(void **state)
             double chi = 3.7 - 0.65 * exp(-pow(1.5 - log10(re), 2) / 2.0);
             double F = 0.5 * cd * RHO * M_PI * d * d / 4.0 * pow(eps, 2.0 - chi) * (U / eps) * (U / eps);
             double indep = (1.0 - eps) / (M_PI * d * d * d / 6.0) * F / eps;
-            double model = hf_drag_fixed_bed_dpdz(RHO, ETA, d, eps, U, HF_CD_HOLZER);
+            double model = hf_drag_fixed_bed_dpdz(RHO, ETA, d, eps, U, HF_DRAG_DIFELICE);
             double ergun = hf_drag_ergun_dpdz(RHO, ETA, d, eps, U);
             double ergun_ind = 150.0 * ETA * pow(1 - eps, 2) * U / (pow(eps, 3) * d * d) +
                                1.75 * RHO * (1 - eps) * U * U / (pow(eps, 3) * d);
@@ -1005,7 +1005,7 @@ static void test_terminal_velocity(void **state)
     (void)state;
     const double rho_p = 2500.0, g = 9.81;
     double d = 1e-5, vt = 0.0;
-    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_CD_HOLZER, &vt), HF_OK);
+    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_DRAG_DIFELICE, &vt), HF_OK);
     double vst = (rho_p - RHO) * g * d * d / (18.0 * ETA);
     double re = RHO * d * vst / ETA, corr = (3.0 * sqrt(re) + 0.42 * re) / 24.0;
     printf("terminal d = 10 um: v_t = %.6e, Stokes %.6e, 1 - v_t/v_St = %.4e (first-order "
@@ -1013,10 +1013,10 @@ static void test_terminal_velocity(void **state)
     assert_true(vt < vst);
     assert_true(fabs((1.0 - vt / vst) / corr - 1.0) < 0.02);
     double vs2 = 0.0;
-    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_CD_STOKES, &vs2), HF_OK);
+    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_DRAG_STOKES, &vs2), HF_OK);
     assert_true(fabs(vs2 / vst - 1.0) < 1e-12);
     for (d = 1e-4; d < 4e-3; d *= 3.0) {
-        assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_CD_HOLZER, &vt),
+        assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, d, 1.0, rho_p, g, HF_DRAG_DIFELICE, &vt),
                          HF_OK);
         double W = (rho_p - RHO) * M_PI * d * d * d / 6.0 * g, rhs = 8.0 * RHO * W / (M_PI * ETA * ETA);
         double lo = 0.0, hi = 1e7;
@@ -1032,15 +1032,15 @@ static void test_terminal_velocity(void **state)
         assert_true(fabs(vt / vind - 1.0) < 1e-10);
     }
     /* hindered settling at eps = 0.6: the force balance holds */
-    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 0.6, rho_p, g, HF_CD_HOLZER, &vt), HF_OK);
-    double c = hf_drag_coeff(RHO, ETA, 1e-3, 0.6, vt, HF_CD_HOLZER, NULL);
+    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 0.6, rho_p, g, HF_DRAG_DIFELICE, &vt), HF_OK);
+    double c = hf_drag_coeff(RHO, ETA, 1e-3, 0.6, vt, HF_DRAG_DIFELICE, NULL);
     assert_true(fabs(c * vt / ((rho_p - RHO) * M_PI * 1e-9 / 6.0 * g) - 1.0) < 1e-11);
-    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 1.0, 1.0, g, HF_CD_HOLZER, &vt), HF_EDOM);
+    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 1.0, 1.0, g, HF_DRAG_DIFELICE, &vt), HF_EDOM);
 }
 
 /* ---------------------------------------------------------------------------------------- */
 /* Stiff drag: one sphere released from rest in still gas (eps = 1, hydrostatic pressure so
- * -V grad p is the buoyancy), linear drag (HF_CD_STOKES) so the exact solution is
+ * -V grad p is the buoyancy), linear drag (HF_DRAG_STOKES) so the exact solution is
  * v(t) = v_t (1 - exp(-t/tau)), tau = m / (3 pi eta d), v_t = (m - rho V) g tau / m.
  * The DEM's velocity Verlet is reproduced here step for step (kick_drift, forces with the hook,
  * kick; the first force evaluation being the DEM's prepare call). The exponential update
@@ -1081,7 +1081,7 @@ static verlet_run run_settling(double dt_over_tau, int exponential, double t_end
     const double dt = dt_over_tau * tau;
     hf_coupling_params par;
     hf_coupling_params_default(&par);
-    par.cd_model = HF_CD_STOKES;
+    par.drag = HF_DRAG_STOKES;
     par.exponential = exponential;
     par.dt = dt;
     memcpy(par.gravity, gpar.gravity, sizeof par.gravity);
@@ -1198,7 +1198,7 @@ static void test_dem_hooks(void **state)
         s.dt = ratios[q] * tau;
         hf_coupling_params par;
         hf_coupling_params_default(&par);
-        par.cd_model = HF_CD_STOKES;
+        par.drag = HF_DRAG_STOKES;
         par.dt = s.dt;
         memcpy(par.gravity, gpar.gravity, sizeof par.gravity);
         hf_coupling *c = NULL;
