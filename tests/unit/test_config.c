@@ -166,6 +166,38 @@ static void test_errors(void **state)
     assert_int_equal(hf_config_validate(&cfg, &d), HF_EINVAL);
     assert_non_null(strstr(d.text, "allowed alpha < eps/(1 - eps)"));
     hf_diag_free(&d);
+    /* gas.drag names a law; gas.solve = no refused where it cannot apply, and forcing the
+     * pressure-gradient force off where it can */
+    hf_config_init(&cfg);
+    hf_diag_init(&d);
+    assert_int_equal(hf_config_set(&cfg, "gas.drag=ergun", "--set", &d), HF_EINVAL);
+    assert_non_null(strstr(d.text, "gas.drag"));
+    assert_non_null(strstr(d.text, "difelice_paper"));
+    hf_diag_free(&d);
+    hf_config_init(&cfg);
+    hf_diag_init(&d);
+    assert_int_equal(hf_config_set(&cfg, "gas.drag=difelice_paper", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_set(&cfg, "gas.solve=no", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_validate(&cfg, &d), HF_OK);
+    assert_int_equal(cfg.gas.drag, 1);
+    assert_int_equal(cfg.gas.pressure_gradient_force, 0);
+    hf_diag_free(&d);
+    hf_config_init(&cfg);
+    hf_diag_init(&d);
+    assert_int_equal(hf_config_set(&cfg, "gas.solve=no", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_set(&cfg, "gas.pressure_gradient_force=yes", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_validate(&cfg, &d), HF_EINVAL);
+    assert_non_null(strstr(d.text, "gas.pressure_gradient_force = yes (--set"));
+    assert_non_null(strstr(d.text, "cannot apply with gas.solve = no"));
+    hf_diag_free(&d);
+    hf_config_init(&cfg);
+    hf_diag_init(&d);
+    assert_int_equal(hf_config_set(&cfg, "case.type=fixed_bed", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_set(&cfg, "gas.solve=no", "--set", &d), HF_OK);
+    assert_int_equal(hf_config_validate(&cfg, &d), HF_EINVAL);
+    assert_non_null(strstr(d.text, "gas.solve = no (--set"));
+    assert_non_null(strstr(d.text, "cannot apply to case.type = fixed_bed"));
+    hf_diag_free(&d);
     /* a missing file */
     hf_diag_init(&d);
     assert_int_equal(hf_config_load_file(&cfg, "/nonexistent/x.ini", &d), HF_EIO);

@@ -1,5 +1,6 @@
 /* The particle-gas coupling (src/coupling) against analysis:
- *   - drag law: C_d and chi at known points, the Jacobian and derivatives against finite
+ *   - drag laws (difelice, difelice_paper, stokes): each against its formula at Re 1e-3, 1,
+ *     100 and voidages 0.4-1; C_d and chi at known points, the Jacobian and derivatives against finite
  *     differences, the single-particle Stokes limit;
  *   - voidage: exact conservation of solid volume (both kernels, particles at faces, corners
  *     and next to solid cells), the mean and scatter of a uniform random packing, fluid
@@ -79,18 +80,19 @@ static void test_cd_chi(void **state)
     /* Jacobian against differences of the force, eps = 0.45, slips spanning Re 1e-3..1e3 */
     const double d = 2e-3, eps = 0.45;
     double worst = 0.0;
+    for (int law = 0; law < 3; law++)
     for (double q = 1e-5; q < 30.0; q *= 2.3) {
         double s[3] = {0.3 * q, -0.5 * q, 0.81 * q}, J[9], F[3], Fp[3], Fm[3];
-        hf_drag_jacobian(RHO, ETA, d, eps, s, HF_DRAG_DIFELICE, J);
-        hf_drag_force(RHO, ETA, d, eps, s, HF_DRAG_DIFELICE, F);
+        hf_drag_jacobian(RHO, ETA, d, eps, s, (hf_drag_law)law, J);
+        hf_drag_force(RHO, ETA, d, eps, s, (hf_drag_law)law, F);
         double Fn = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
         double sn = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
         for (int b = 0; b < 3; b++) {
             double hs = 1e-6 * sn, sp[3] = {s[0], s[1], s[2]}, sm[3] = {s[0], s[1], s[2]};
             sp[b] += hs;
             sm[b] -= hs;
-            hf_drag_force(RHO, ETA, d, eps, sp, HF_DRAG_DIFELICE, Fp);
-            hf_drag_force(RHO, ETA, d, eps, sm, HF_DRAG_DIFELICE, Fm);
+            hf_drag_force(RHO, ETA, d, eps, sp, (hf_drag_law)law, Fp);
+            hf_drag_force(RHO, ETA, d, eps, sm, (hf_drag_law)law, Fm);
             for (int a = 0; a < 3; a++) {
                 double fd = (Fp[a] - Fm[a]) / (2 * hs);
                 double e = fabs(fd - J[3 * a + b]) / (Fn / sn);
@@ -1038,6 +1040,64 @@ static void test_terminal_velocity(void **state)
     assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 1.0, 1.0, g, HF_DRAG_DIFELICE, &vt), HF_EDOM);
 }
 
+/* Each law (gas.drag) against an independent evaluation of its printed formula at Re = 1e-3,
+ * 1 and 100 (the law's own Re: superficial slip rho d eps q / eta for difelice, interstitial
+ * rho d q / eta for difelice_paper) and voidages 0.4-1, the slip chosen to give that Re:
+ *   difelice:        F = (1/2) C_d rho (pi d^2/4) eps^(2 - chi) q^2, C_d = 24/Re + 3/sqrt(Re) + 0.42
+ *   difelice_paper:  the same with C_d = 27/Re + 0.42
+ *   stokes:          F = 3 pi eta d q at every voidage,
+ * chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2) with pow() and log10() here (Re recomputed
+ * from |s|), against the
+ * library's exp/log arrangement of the same: agreement to a few ulp times the exponent's
+ * condition (|chi ln eps| < 4), asserted at 1e-13 relative. The Stokes limit of each:
+ * 3 pi eta d eps^(1-3.7), (27/24) 3 pi eta d eps^(2-3.7), 3 pi eta d. */
+static void test_drag_laws(void **state)
+{
+    (void)state;
+    const double d = 3e-4, res[3] = {1e-3, 1.0, 100.0};
+    const double epss[5] = {0.4, 0.55, 0.7, 0.85, 1.0};
+    double worst = 0.0;
+    for (int law = 0; law < 3; law++)
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 5; b++) {
+                const double re = res[a], eps = epss[b];
+                const double q = law == HF_DRAG_DIFELICE_PAPER ? re * ETA / (RHO * d)
+                                                               : re * ETA / (RHO * d * eps);
+                const double s[3] = {0.6 * q, 0.0, -0.8 * q};
+                const double sn = sqrt(s[0] * s[0] + s[2] * s[2]);
+                double F[3];
+                hf_drag_force(RHO, ETA, d, eps, s, (hf_drag_law)law, F);
+                double Fm;
+                if (law == HF_DRAG_STOKES) {
+                    Fm = 3.0 * M_PI * ETA * d * sn;
+                } else {
+                    const double rel = law == HF_DRAG_DIFELICE_PAPER
+                                           ? RHO * d * sn / ETA
+                                           : RHO * d * eps * sn / ETA;
+                    const double cd = law == HF_DRAG_DIFELICE_PAPER
+                                          ? 27.0 / rel + 0.42
+                                          : 24.0 / rel + 3.0 / sqrt(rel) + 0.42;
+                    const double chl = 3.7 - 0.65 * exp(-0.5 * pow(1.5 - log10(rel), 2.0));
+                    Fm = 0.5 * cd * RHO * M_PI * d * d / 4.0 * pow(eps, 2.0 - chl) * sn * sn;
+                }
+                const double Fn = sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+                const double e = fabs(Fn / Fm - 1.0);
+                worst = e > worst ? e : worst;
+                /* the force is along the slip */
+                assert_true(fabs(F[0] * s[2] - F[2] * s[0]) <= 1e-14 * Fn * sn);
+                assert_true(F[0] * s[0] + F[2] * s[2] > 0.0);
+                assert_true(e < 1e-13);
+            }
+    printf("drag laws against their formulas: worst relative error %.2e\n", worst);
+    const double c0 = 3.0 * M_PI * ETA * d, e = 0.5;
+    assert_true(fabs(hf_drag_coeff(RHO, ETA, d, e, 0.0, HF_DRAG_DIFELICE, NULL) /
+                         (c0 * pow(e, 1.0 - 3.7)) - 1.0) < 1e-14);
+    assert_true(fabs(hf_drag_coeff(RHO, ETA, d, e, 0.0, HF_DRAG_DIFELICE_PAPER, NULL) /
+                         (27.0 / 24.0 * c0 * pow(e, 2.0 - 3.7)) - 1.0) < 1e-14);
+    assert_true(fabs(hf_drag_coeff(RHO, ETA, d, e, 0.0, HF_DRAG_STOKES, NULL) / c0 - 1.0) < 1e-15);
+    assert_string_equal(hf_drag_law_name(HF_DRAG_DIFELICE_PAPER), "difelice_paper");
+}
+
 /* ---------------------------------------------------------------------------------------- */
 /* Stiff drag: one sphere released from rest in still gas (eps = 1, hydrostatic pressure so
  * -V grad p is the buoyancy), linear drag (HF_DRAG_STOKES) so the exact solution is
@@ -1335,6 +1395,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_cd_chi),
         cmocka_unit_test(test_stokes_single),
+        cmocka_unit_test(test_drag_laws),
         cmocka_unit_test(test_voidage_conservation),
         cmocka_unit_test(test_voidage_random_packing),
         cmocka_unit_test(test_fluid_fraction),
