@@ -36,10 +36,16 @@ def rows_of(text):
     return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(io.StringIO(text))]
 
 
-def theory_curves(hf, base, scales, rho_b, viscosity=None):
+def theory_curves(hf, base, scales, rho_b, viscosity=None, alpha=None):
+    """The theory at each scale with the measured bulk density rho_b and the voidage it
+    implies, 1 - rho_b / rho_p (base.ini lists theory.voidage: setting rho_b alone would keep
+    its 0.44 in the drag time scale of Eq. 19)."""
     cmd = [hf, "theory", base, "--scales", ",".join(f"{s:.6g}" for s in scales), "--csv"]
     if rho_b:
-        cmd += ["--set", f"theory.bulk_density={rho_b:.9g}"]
+        eps_b = 1.0 - rho_b / base_value(base, "particles", "density")
+        cmd += ["--set", f"theory.bulk_density={rho_b:.9g}", "--set", f"theory.voidage={eps_b:.9g}"]
+    if alpha is not None:
+        cmd += ["--set", f"theory.alpha={alpha:.9g}"]
     if viscosity:
         cmd += ["--set", f"gas.viscosity={viscosity:.9g}"]
     return rows_of(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
