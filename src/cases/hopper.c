@@ -177,6 +177,7 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     if (h->steps_per_sample < 1)
         h->steps_per_sample = 1;
     h->sample_dt = h->steps_per_sample * dt;
+    h->steps_per_sample0 = h->steps_per_sample;
     h->next_checkpoint = cfg->output.checkpoint_interval;
     if (cfg->gas.enabled) {
         /* the fastest particles: free fall from the outlet to the removal plane */
@@ -1110,6 +1111,8 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_bool(&j, "steady_stationary", h->have_steady && h->steady.stationary);
     hf_json_number(&j, "steady_cvm", h->have_steady ? h->steady.cvm : NAN);
     hf_json_number(&j, "sample_interval", h->sample_dt);
+    hf_json_int(&j, "sample_interval_doublings",
+                (long long)lround(log2((double)h->steps_per_sample / (double)h->steps_per_sample0)));
     hf_json_number(&j, "solid_fraction_hemisphere", h->phi_hemi);
     hf_json_number(&j, "solid_fraction_hemisphere_stderr", h->phi_hemi_err);
     hf_json_number(&j, "bulk_density_hemisphere", rho_b);

@@ -51,6 +51,7 @@ typedef struct hf_hopper {
                                (>= 1; 1 in vacuum), stretching the auto sample interval and
                                run.duration */
     long steps_per_sample;  /* DEM steps between samples */
+    long steps_per_sample0; /* ... as set up, before the doublings that follow the rate in gas */
     unsigned char *below;   /* per global id: bit 0 below the plane, bit 1 below the outlet
                                (z < 0) */
     double volume_out;      /* net solid volume down through the outlet plane z = 0, m^3 */

@@ -8,7 +8,11 @@
 #     vacuum run of the same bed at the same scale; gas files, VTK grids VTK reads, gas.png;
 #   - at s = 1 (St about 1.5e5) the gas changes Q by less than the combined error bar;
 #   - interrupted while discharging with gas, the resumed run ends bitwise identical;
-#   - gas.depth_below too shallow for the removal plane is refused with status 2.
+#   - gas.depth_below too shallow for the removal plane is refused with status 2;
+#   - inside the hemisphere the gas rises against the falling solid; the sample interval in gas
+#     follows the measured rate (doubled, a sample holds about as much as a vacuum sample);
+#   - with the gas held at rest and Stokes drag (gas.solve = no, gas.drag = stokes) there is no
+#     gas flux, and Q over Eq. (25) at alpha = 0 equals the vacuum run's C over pi/5.
 set -u
 HF=${1:?usage: test_run_hopper_gas.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -26,6 +30,9 @@ B=(--bed "$tmp/bed/bed.chk")
   --out "$tmp/v3" >/dev/null 2>&1 && ok || bad "vacuum run at 1e-3"
 "$HF" run "${S[@]}" "${B[@]}" --set gas.enabled=yes --set output.vtk=no --set output.plots=no \
   --out "$tmp/g0" >/dev/null 2>&1 && ok || bad "gas run at 1"
+"$HF" run "${S[@]}" "${B[@]}" --scale 1e-3 --set gas.enabled=yes --set gas.drag=stokes \
+  --set gas.solve=no --set output.vtk=no --set output.plots=no \
+  --out "$tmp/r1" >/dev/null 2>&1 && ok || bad "gas at rest with Stokes drag at 1e-3"
 "$HF" run "${S[@]}" "${B[@]}" --set output.vtk=no --set output.plots=no \
   --out "$tmp/v0" >/dev/null 2>&1 && ok || bad "vacuum run at 1"
 for f in gas_slice.csv gas.png hopper.pvd; do
@@ -34,7 +41,7 @@ done
 /usr/bin/python3 - "$tmp" <<'PY' && ok || bad "gas physics"
 import json, math, sys
 t = sys.argv[1]
-g3, v3, g0, v0 = (json.load(open(f"{t}/{r}/summary.json")) for r in ("g3", "v3", "g0", "v0"))
+g3, v3, g0, v0, r1 = (json.load(open(f"{t}/{r}/summary.json")) for r in ("g3", "v3", "g0", "v0", "r1"))
 assert g3["gas"] and not v3["gas"]
 for k in ["gas_volume_flux_outlet", "solid_volume_flux_outlet", "bed_pressure_drop",
           "gas_volume_balance_rel", "stokes_number", "Q_gas_theory", "gas_cells"]:
@@ -58,6 +65,29 @@ assert d > 3 * math.hypot(v3["flow_rate_stderr"], g3["flow_rate_stderr"]), (v3["
 d0 = abs(v0["flow_rate"] - g0["flow_rate"])
 assert d0 < 3 * math.hypot(v0["flow_rate_stderr"], g0["flow_rate_stderr"]), (v0["flow_rate"], g0["flow_rate"])
 assert g0["stokes_number"] > 1e4 and 1 < g3["stokes_number"] < 20
+# inside the hemisphere the gas rises while the solid falls (the theory assumes alpha = -1
+# there; the measurement is the mean flux densities over the hemisphere, docs/results.md)
+assert g3["hemisphere_solid_flux"] < 0 < g3["hemisphere_gas_flux"], g3["hemisphere_gas_flux"]
+assert -1.5 < g3["hemisphere_alpha"] < -0.3, g3["hemisphere_alpha"]
+assert g3["hemisphere_slip"] > 0 and g3["gas_drag"] == "difelice" and g3["gas_solve"]
+# the sample interval follows the measured rate: Eq. (25) overestimates the rate here, so
+# the interval doubled, and a sample holds at least about half the particles a vacuum sample
+# holds by the estimate of the rule (Eq. 1, C = pi/5, rho_b = 0.6 rho_p, over 0.01
+# sqrt(D0/g)); the rule reads the outflow over the second half of the run, the steady
+# window's rate at the plane differs from it by a few errors: 20 % margin
+assert g3["sample_interval_doublings"] >= 1 and v3["sample_interval_doublings"] == 0
+m_est = (math.pi / 5 * 0.6 * g3["particle_density"] * math.sqrt(g3["gravity"])
+         * g3["beverloo_diameter"] ** 2.5 * 0.01 * math.sqrt(g3["outlet_diameter"] / g3["gravity"]))
+assert g3["flow_rate"] * g3["sample_interval"] > 0.5 * 0.8 * m_est, (g3["sample_interval"], m_est)
+# gas held at rest (gas.solve = no): no gas flux anywhere, the theory's alpha = 0; with the
+# theory's own drag (Stokes, Eq. 15) the rate lies where the vacuum run lies against
+# Eq. (14): Q / Eq. (25, alpha = 0) over C / (pi / 5), within the two runs' errors and the
+# few per cent by which that ratio moves with St (docs/results.md's first rung: 15 %)
+assert r1["gas_drag"] == "stokes" and not r1["gas_solve"] and not r1["pressure_gradient_force"]
+assert r1["hemisphere_gas_flux"] == 0 and r1["gas_volume_flux_outlet"] == 0 and r1["theory_alpha"] == 0
+assert r1["hemisphere_slip_ratio"] == 1.0 or abs(r1["hemisphere_slip_ratio"] - 1) < 1e-12
+ratio = (r1["flow_rate"] / r1["Q_gas_theory"]) / (v3["beverloo_C"] / (math.pi / 5))
+assert abs(ratio - 1) < 0.15, ratio
 PY
 /usr/bin/python3 "$HF_SOURCE_DIR/tools/vtk_check.py" "$tmp/g3/hopper.pvd" --arrays velocity \
   --gas-arrays velocity,superficial_velocity,voidage,pressure >/dev/null && ok || bad "gas VTK read-back"
