@@ -261,9 +261,10 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
     const double beta_est = hf_drag_fixed_bed_dpdz(cfg->gas.density, cfg->gas.viscosity, r->d,
                                                    0.38, Uc, law) / Uc;
     const double re = cfg->gas.density * r->d * Uc / cfg->gas.viscosity;
-    const double P = hf_drag_re_cd(re, law);
+    /* (difelice_paper: its Re is on the interstitial slip, U / 0.38) */
+    const double re_i = re / 0.38, P = hf_drag_re_cd(law == HF_DRAG_DIFELICE_PAPER ? re_i : re, law);
     const double lag = law == HF_DRAG_STOKES         ? 0.0
-                       : law == HF_DRAG_DIFELICE_PAPER ? 0.42 * re / P
+                       : law == HF_DRAG_DIFELICE_PAPER ? 0.42 * re_i / P
                                                        : (1.5 * sqrt(re) + 0.42 * re) / P;
     const double dt_cap = fmin(0.05 * h / Uc, 0.25 / lag * cfg->gas.density / beta_est);
     for (long it = 0; it < 20000 && st == HF_OK; it++) {

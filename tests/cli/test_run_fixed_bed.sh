@@ -55,6 +55,25 @@ for U in ["0.0075", "0.075", "0.225"]:
     if re_ < 2:
         assert abs(ie - 1) < 0.25, ie
 PY
+# 3. the other drag laws (gas.drag) on the same bed at Re = 10: the simulated pressure drop is
+# each law's own model at the measured voidage (the same 5 % as above); Stokes drag has no
+# voidage factor, so it lies far below the Di Felice laws; the gas at rest cannot apply
+for law in stokes difelice_paper; do
+  "$HF" run "${common[@]}" --set particles.file="$bed" --set box.lo=0,0,0 \
+    --set box.hi=0.0128,0.0128,0.077 --set gas.superficial_velocity=0.075 --set gas.drag=$law \
+    --out "$tmp/$law" >"$tmp/$law.log" 2>&1 && ok || bad "gas.drag = $law failed: $(cat "$tmp/$law.log")"
+done
+"$PY" - "$tmp" <<'PY' && ok || bad "fixed bed with the other drag laws"
+import json, sys
+d = {n: json.load(open(f"{sys.argv[1]}/{n}/summary.json")) for n in ("u0.075", "stokes", "difelice_paper")}
+for n, s in d.items():
+    print(f"{n}: dp {s['pressure_drop']:.5g} Pa, / its model {s['ratio_model']:.4f}")
+    assert abs(s["ratio_model"] - 1) < 0.05, (n, s["ratio_model"])
+assert d["stokes"]["pressure_drop"] < 0.5 * d["difelice_paper"]["pressure_drop"] < d["u0.075"]["pressure_drop"]
+PY
+out=$("$HF" run "${common[@]}" --set gas.solve=no --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "gas.solve = no (--set gas.solve=no) cannot apply to case.type = fixed_bed" <<<"$out" \
+  && ok || bad "gas at rest in the fixed bed: rc=$rc $out"
 # bad input: gas cells smaller than the spheres
 out=$("$HF" run "${common[@]}" --set gas.cell_size=1e-3 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "smaller than the spheres" <<<"$out" && ok || bad "small cells: rc=$rc $out"
