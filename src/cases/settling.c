@@ -41,6 +41,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* auto gas.cell_size (in d), the largest allowed one, and the auto box's allowance for a
+ * sphere faster than the law (see the top comment) */
+#define HF_SETTLING_CELL_AUTO 60.0
+#define HF_SETTLING_CELL_MAX 80.0
+#define HF_SETTLING_FALL_MARGIN 1.5
+
 void hf_settling_free(hf_settling_result *r)
 {
     free(r->t);
@@ -103,27 +109,44 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         hf_diag_error(diag, "run.gravity = 0: the settling case needs gravity");
         return HF_EINVAL;
     }
-    if (!(rho_p > rho)) {
+    const hf_drag_law law = (hf_drag_law)cfg->gas.drag;
+    const int solve = cfg->gas.solve, buoyant = cfg->gas.pressure_gradient_force;
+    if (buoyant && !(rho_p > rho)) {
         hf_diag_error(diag,
                       "particles.density = %g kg/m^3 must exceed gas.density = %g kg/m^3 for "
                       "the sphere to settle",
                       rho_p, rho);
         return HF_EINVAL;
     }
-    hf_status st = hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, (hf_drag_law)cfg->gas.drag,
-                                             &r->vt_pred);
+    /* the net weight the drag balances: buoyancy only through the pressure-gradient force */
+    const double W = (buoyant ? rho_p - rho : rho_p) * M_PI * d * d * d / 6.0 * g;
+    hf_status st = hf_drag_terminal_velocity_force(rho, eta, d, 1.0, W, law, &r->vt_pred);
     if (st != HF_OK) {
         hf_diag_error(diag, "settling: no terminal velocity for d = %g m (%s)", d,
                       hf_status_message(st));
         return st;
     }
-    const double gprime = (1.0 - rho / rho_p) * g;
+    const double gprime = (buoyant ? 1.0 - rho / rho_p : 1.0) * g;
     r->re_pred = rho * d * r->vt_pred / eta;
     r->tau_pred = r->vt_pred / gprime;
     r->tau_stokes = rho_p * d * d / (18.0 * eta);
-    r->duration = cfg->run.duration > 0.0 ? cfg->run.duration : 8.0 * r->tau_pred;
+    r->duration = cfg->run.duration > 0.0 ? cfg->run.duration
+                                           : (solve ? 8.0 : 24.0) * r->tau_pred;
     r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : r->tau_pred / 50.0;
-    const double h = hf_gascase_cell_size(cfg);
+    double h = HF_SETTLING_CELL_AUTO * d;
+    if (cfg->gas.cell_size > 0.0) {
+        h = hf_gascase_cell_size(cfg);
+        if (h > HF_SETTLING_CELL_MAX * d) {
+            hf_diag_error(diag,
+                          "gas.cell_size = %g m (%.4g d) is out of range for case.type = "
+                          "settling: allowed (0, %g m] (%g d): in larger cells the sphere's "
+                          "volume, %.2g of a cell, is lost to round-off in the closed box's "
+                          "continuity check (or leave it auto = %g d)",
+                          h, h / d, HF_SETTLING_CELL_MAX * d, HF_SETTLING_CELL_MAX,
+                          M_PI / 6.0 * pow(d / h, 3.0), HF_SETTLING_CELL_AUTO);
+            return HF_EINVAL;
+        }
+    }
     r->h = h;
     const double fall = r->vt_pred * r->duration;
 
@@ -137,7 +160,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         }
     } else {
         len[0] = len[1] = 8.0 * h;
-        len[2] = fall + 8.0 * h;
+        len[2] = HF_SETTLING_FALL_MARGIN * fall + 8.0 * h;
         lo[0] = lo[1] = -4.0 * h;
         lo[2] = 0.0;
     }
@@ -168,12 +191,18 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         x0[k] = mid - ghat[k] * (0.5 * span - start);
     }
     if (start + fall + d + h > span) {
-        hf_diag_error(diag,
-                      "settling: the sphere falls up to %g m in %g s (v_t = %g m/s) but the box "
-                      "%s is %g m along g with the start %g m below the top; give a taller "
-                      "box.lo/box.hi (or leave both auto) or a shorter run.duration",
-                      fall, r->duration, r->vt_pred, box_given ? "[box] lo..hi" : "(auto)",
-                      span, start);
+        if (box_given)
+            hf_diag_error(diag,
+                          "box.hi - box.lo = %g m along g is out of range for the fall: allowed "
+                          ">= %g m (the start %g m below the top, the fall v_t run.duration = "
+                          "%g m at v_t = %g m/s over %g s, d and one cell of %g m); give a "
+                          "taller box.lo/box.hi (or leave both auto) or a shorter run.duration",
+                          span, start + fall + d + h, start, fall, r->vt_pred, r->duration, h);
+        else
+            hf_diag_error(diag,
+                          "settling: the auto box (%g m along g) cannot hold the fall of %g m "
+                          "(v_t = %g m/s over %g s) with the start %g m below the top",
+                          span, fall, r->vt_pred, r->duration, start);
         return HF_EINVAL;
     }
 
@@ -191,6 +220,11 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         st = hf_gas_init(&gas, &grid, &gp);
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, r->dt, &cp);
+    /* one sphere: evaluate its gas state every step unless the user asks otherwise (the auto
+     * hold would keep the linearisation taken at rest, where the drag has no nonlinearity
+     * limit, until the next gas step: with cells of tens of d that is ~ tau) */
+    if (!(cfg->gas.force_interval > 0.0))
+        cp.hold = 1;
     if (st == HF_OK)
         st = hf_coupling_init(&cpl, &grid, &cp, NULL);
     if (st != HF_OK) {
@@ -232,10 +266,13 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     while (done_steps < total && st == HF_OK) {
         const long nst = hf_gascase_steps_per_gas_step(cfg, gas, r->dt, r->vt_pred,
                                                        total - done_steps);
-        st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
-        if (st == HF_OK)
+        /* gas.solve = no: nothing is mapped and the gas is never stepped: eps = 1 and u = 0
+         * everywhere, the drag law's own free-gas setting */
+        if (solve)
+            st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
+        if (st == HF_OK && solve)
             st = hf_coupling_update_gas_forces(cpl, gas);
-        if (st == HF_OK)
+        if (st == HF_OK && solve)
             st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps, NULL, NULL);
         if (st != HF_OK) {
             hf_diag_error(diag, "settling: gas step %ld failed at t = %g s (%s)", r->gas_steps,
@@ -247,7 +284,12 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         for (long k = 0; k < nst && st == HF_OK; k++) {
             st = hf_dem_run(&s, 1, diag);
             if (st == HF_OK && s.p.n != 1) {
-                hf_diag_error(diag, "settling: the sphere left the gas box at t = %g s", s.time);
+                hf_diag_error(diag,
+                              "settling: the sphere left the gas box at t = %g s, %.4g times "
+                              "as fast on average as the drag law's v_t = %g m/s; the gas "
+                              "it drags along in cells of %.3g d pushes it: give a larger "
+                              "gas.cell_size (auto = %g d) or a taller box.lo/box.hi",
+                              s.time, (span - start) / (r->vt_pred * s.time), r->vt_pred, h / d, HF_SETTLING_CELL_AUTO);
                 st = HF_EINVAL;
             }
             if (st != HF_OK)
@@ -320,6 +362,9 @@ hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, c
     hf_json_number(&j, "particle_density", r->rho_p);
     hf_json_number(&j, "gas_density", cfg->gas.density);
     hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
+    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
+    hf_json_bool(&j, "gas_solve", cfg->gas.solve);
+    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
     hf_json_number(&j, "terminal_velocity", r->vt);
     hf_json_number(&j, "relaxation_time", r->tau_fit);
     hf_json_number(&j, "relaxation_time_63", r->tau_63);

@@ -84,6 +84,11 @@ double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U
  * HF_EDOM for rho_p <= rho or non-positive parameters; HF_ECONVERGE. */
 hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
                                     double g, hf_drag_law law, double *vt);
+/* The same under a given net driving force W (N, > 0) along the slip: c(v_t) v_t = W, e.g.
+ * W = rho_p V g for a sphere without buoyancy (no pressure-gradient force, gas.solve = no).
+ * hf_drag_terminal_velocity is this with W = (rho_p - rho) V g. HF_EDOM, HF_ECONVERGE. */
+hf_status hf_drag_terminal_velocity_force(double rho, double eta, double d, double eps, double W,
+                                          hf_drag_law law, double *vt);
 
 /* Exponential drag update over an interval T (s) of a particle of mass m (kg). The drag is
  * linearised about the particle velocity v0 at the start of the interval,

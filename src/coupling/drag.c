@@ -23,7 +23,8 @@
  *   q dc/dq = c_0 [Re P'(Re) - P ln(eps) Re chi'(Re)],  c_0 = c / P.
  *
  * Also: the fixed-bed pressure gradient of this model (PGF form: -dp/dz = n F / eps, NOTES
- * item 6), Ergun's law for comparison, the terminal velocity of a sphere (GSL Brent), the
+ * item 6), Ergun's law for comparison, the terminal velocity of a sphere (GSL Brent; with
+ * buoyancy from the densities, or under any net driving force W: c(v_t) v_t = W), the
  * exponential drag update over a time interval (the stiff-drag integration) and the check
  * of the step against the relaxation time.
  */
@@ -166,10 +167,19 @@ static double tv_residual(double v, void *vp)
 hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
                                     double g, hf_drag_law law, double *vt)
 {
-    if (!(rho >= 0.0) || !(eta > 0.0) || !(d > 0.0) || !(eps > 0.0) || !(eps <= 1.0) ||
-        !(rho_p > rho) || !(g > 0.0) || !vt)
+    if (!(rho_p > rho) || !(g > 0.0))
         return HF_EDOM;
-    tv_ctx t = {rho, eta, d, eps, (rho_p - rho) * M_PI * d * d * d / 6.0 * g, law};
+    return hf_drag_terminal_velocity_force(rho, eta, d, eps,
+                                           (rho_p - rho) * M_PI * d * d * d / 6.0 * g, law, vt);
+}
+
+hf_status hf_drag_terminal_velocity_force(double rho, double eta, double d, double eps, double W,
+                                          hf_drag_law law, double *vt)
+{
+    if (!(rho >= 0.0) || !(eta > 0.0) || !(d > 0.0) || !(eps > 0.0) || !(eps <= 1.0) ||
+        !(W > 0.0) || !isfinite(W) || !vt)
+        return HF_EDOM;
+    tv_ctx t = {rho, eta, d, eps, W, law};
     /* bracket: f(0) = -W < 0; start from the Stokes-limit estimate and double */
     double hi = t.W / hf_drag_coeff(rho, eta, d, eps, 0.0, law, NULL);
     int guard = 0;
