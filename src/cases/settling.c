@@ -41,10 +41,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* auto gas.cell_size (in d), the largest allowed one, and the auto box's allowance for a
+/* auto gas.cell_size (in d), the smallest allowed one, and the auto box's allowance for a
  * sphere faster than the law (see the top comment) */
-#define HF_SETTLING_CELL_AUTO 60.0
-#define HF_SETTLING_CELL_MAX 80.0
+#define HF_SETTLING_CELL_AUTO 160.0
+#define HF_SETTLING_CELL_MIN 2.0
 #define HF_SETTLING_FALL_MARGIN 1.5
 
 void hf_settling_free(hf_settling_result *r)
@@ -136,14 +136,14 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     double h = HF_SETTLING_CELL_AUTO * d;
     if (cfg->gas.cell_size > 0.0) {
         h = hf_gascase_cell_size(cfg);
-        if (h > HF_SETTLING_CELL_MAX * d) {
+        if (h < HF_SETTLING_CELL_MIN * d) {
             hf_diag_error(diag,
                           "gas.cell_size = %g m (%.4g d) is out of range for case.type = "
-                          "settling: allowed (0, %g m] (%g d): in larger cells the sphere's "
-                          "volume, %.2g of a cell, is lost to round-off in the closed box's "
-                          "continuity check (or leave it auto = %g d)",
-                          h, h / d, HF_SETTLING_CELL_MAX * d, HF_SETTLING_CELL_MAX,
-                          M_PI / 6.0 * pow(d / h, 3.0), HF_SETTLING_CELL_AUTO);
+                          "settling: allowed >= %g m (%g d): the gas the sphere drags along "
+                          "speeds it up by about d/h, more than the auto box's allowance of "
+                          "%g times the predicted fall (or leave it auto = %g d)",
+                          h, h / d, HF_SETTLING_CELL_MIN * d, HF_SETTLING_CELL_MIN,
+                          HF_SETTLING_FALL_MARGIN, HF_SETTLING_CELL_AUTO);
             return HF_EINVAL;
         }
     }
@@ -213,7 +213,18 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     hf_coupling *cpl = NULL;
     hf_dem s;
     hf_dem_init(&s, 0);
-    st = hf_cfd_grid_init(&grid, r->n, r->lo, h, NULL, NULL, NULL);
+    /* walls, but the face above (against g) open at gas.pressure: the sphere's moving volume
+     * leaves there, so the pressure solve has no closed-box compatibility condition, which in
+     * cells of tens of d (the sphere a few 1e-6 of a cell) round-off alone would break */
+    hf_cfd_bc bc[6];
+    memset(bc, 0, sizeof bc);
+    int kup = 0;
+    for (int k = 1; k < 3; k++)
+        if (fabs(ghat[k]) > fabs(ghat[kup]))
+            kup = k;
+    bc[2 * kup + (ghat[kup] < 0.0 ? 1 : 0)].type = HF_CFD_BC_OPEN;
+    bc[2 * kup + (ghat[kup] < 0.0 ? 1 : 0)].p = cfg->gas.pressure;
+    st = hf_cfd_grid_init(&grid, r->n, r->lo, h, bc, NULL, NULL);
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
     if (st == HF_OK)
