@@ -350,8 +350,14 @@ static int run_settling(const hf_config *cfg, const char *out)
     if (rc == 0) {
         printf("settling         d = %g m, rho_p = %g kg/m^3, cells %d x %d x %d of %g m (%.3g d)\n",
                r.d, r.rho_p, r.n[0], r.n[1], r.n[2], r.h, r.h / r.d);
-        printf("terminal velocity %.6g m/s measured, %.6g m/s drag law (ratio %.4f, Re %.3g)\n",
-               r.vt, r.vt_pred, r.vt / r.vt_pred, r.re_pred);
+        printf("gas              drag law %s, %s, %s\n",
+               hf_drag_law_name((hf_drag_law)cfg->gas.drag),
+               cfg->gas.solve ? "gas solved" : "gas held at rest (gas.solve = no)",
+               cfg->gas.pressure_gradient_force ? "buoyancy by the pressure-gradient force"
+                                                : "no pressure-gradient force (no buoyancy)");
+        printf("terminal velocity %.6g m/s measured, %.6g m/s drag law %s (ratio %.6f, Re %.3g)\n",
+               r.vt, r.vt_pred, hf_drag_law_name((hf_drag_law)cfg->gas.drag),
+               r.vt / r.vt_pred, r.re_pred);
         printf("relaxation time  %.5g s fit, %.5g s to 63 %%, %.5g s = v_t/g' (Stokes %.5g s)\n",
                r.tau_fit, r.tau_63, r.tau_pred, r.tau_stokes);
         printf("steps            %ld DEM (dt %.3g s), %ld gas; %.2g s of wall time\n", r.steps,

@@ -467,6 +467,9 @@ hf_status hf_fixed_bed_write(const hf_config *cfg, const hf_fixed_bed_result *r,
     hf_json_init(&j, f);
     hf_json_begin_object(&j, NULL);
     hf_json_string(&j, "case", "fixed_bed");
+    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
+    hf_json_bool(&j, "gas_solve", cfg->gas.solve);
+    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
     hf_json_number(&j, "pressure_drop", r->pressure_drop);
     hf_json_number(&j, "bed_height", r->bed_height);
     hf_json_number(&j, "bed_voidage", r->bed_voidage);
