@@ -7,26 +7,47 @@
  *     m dv/dt = F_d + F_pg + m g,   F_pg = -V grad p (Eq. 33; hydrostatic: buoyancy -rho V g),
  *     F_d = (1/2) C_d(Re) rho (pi d^2/4) eps^(2-chi) |u - v| (u - v),  Re = rho d eps |u - v|/eta,
  *     C_d = 24/Re + 3/sqrt(Re) + 0.42 (Holzer-Sommerfeld; printed Eq. 37 lost the root).
+ * (gas.drag picks the law: difelice above, difelice_paper, stokes; src/coupling/drag.c.)
  * The drag law's own terminal velocity (free gas, eps = 1, u = 0) solves
- *     c(v_t) v_t = (rho_p - rho) V |g|                (hf_drag_terminal_velocity)
+ *     c(v_t) v_t = W,  W = (rho_p - rho) V |g| with the pressure-gradient force (buoyancy),
+ *                      W = rho_p V |g| without it (gas.pressure_gradient_force = no, and
+ *                      always with gas.solve = no)       (hf_drag_terminal_velocity_force)
  * and in the Stokes limit v(t) = v_t (1 - exp(-t/tau)), tau = rho_p d^2 / (18 eta),
- * v_t = (1 - rho/rho_p) |g| tau. The gas obeys Eqs. (39)-(41) with -f_g from Eq. (42).
+ * v_t = g' tau, g' = W / m. The gas obeys Eqs. (39)-(41) with -f_g from Eq. (42).
  *
  * Choices and departures:
- *  - tau_pred = v_t / g' with g' = (1 - rho/rho_p)|g|: the relaxation time of a linear drag
+ *  - tau_pred = v_t / g' with g' = W/m: the relaxation time of a linear drag
  *    with the law's own v_t (equals rho_p d^2/(18 eta) in the Stokes limit).
- *  - run.duration auto = 8 tau_pred; run.dt auto = tau_pred / 50 (no contacts: the step only
+ *  - run.duration auto = 8 tau_pred (24 tau_pred with gas.solve = no, where a run costs
+ *    nothing: the tail's transient exp(-22.8) = 1e-10 is below the 1e-6 the test asks);
+ *    run.dt auto = tau_pred / 50 (no contacts: the step only
  *    has to resolve the drag relaxation; the exponential update's error is (dt/tau)^2/8).
+ *  - gas.solve = no: no voidage map, no gas forces, no gas step: eps = 1 and u = 0
+ *    everywhere, the law's own setting; v_t is then the law's to 3e-11 (the exponential
+ *    update has v_t as its exact fixed point).
+ *  - The sphere's gas state is evaluated every DEM step (gas.force_interval auto -> 1: the
+ *    auto hold would keep the linearisation taken at rest until the next gas step).
  *  - Gas step: N DEM steps ([gas] steps_per_gas_step or auto from the gas's stable dt and
  *    half a cell of travel at v_t), in
  *    substeps when one DEM step exceeds the gas's viscous limit (cells of a few d).
+ *  - Cells large enough against d (issue 15), no correction of the gas velocity: the gas
+ *    around the sphere is dragged along by its own force spread over its cells (CIC), and the
+ *    measured v_t exceeds the law's by the gas velocity u_s it induces at itself. From the
+ *    force F = m g' spread over ~ h^3 of gas (docs/coupling.md, fitted to the measured table
+ *    there within 30 % for h/d = 3.2 .. 160):
+ *        u_s / v_t ~ min( d/h                           (steady viscous: F/(3 pi eta h)),
+ *                         3.8 (d/h)^2 / Re              (the sphere outruns its cells' gas),
+ *                         0.068 (rho_p/rho) (d/h)^3 T/tau  (gas not yet viscous-steady) )
+ *    gas.cell_size auto = 160 d: u_s/v_t <= 3e-4 measured at Re 0.04 and 0.46 (was 3.2 d:
+ *    +28 %, which outran the box). User cells below 2 d are refused (exit 2).
  *  - The box: [box] lo, hi when given (rounded to whole cells from lo), else auto: 8 cells
- *    across, the fall distance v_t duration plus 8 cells high; the sphere starts on the axis
- *    min(4 cells, a quarter of the height) below the top. All six gas faces are walls; the
- *    DEM has no walls, and the case refuses a box too short for the fall.
- *  - The resolved gas around the sphere is dragged along by the sphere's own force spread over
- *    its cells (CIC), so the measured v_t exceeds the law's by roughly d / (2 h) times the
- *    force/Stokes ratio: small only for cells much larger than d (docs/coupling.md).
+ *    across, 1.5 times the predicted fall v_t duration plus 8 cells high (the allowance covers
+ *    u_s/v_t ~ d/h <= 0.5 for any allowed cell); the sphere starts on the axis
+ *    min(4 cells, a quarter of the height) below the top. The gas faces are walls except the
+ *    one above (against g), open at gas.pressure: a closed box's compatibility condition
+ *    breaks by round-off in cells of tens of d. The DEM has no walls; the case refuses a given
+ *    box too short for the predicted fall (exit 2, naming box.lo/box.hi and the least height),
+ *    and a sphere that leaves the box ends the run with exit 2 and the keys to change.
  *  - Measured terminal velocity: mean speed along g over the last 5 % of the samples;
  *    relaxation time: a least-squares fit of v_t (1 - exp(-t/tau)) (v_t linear, tau by golden
  *    section on ln tau) and the time to reach 63.2 % of the measured v_t.
