@@ -130,7 +130,7 @@ const hf_cfg_key hf_cfg_keys[] = {
      "alpha = 0)",
      "no yes"},
     {"gas", "cell_size", HF_CFG_REAL_AUTO, F(gas.cell_size), "auto", "m", POS, HF_CFG_LENGTH,
-     "side of the cubic gas cells, or auto (3.2 particles.diameter, the paper's grid)", NULL},
+     "side of the cubic gas cells, or auto (3.2 particles.diameter, the paper's grid; settling: 160)", NULL},
     {"gas", "steps_per_gas_step", HF_CFG_REAL_AUTO, F(gas.steps_per_gas_step), "auto", "", 1.0,
      1e9, 1, 1, 0, "DEM steps per gas step (an integer), or auto (from the gas's stable dt)",
      NULL},

@@ -1036,6 +1036,19 @@ static void test_terminal_velocity(void **state)
     double c = hf_drag_coeff(RHO, ETA, 1e-3, 0.6, vt, HF_DRAG_DIFELICE, NULL);
     assert_true(fabs(c * vt / ((rho_p - RHO) * M_PI * 1e-9 / 6.0 * g) - 1.0) < 1e-11);
     assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 1.0, 1.0, g, HF_DRAG_DIFELICE, &vt), HF_EDOM);
+    /* the net-force form: the same root for W = (rho_p - rho) V g (bit for bit: the old
+     * function is this one), and without buoyancy (W = rho_p V g) the Stokes closed form
+     * rho_p g d^2 / (18 eta); any density then settles; W <= 0 is HF_EDOM */
+    const double dd = 1e-3;
+    double vw = 0.0, W = (rho_p - RHO) * M_PI * dd * dd * dd / 6.0 * g;
+    assert_int_equal(hf_drag_terminal_velocity(RHO, ETA, 1e-3, 0.6, rho_p, g, HF_DRAG_DIFELICE, &vt), HF_OK);
+    assert_int_equal(hf_drag_terminal_velocity_force(RHO, ETA, 1e-3, 0.6, W, HF_DRAG_DIFELICE, &vw), HF_OK);
+    assert_true(vw == vt);
+    d = 1e-5;
+    assert_int_equal(hf_drag_terminal_velocity_force(RHO, ETA, d, 1.0, rho_p * M_PI * d * d * d / 6.0 * g,
+                                                     HF_DRAG_STOKES, &vw), HF_OK);
+    assert_true(fabs(vw / (rho_p * g * d * d / (18.0 * ETA)) - 1.0) < 1e-12);
+    assert_int_equal(hf_drag_terminal_velocity_force(RHO, ETA, d, 1.0, 0.0, HF_DRAG_STOKES, &vw), HF_EDOM);
 }
 
 /* ---------------------------------------------------------------------------------------- */
