@@ -7,26 +7,47 @@
  *     m dv/dt = F_d + F_pg + m g,   F_pg = -V grad p (Eq. 33; hydrostatic: buoyancy -rho V g),
  *     F_d = (1/2) C_d(Re) rho (pi d^2/4) eps^(2-chi) |u - v| (u - v),  Re = rho d eps |u - v|/eta,
  *     C_d = 24/Re + 3/sqrt(Re) + 0.42 (Holzer-Sommerfeld; printed Eq. 37 lost the root).
+ * (gas.drag picks the law: difelice above, difelice_paper, stokes; src/coupling/drag.c.)
  * The drag law's own terminal velocity (free gas, eps = 1, u = 0) solves
- *     c(v_t) v_t = (rho_p - rho) V |g|                (hf_drag_terminal_velocity)
+ *     c(v_t) v_t = W,  W = (rho_p - rho) V |g| with the pressure-gradient force (buoyancy),
+ *                      W = rho_p V |g| without it (gas.pressure_gradient_force = no, and
+ *                      always with gas.solve = no)       (hf_drag_terminal_velocity_force)
  * and in the Stokes limit v(t) = v_t (1 - exp(-t/tau)), tau = rho_p d^2 / (18 eta),
- * v_t = (1 - rho/rho_p) |g| tau. The gas obeys Eqs. (39)-(41) with -f_g from Eq. (42).
+ * v_t = g' tau, g' = W / m. The gas obeys Eqs. (39)-(41) with -f_g from Eq. (42).
  *
  * Choices and departures:
- *  - tau_pred = v_t / g' with g' = (1 - rho/rho_p)|g|: the relaxation time of a linear drag
+ *  - tau_pred = v_t / g' with g' = W/m: the relaxation time of a linear drag
  *    with the law's own v_t (equals rho_p d^2/(18 eta) in the Stokes limit).
- *  - run.duration auto = 8 tau_pred; run.dt auto = tau_pred / 50 (no contacts: the step only
+ *  - run.duration auto = 8 tau_pred (24 tau_pred with gas.solve = no, where a run costs
+ *    nothing: the tail's transient exp(-22.8) = 1e-10 is below the 1e-6 the test asks);
+ *    run.dt auto = tau_pred / 50 (no contacts: the step only
  *    has to resolve the drag relaxation; the exponential update's error is (dt/tau)^2/8).
+ *  - gas.solve = no: no voidage map, no gas forces, no gas step: eps = 1 and u = 0
+ *    everywhere, the law's own setting; v_t is then the law's to 3e-11 (the exponential
+ *    update has v_t as its exact fixed point).
+ *  - The sphere's gas state is evaluated every DEM step (gas.force_interval auto -> 1: the
+ *    auto hold would keep the linearisation taken at rest until the next gas step).
  *  - Gas step: N DEM steps ([gas] steps_per_gas_step or auto from the gas's stable dt and
  *    half a cell of travel at v_t), in
  *    substeps when one DEM step exceeds the gas's viscous limit (cells of a few d).
+ *  - Cells large enough against d (issue 15), no correction of the gas velocity: the gas
+ *    around the sphere is dragged along by its own force spread over its cells (CIC), and the
+ *    measured v_t exceeds the law's by the gas velocity u_s it induces at itself. From the
+ *    force F = m g' spread over ~ h^3 of gas (docs/coupling.md, fitted to the measured table
+ *    there within 30 % for h/d = 3.2 .. 160):
+ *        u_s / v_t ~ min( d/h                           (steady viscous: F/(3 pi eta h)),
+ *                         3.8 (d/h)^2 / Re              (the sphere outruns its cells' gas),
+ *                         0.068 (rho_p/rho) (d/h)^3 T/tau  (gas not yet viscous-steady) )
+ *    gas.cell_size auto = 160 d: u_s/v_t <= 3e-4 measured at Re 0.04 and 0.46 (was 3.2 d:
+ *    +28 %, which outran the box). User cells below 2 d are refused (exit 2).
  *  - The box: [box] lo, hi when given (rounded to whole cells from lo), else auto: 8 cells
- *    across, the fall distance v_t duration plus 8 cells high; the sphere starts on the axis
- *    min(4 cells, a quarter of the height) below the top. All six gas faces are walls; the
- *    DEM has no walls, and the case refuses a box too short for the fall.
- *  - The resolved gas around the sphere is dragged along by the sphere's own force spread over
- *    its cells (CIC), so the measured v_t exceeds the law's by roughly d / (2 h) times the
- *    force/Stokes ratio: small only for cells much larger than d (docs/coupling.md).
+ *    across, 1.5 times the predicted fall v_t duration plus 8 cells high (the allowance covers
+ *    u_s/v_t ~ d/h <= 0.5 for any allowed cell); the sphere starts on the axis
+ *    min(4 cells, a quarter of the height) below the top. The gas faces are walls except the
+ *    one above (against g), open at gas.pressure: a closed box's compatibility condition
+ *    breaks by round-off in cells of tens of d. The DEM has no walls; the case refuses a given
+ *    box too short for the predicted fall (exit 2, naming box.lo/box.hi and the least height),
+ *    and a sphere that leaves the box ends the run with exit 2 and the keys to change.
  *  - Measured terminal velocity: mean speed along g over the last 5 % of the samples;
  *    relaxation time: a least-squares fit of v_t (1 - exp(-t/tau)) (v_t linear, tau by golden
  *    section on ln tau) and the time to reach 63.2 % of the measured v_t.
@@ -40,6 +61,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* auto gas.cell_size (in d), the smallest allowed one, and the auto box's allowance for a
+ * sphere faster than the law (see the top comment) */
+#define HF_SETTLING_CELL_AUTO 160.0
+#define HF_SETTLING_CELL_MIN 2.0
+#define HF_SETTLING_FALL_MARGIN 1.5
 
 void hf_settling_free(hf_settling_result *r)
 {
@@ -103,27 +130,44 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         hf_diag_error(diag, "run.gravity = 0: the settling case needs gravity");
         return HF_EINVAL;
     }
-    if (!(rho_p > rho)) {
+    const hf_drag_law law = (hf_drag_law)cfg->gas.drag;
+    const int solve = cfg->gas.solve, buoyant = cfg->gas.pressure_gradient_force;
+    if (buoyant && !(rho_p > rho)) {
         hf_diag_error(diag,
                       "particles.density = %g kg/m^3 must exceed gas.density = %g kg/m^3 for "
                       "the sphere to settle",
                       rho_p, rho);
         return HF_EINVAL;
     }
-    hf_status st = hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, (hf_drag_law)cfg->gas.drag,
-                                             &r->vt_pred);
+    /* the net weight the drag balances: buoyancy only through the pressure-gradient force */
+    const double W = (buoyant ? rho_p - rho : rho_p) * M_PI * d * d * d / 6.0 * g;
+    hf_status st = hf_drag_terminal_velocity_force(rho, eta, d, 1.0, W, law, &r->vt_pred);
     if (st != HF_OK) {
         hf_diag_error(diag, "settling: no terminal velocity for d = %g m (%s)", d,
                       hf_status_message(st));
         return st;
     }
-    const double gprime = (1.0 - rho / rho_p) * g;
+    const double gprime = (buoyant ? 1.0 - rho / rho_p : 1.0) * g;
     r->re_pred = rho * d * r->vt_pred / eta;
     r->tau_pred = r->vt_pred / gprime;
     r->tau_stokes = rho_p * d * d / (18.0 * eta);
-    r->duration = cfg->run.duration > 0.0 ? cfg->run.duration : 8.0 * r->tau_pred;
+    r->duration = cfg->run.duration > 0.0 ? cfg->run.duration
+                                           : (solve ? 8.0 : 24.0) * r->tau_pred;
     r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : r->tau_pred / 50.0;
-    const double h = hf_gascase_cell_size(cfg);
+    double h = HF_SETTLING_CELL_AUTO * d;
+    if (cfg->gas.cell_size > 0.0) {
+        h = hf_gascase_cell_size(cfg);
+        if (h < HF_SETTLING_CELL_MIN * d) {
+            hf_diag_error(diag,
+                          "gas.cell_size = %g m (%.4g d) is out of range for case.type = "
+                          "settling: allowed >= %g m (%g d): the gas the sphere drags along "
+                          "speeds it up by about d/h, more than the auto box's allowance of "
+                          "%g times the predicted fall (or leave it auto = %g d)",
+                          h, h / d, HF_SETTLING_CELL_MIN * d, HF_SETTLING_CELL_MIN,
+                          HF_SETTLING_FALL_MARGIN, HF_SETTLING_CELL_AUTO);
+            return HF_EINVAL;
+        }
+    }
     r->h = h;
     const double fall = r->vt_pred * r->duration;
 
@@ -137,7 +181,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         }
     } else {
         len[0] = len[1] = 8.0 * h;
-        len[2] = fall + 8.0 * h;
+        len[2] = HF_SETTLING_FALL_MARGIN * fall + 8.0 * h;
         lo[0] = lo[1] = -4.0 * h;
         lo[2] = 0.0;
     }
@@ -168,12 +212,18 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         x0[k] = mid - ghat[k] * (0.5 * span - start);
     }
     if (start + fall + d + h > span) {
-        hf_diag_error(diag,
-                      "settling: the sphere falls up to %g m in %g s (v_t = %g m/s) but the box "
-                      "%s is %g m along g with the start %g m below the top; give a taller "
-                      "box.lo/box.hi (or leave both auto) or a shorter run.duration",
-                      fall, r->duration, r->vt_pred, box_given ? "[box] lo..hi" : "(auto)",
-                      span, start);
+        if (box_given)
+            hf_diag_error(diag,
+                          "box.hi - box.lo = %g m along g is out of range for the fall: allowed "
+                          ">= %g m (the start %g m below the top, the fall v_t run.duration = "
+                          "%g m at v_t = %g m/s over %g s, d and one cell of %g m); give a "
+                          "taller box.lo/box.hi (or leave both auto) or a shorter run.duration",
+                          span, start + fall + d + h, start, fall, r->vt_pred, r->duration, h);
+        else
+            hf_diag_error(diag,
+                          "settling: the auto box (%g m along g) cannot hold the fall of %g m "
+                          "(v_t = %g m/s over %g s) with the start %g m below the top",
+                          span, fall, r->vt_pred, r->duration, start);
         return HF_EINVAL;
     }
 
@@ -184,13 +234,29 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     hf_coupling *cpl = NULL;
     hf_dem s;
     hf_dem_init(&s, 0);
-    st = hf_cfd_grid_init(&grid, r->n, r->lo, h, NULL, NULL, NULL);
+    /* walls, but the face above (against g) open at gas.pressure: the sphere's moving volume
+     * leaves there, so the pressure solve has no closed-box compatibility condition, which in
+     * cells of tens of d (the sphere a few 1e-6 of a cell) round-off alone would break */
+    hf_cfd_bc bc[6];
+    memset(bc, 0, sizeof bc);
+    int kup = 0;
+    for (int k = 1; k < 3; k++)
+        if (fabs(ghat[k]) > fabs(ghat[kup]))
+            kup = k;
+    bc[2 * kup + (ghat[kup] < 0.0 ? 1 : 0)].type = HF_CFD_BC_OPEN;
+    bc[2 * kup + (ghat[kup] < 0.0 ? 1 : 0)].p = cfg->gas.pressure;
+    st = hf_cfd_grid_init(&grid, r->n, r->lo, h, bc, NULL, NULL);
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
     if (st == HF_OK)
         st = hf_gas_init(&gas, &grid, &gp);
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, r->dt, &cp);
+    /* one sphere: evaluate its gas state every step unless the user asks otherwise (the auto
+     * hold would keep the linearisation taken at rest, where the drag has no nonlinearity
+     * limit, until the next gas step: with cells of tens of d that is ~ tau) */
+    if (!(cfg->gas.force_interval > 0.0))
+        cp.hold = 1;
     if (st == HF_OK)
         st = hf_coupling_init(&cpl, &grid, &cp, NULL);
     if (st != HF_OK) {
@@ -232,10 +298,13 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     while (done_steps < total && st == HF_OK) {
         const long nst = hf_gascase_steps_per_gas_step(cfg, gas, r->dt, r->vt_pred,
                                                        total - done_steps);
-        st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
-        if (st == HF_OK)
+        /* gas.solve = no: nothing is mapped and the gas is never stepped: eps = 1 and u = 0
+         * everywhere, the drag law's own free-gas setting */
+        if (solve)
+            st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
+        if (st == HF_OK && solve)
             st = hf_coupling_update_gas_forces(cpl, gas);
-        if (st == HF_OK)
+        if (st == HF_OK && solve)
             st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps, NULL, NULL);
         if (st != HF_OK) {
             hf_diag_error(diag, "settling: gas step %ld failed at t = %g s (%s)", r->gas_steps,
@@ -247,7 +316,12 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         for (long k = 0; k < nst && st == HF_OK; k++) {
             st = hf_dem_run(&s, 1, diag);
             if (st == HF_OK && s.p.n != 1) {
-                hf_diag_error(diag, "settling: the sphere left the gas box at t = %g s", s.time);
+                hf_diag_error(diag,
+                              "settling: the sphere left the gas box at t = %g s, %.4g times "
+                              "as fast on average as the drag law's v_t = %g m/s; the gas "
+                              "it drags along in cells of %.3g d pushes it: give a larger "
+                              "gas.cell_size (auto = %g d) or a taller box.lo/box.hi",
+                              s.time, (span - start) / (r->vt_pred * s.time), r->vt_pred, h / d, HF_SETTLING_CELL_AUTO);
                 st = HF_EINVAL;
             }
             if (st != HF_OK)
@@ -320,6 +394,9 @@ hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, c
     hf_json_number(&j, "particle_density", r->rho_p);
     hf_json_number(&j, "gas_density", cfg->gas.density);
     hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
+    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
+    hf_json_bool(&j, "gas_solve", cfg->gas.solve);
+    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
     hf_json_number(&j, "terminal_velocity", r->vt);
     hf_json_number(&j, "relaxation_time", r->tau_fit);
     hf_json_number(&j, "relaxation_time_63", r->tau_63);
