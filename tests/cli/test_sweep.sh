@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `hopperflow sweep --preset tiny`: the bed, two scales (1 and 1e-3) in vacuum and in gas,
 # sweep.csv with finite positive numbers, the figures, Froude similarity of the vacuum runs,
+# a rung of the ladder of controls (the drag options through --set, tools/ladder.py),
 # the gas slowing the discharge at 1e-3 (St about 5), the longest run alone on all threads,
 # and a rerun that skips what is done.
 set -u
@@ -45,6 +46,23 @@ for r in ["s1_gas", "s1_vacuum", "s0.001_vacuum"]:
     assert os.stat(f"{d}/{r}/walls.vtp").st_mtime_ns >= end, r
 PY
 "$HF" sweep --preset tiny --gas both --threads 1 --out "$tmp/nested/sw" >/dev/null 2>"$tmp/err2" && grep -q "4 runs, 4 done already" "$tmp/err2" && ok || bad "rerun did not skip: $(cat "$tmp/err2")"
+# a rung of issue 15's ladder: the drag options through the sweep's --set, from the same bed;
+# tools/ladder.py reads both sweep folders as rungs (table rows, the three figures)
+mkdir -p "$tmp/nested/r1/bed" && cp "$tmp/nested/sw/bed/bed.chk" "$tmp/nested/r1/bed/"
+"$HF" sweep --preset tiny --gas on --scales 1e-3 --threads 1 --set gas.drag=stokes --set gas.solve=no \
+  --out "$tmp/nested/r1" >/dev/null 2>"$tmp/err3" && ok || bad "ladder rung: $(tail -3 "$tmp/err3")"
+/usr/bin/python3 "$HF_SOURCE_DIR/tools/ladder.py" "$tmp/nested" --hopperflow "$HF" >"$tmp/ladder.md" 2>"$tmp/ladder.err" \
+  && ok || bad "ladder.py: $(tail -3 "$tmp/ladder.err")"
+/usr/bin/python3 - "$tmp/nested" "$tmp/ladder.md" <<'PY' && ok || bad "ladder table"
+import json, os, sys
+d, md = sys.argv[1], open(sys.argv[2]).read().splitlines()
+s = json.load(open(f"{d}/r1/s0.001_gas/summary.json"))
+assert s["gas_drag"] == "stokes" and s["gas_solve"] is False and s["theory_alpha"] == 0
+rows = [l for l in md if l.startswith("| stokes, gas at rest") or l.startswith("| difelice, PGF")]
+assert len(rows) == 3, md  # the rung's run and the plain sweep's two gas runs
+for f in ("fig6b_ladder.png", "fig7_ladder.png", "fig3_ladder.png"):
+    assert os.path.getsize(f"{d}/{f}") > 0, f
+PY
 out=$("$HF" sweep --preset nosuch --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "allowed quick, paper, tiny" <<<"$out" && ok || bad "bad preset rc=$rc"
 echo "$passes passed, $fails failed"
