@@ -10,7 +10,11 @@ DIR holds the rung folders (any names; each a sweep folder with s<scale>_gas run
 vacuum runs s<scale>_vacuum may be in any of them). Prints a Markdown table, one row per gas
 run: St (Eq. 19 with the run's hemisphere density and the rung's alpha: 0 for a gas held at
 rest, -1 otherwise), Q with its standard error, Eq. (25) at that alpha and Q over it, Eq. (25)
-at the alpha measured inside the hemisphere and Q over that, Q_vacuum/Q, the hemisphere's
+at the alpha measured inside the hemisphere and Q over that, the simulation's force on a
+particle over Stokes's (the drag law linearised at the hemisphere's voidage and mean slip,
+times 1/eps with the pressure-gradient force; force_factor) and Q over Eq. (25) with the
+viscosity times that factor at the measured alpha (the theory with the model's force),
+Q_vacuum/Q, the hemisphere's
 voidage, its alpha (gas over solid volume flux density) and the outlet's, the mean slip over
 the theory's |v| (1 - alpha (1 - eps)/eps), and the outlet profile's centre over Eq. (24).
 Writes fig6b_ladder.png (Q against d per rung, with Eq. 25 at alpha = -1 and 0 and Eq. 28),
@@ -25,6 +29,7 @@ import subprocess
 import sys
 
 from plot_sweep import lambert_v, rows_of, theory_curves
+from results_table import base_value
 
 try:
     import matplotlib
@@ -71,17 +76,42 @@ def load(top):
     return gas, vac
 
 
-def theory_at(hf, run, alpha):
-    """Eq. (25) for a run's scale and hemisphere density at the given alpha."""
+def theory_at(hf, run, alpha, viscosity=None):
+    """Eq. (25) for a run's scale and hemisphere density at the given alpha (and viscosity)."""
     cmd = [hf, "theory", os.path.join(os.path.dirname(run["dir"]), "base.ini"),
            "--scale", f"{run['scale']:.9g}", "--json",
            "--set", f"theory.bulk_density={run['bulk_density_hemisphere']:.9g}",
            "--set", f"theory.voidage={run['hemisphere_voidage']:.9g}",
            "--set", f"theory.alpha={alpha:.9g}"]
+    if viscosity:
+        cmd += ["--set", f"gas.viscosity={viscosity:.9g}"]
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
         return None
     return json.loads(out.stdout)
+
+
+def force_factor(run):
+    """The simulation's force on a particle over the Stokes drag of Eq. (15) at the same slip,
+    at the hemisphere's voidage eps and mean slip q (the law linearised there):
+      stokes 1; difelice (P(Re)/24) eps^(1-chi(Re)), Re = rho d eps q / eta; difelice_paper
+      (P(Re)/24) eps^(2-chi(Re)), Re = rho d q / eta, P = Re C_d (src/coupling/drag.c);
+    times 1/eps with the pressure-gradient force: in quasi-steady gas -grad p = n F_d / eps
+    (the gas's momentum balance, the fixed bed's), so -V grad p adds (1 - eps)/eps F_d and
+    the fluid's whole force is F_d / eps."""
+    base = os.path.join(os.path.dirname(run["dir"]), "base.ini")
+    rho, eta = base_value(base, "gas", "density"), base_value(base, "gas", "viscosity")
+    eps, q, d = run["hemisphere_voidage"], abs(run["hemisphere_slip"]), run["particle_diameter"]
+    law = run.get("gas_drag", "difelice")
+    f = 1.0
+    if law != "stokes":
+        re = rho * d * q / eta * (1.0 if law == "difelice_paper" else eps)
+        chi = 3.7 - 0.65 * math.exp(-0.5 * (1.5 - math.log10(re)) ** 2) if re > 0 else 3.7
+        P = 27 + 0.42 * re if law == "difelice_paper" else 24 + 3 * math.sqrt(re) + 0.42 * re
+        f = P / 24.0 * eps ** ((2.0 if law == "difelice_paper" else 1.0) - chi)
+    if run.get("pressure_gradient_force"):
+        f /= eps
+    return f
 
 
 def profile_centre_ratio(run):
@@ -114,23 +144,29 @@ def main():
     gas.sort(key=lambda g: (rungs.index(g["rung"]), -g["scale"]))
 
     print("| rung | s | St | Q (kg/s) | α | Eq. (25) (kg/s) | Q / Eq. (25) | α hemisphere | "
-          "Q / Eq. (25) at α hemisphere | Q_vac / Q | ε hemisphere | α outlet | slip / theory | "
+          "Q / Eq. (25) at α hemisphere | force / Stokes | Q / Eq. (25) with that force | "
+          "Q_vac / Q | ε hemisphere | α outlet | slip / theory | "
           "profile centre / Eq. (24) | steps | ended |")
-    print("|" + "---|" * 16)
+    print("|" + "---|" * 18)
     for g in gas:
         q, e = g.get("flow_rate"), g.get("flow_rate_stderr")
         q_th = g.get("Q_gas_theory")
         ah = g.get("hemisphere_alpha")
-        th_h = theory_at(args.hopperflow, g, ah) if ah is not None and math.isfinite(ah) else None
+        have_ah = ah is not None and math.isfinite(ah)
+        th_h = theory_at(args.hopperflow, g, ah) if have_ah else None
+        ff = force_factor(g) if have_ah else None
+        base = os.path.join(os.path.dirname(g["dir"]), "base.ini")
+        th_f = theory_at(args.hopperflow, g, ah, ff * base_value(base, "gas", "viscosity")) if ff else None
         g["ratio"] = q / q_th if q and q_th else None
         g["ratio_h"] = q / th_h["Q_gas"] if th_h and q else None
+        g["ratio_f"] = q / th_f["Q_gas"] if th_f and q else None
         v = vac.get(round(math.log10(g["scale"]), 6))
         g["q_vac"] = (v["flow_rate"], v["flow_rate_stderr"]) if v else None
         qv = q and v and v["flow_rate"] / q
         print(f"| {g['rung']} | {g['scale']:g} | {fmt(g.get('stokes_number'))} | "
               f"{fmt(q, '.4g')} ± {fmt(e, '.2g')} | {fmt(g.get('theory_alpha'), 'g')} | "
               f"{fmt(q_th, '.4g')} | {fmt(g['ratio'])} ± {fmt(g['ratio'] and e / q * g['ratio'], '.2g')} | "
-              f"{fmt(ah)} | {fmt(g['ratio_h'])} | {fmt(qv)} | "
+              f"{fmt(ah)} | {fmt(g['ratio_h'])} | {fmt(ff)} | {fmt(g['ratio_f'])} | {fmt(qv)} | "
               f"{fmt(g.get('hemisphere_voidage'))} | {fmt(g.get('gas_solid_flux_ratio'))} | "
               f"{fmt(g.get('hemisphere_slip_ratio'))} | {fmt(profile_centre_ratio(g))} | "
               f"{g.get('steps_discharge', 0):.3g} | {g.get('stop_reason', '')} |")
