@@ -11,8 +11,8 @@ vacuum runs s<scale>_vacuum may be in any of them). Prints a Markdown table, one
 run: St (Eq. 19 with the run's hemisphere density and the rung's alpha: 0 for a gas held at
 rest, -1 otherwise), Q with its standard error, Eq. (25) at that alpha and Q over it, Eq. (25)
 at the alpha measured inside the hemisphere and Q over that, the simulation's force on a
-particle over Stokes's (the drag law linearised at the hemisphere's voidage and mean slip,
-times 1/eps with the pressure-gradient force; force_factor) and Q over Eq. (25) with the
+hemisphere particle over Stokes's at the same slip (measured: hemisphere_force_over_stokes;
+runs without it get force_factor's estimate, marked ~) and Q over Eq. (25) with the
 viscosity times that factor at the measured alpha (the theory with the model's force),
 Q_vacuum/Q, the hemisphere's
 voidage, its alpha (gas over solid volume flux density) and the outlet's, the mean slip over
@@ -154,7 +154,13 @@ def main():
         ah = g.get("hemisphere_alpha")
         have_ah = ah is not None and math.isfinite(ah)
         th_h = theory_at(args.hopperflow, g, ah) if have_ah else None
-        ff = force_factor(g) if have_ah else None
+        # the measured force over Stokes's where the run has it, else the estimate
+        ff = g.get("hemisphere_force_over_stokes")
+        if not have_ah:
+            ff = None
+        elif ff is None or not math.isfinite(ff) or ff <= 0:
+            ff = force_factor(g)
+            g["force_estimated"] = True
         base = os.path.join(os.path.dirname(g["dir"]), "base.ini")
         th_f = theory_at(args.hopperflow, g, ah, ff * base_value(base, "gas", "viscosity")) if ff else None
         g["ratio"] = q / q_th if q and q_th else None
@@ -166,7 +172,8 @@ def main():
         print(f"| {g['rung']} | {g['scale']:g} | {fmt(g.get('stokes_number'))} | "
               f"{fmt(q, '.4g')} ± {fmt(e, '.2g')} | {fmt(g.get('theory_alpha'), 'g')} | "
               f"{fmt(q_th, '.4g')} | {fmt(g['ratio'])} ± {fmt(g['ratio'] and e / q * g['ratio'], '.2g')} | "
-              f"{fmt(ah)} | {fmt(g['ratio_h'])} | {fmt(ff)} | {fmt(g['ratio_f'])} | {fmt(qv)} | "
+              f"{fmt(ah)} | {fmt(g['ratio_h'])} | {'~' if g.get('force_estimated') else ''}{fmt(ff)} | "
+              f"{fmt(g['ratio_f'])} | {fmt(qv)} | "
               f"{fmt(g.get('hemisphere_voidage'))} | {fmt(g.get('gas_solid_flux_ratio'))} | "
               f"{fmt(g.get('hemisphere_slip_ratio'))} | {fmt(profile_centre_ratio(g))} | "
               f"{g.get('steps_discharge', 0):.3g} | {g.get('stop_reason', '')} |")

@@ -1201,6 +1201,15 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         hf_json_number(&j, "hemisphere_slip", gm.hemi[HF_HEMI_SLIP]);
         hf_json_number(&j, "hemisphere_slip_theory", slip_th);
         hf_json_number(&j, "hemisphere_slip_ratio", gm.hemi[HF_HEMI_SLIP] / slip_th);
+        /* the gas's force on a hemisphere particle against Eq. (15)'s Stokes drag at the mean
+         * slip (the theory's force) and against the weight */
+        const double pgf = h->cfg.gas.pressure_gradient_force ? gm.hemi[HF_HEMI_PGF] : 0.0;
+        const double f_st = 3.0 * M_PI * h->cfg.gas.viscosity * g->d * gm.hemi[HF_HEMI_SLIP];
+        const double w = g->rho_p * M_PI / 6.0 * g->d * g->d * g->d * g->g;
+        hf_json_number(&j, "hemisphere_drag_force", gm.hemi[HF_HEMI_DRAG]);
+        hf_json_number(&j, "hemisphere_pressure_gradient_force", gm.hemi[HF_HEMI_PGF]);
+        hf_json_number(&j, "hemisphere_force_over_stokes", (gm.hemi[HF_HEMI_DRAG] + pgf) / f_st);
+        hf_json_number(&j, "hemisphere_force_over_weight", (gm.hemi[HF_HEMI_DRAG] + pgf) / w);
         hf_hopper_gas_summary(h->gas, &j);
     }
     if (hf_json_finish(&j)) {

@@ -148,6 +148,8 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     hg->rho_g = cfg->gas.density;
     hg->solve = cfg->gas.solve;
     hg->RB = g->RB;
+    hg->eta = cfg->gas.viscosity;
+    hg->law = cfg->gas.drag;
     memcpy(hg->gvec, cfg->run.gravity, sizeof hg->gvec);
 
     const double lo[3] = {-0.5 * nx * h, -0.5 * nx * h, -(double)hg->k_base * h};
@@ -425,7 +427,7 @@ static void sample_hemisphere(const hf_hopper_gas *hg, const hf_particles *p, do
                 jg += superficial_z(hg, x);
                 nin++;
             }
-    double js = 0.0, vz = 0.0, slip = 0.0;
+    double js = 0.0, vz = 0.0, slip = 0.0, drag = 0.0, pgf = 0.0;
     long n = 0;
     for (size_t i = 0; i < p->n; i++) {
         const double *x = p->x + 3 * i;
@@ -434,15 +436,25 @@ static void sample_hemisphere(const hf_hopper_gas *hg, const hf_particles *p, do
         const double a = p->radius[i], v = p->v[3 * i + 2];
         double u[3] = {0.0, 0.0, 0.0};
         hf_gas_interp_velocity(hg->gas, x, u);
-        js += 4.0 / 3.0 * M_PI * a * a * a * v;
+        const double V = 4.0 / 3.0 * M_PI * a * a * a;
+        const double sl[3] = {u[0] - p->v[3 * i], u[1] - p->v[3 * i + 1], u[2] - v};
+        double F[3], gp[3] = {0.0, 0.0, 0.0};
+        hf_drag_force(hg->rho_g, hg->eta, 2.0 * a, hf_coupling_eps_at(hg->cpl, x), sl,
+                      (hf_drag_law)hg->law, F);
+        hf_gas_interp_grad_p(hg->gas, x, gp);
+        js += V * v;
         vz += v;
-        slip += u[2] - v;
+        slip += sl[2];
+        drag += F[2];
+        pgf += -V * (gp[2] - hg->rho_g * hg->gvec[2]);
         n++;
     }
     out[HF_HEMI_GAS_FLUX] = nin ? jg / (double)nin : NAN;
     out[HF_HEMI_SOLID_FLUX] = js / vol;
     out[HF_HEMI_VZ] = n ? vz / (double)n : NAN;
     out[HF_HEMI_SLIP] = n ? slip / (double)n : NAN;
+    out[HF_HEMI_DRAG] = n ? drag / (double)n : NAN;
+    out[HF_HEMI_PGF] = n ? pgf / (double)n : NAN;
 }
 
 hf_status hf_hopper_gas_sample(hf_hopper_gas *hg, size_t k, const hf_particles *p)

@@ -19,6 +19,10 @@ enum hf_hemi_value {
                               centre is inside, over the hemisphere's volume, m/s */
     HF_HEMI_VZ,            /* mean v_z of those particles, m/s */
     HF_HEMI_SLIP,          /* their mean slip u_z - v_z (u interstitial at the particle), m/s */
+    HF_HEMI_DRAG,          /* their mean drag F_d,z by the run's law at the particle's voidage
+                              and slip, N */
+    HF_HEMI_PGF,           /* their mean dynamic pressure-gradient force -V (dp/dz - rho_g g_z),
+                              N (what the gas exerts, applied to the particles or not) */
     HF_HEMI_N
 };
 
@@ -39,6 +43,8 @@ typedef struct hf_hopper_gas {
     int solve;              /* gas.solve: 1 the gas is solved; 0 held at rest (only the
                                voidage is mapped, for the drag law) */
     double RB;              /* radius of the free-fall hemisphere on the outlet, m */
+    double eta;             /* gas viscosity, Pa s */
+    int law;                /* gas.drag (hf_drag_law) */
 
     /* stepping and totals: checkpointed as one record */
     struct hf_hopper_gas_run {

@@ -86,6 +86,12 @@ assert g3["flow_rate"] * g3["sample_interval"] > 0.5 * 0.8 * m_est, (g3["sample_
 assert r1["gas_drag"] == "stokes" and not r1["gas_solve"] and not r1["pressure_gradient_force"]
 assert r1["hemisphere_gas_flux"] == 0 and r1["gas_volume_flux_outlet"] == 0 and r1["theory_alpha"] == 0
 assert r1["hemisphere_slip_ratio"] == 1.0 or abs(r1["hemisphere_slip_ratio"] - 1) < 1e-12
+# the force measured on the hemisphere's particles: Stokes drag alone is 3 pi eta d times the
+# mean slip (linear: exact to round-off); Di Felice's at voidage ~0.57 plus the pressure-gradient
+# force is several times that
+assert abs(r1["hemisphere_force_over_stokes"] - 1) < 1e-9, r1["hemisphere_force_over_stokes"]
+assert g3["hemisphere_force_over_stokes"] > 2, g3["hemisphere_force_over_stokes"]
+assert g3["hemisphere_pressure_gradient_force"] > 0 < g3["hemisphere_drag_force"]
 ratio = (r1["flow_rate"] / r1["Q_gas_theory"]) / (v3["beverloo_C"] / (math.pi / 5))
 assert abs(ratio - 1) < 0.15, ratio
 PY
