@@ -31,15 +31,22 @@ enum { HF_CFD_FACE_XLO = 0, HF_CFD_FACE_XHI, HF_CFD_FACE_YLO, HF_CFD_FACE_YHI,
 typedef enum hf_cfd_bc_type {
     HF_CFD_BC_WALL = 0, /* no slip: u' = 0 on the face */
     HF_CFD_BC_SLIP,     /* symmetry plane: normal u' = 0, zero normal gradient of the rest */
-    HF_CFD_BC_OPEN      /* fixed pressure p (hydrostatic along the face, see below) and zero
+    HF_CFD_BC_OPEN,     /* fixed pressure p (hydrostatic along the face, see below) and zero
                            normal gradient of every velocity component */
+    HF_CFD_BC_INFLOW    /* fixed superficial velocity p (m/s) into the domain, normal to the face
+                           (tangential u' = 0): the volume flux through every cell face of the
+                           box face is exactly p h^2; zero normal gradient of p' (a wall
+                           for the pressure correction). Needs an open face elsewhere. */
 } hf_cfd_bc_type;
 
 typedef struct hf_cfd_bc {
     hf_cfd_bc_type type; /* boundary type of this box face; default (0) wall */
-    double p;            /* OPEN only: pressure at the face centre, Pa; along the face the
-                            fixed value is p + rho_g g.(x - x_centre), so that a face that is
-                            not horizontal is in hydrostatic balance */
+    double p;            /* OPEN: pressure at the face centre, Pa; along the face the fixed
+                            value is p + rho_g g.(x - x_centre), so that a face that is not
+                            horizontal is in hydrostatic balance.
+                            INFLOW: the superficial velocity into the box through the face,
+                            m/s (one number for both, so that the positional initialisers
+                            {type, p} stay complete) */
 } hf_cfd_bc;
 
 /* Caller-supplied solid predicate for a cell with corners cell_lo, cell_hi (m): nonzero when

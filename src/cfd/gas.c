@@ -16,7 +16,11 @@
  * component odd, tangential even; open: all components even (zero normal gradient); eps even;
  * p even at wall/slip faces and p_ghost = 2 p_face - p_inside at open faces (p = p_face on the
  * face, hydrostatic along it). Vertices on wall faces or touching a solid cell are held at
- * u' = 0; on slip faces the normal component is.
+ * u' = 0; on slip faces the normal component is. Inflow faces: every vertex on the face holds
+ * u' = u_in along the inward normal (the tangential components 0; on the face's edges with a
+ * wall the inflow's normal value wins, so each boundary cell face carries exactly u_in h^2),
+ * the ghosts odd about the face values (2 a_face - a_inside), p even, p' with zero normal
+ * gradient: the pressure correction leaves the inflow fluxes as they are.
  *
  * Spatial terms at a vertex, with w = u'/eps_v (eps_v: mean of the 8 surrounding cells):
  *   advection   (w.grad)u'_i: third-order upwind-biased differences (kappa = 1/3) along each
@@ -90,7 +94,7 @@ void hf_gas_free(hf_gas *g)
     for (int d = 0; d < 3; d++) {
         free(g->u[d]); free(g->ua[d]); free(g->us[d]); free(g->un[d]); free(g->R0[d]);
         free(g->R1[d]); free(g->w[d]); free(g->fex[d]); free(g->F[d]); free(g->Fs[d]);
-        free(g->kf[d]);
+        free(g->kf[d]); free(g->ufix[d]);
     }
     for (int s = 0; s < 6; s++) free(g->sig[s]);
     free(g->fix); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
@@ -114,6 +118,7 @@ static void fill_vertex_ghosts(const hf_gas *g, double *a[3])
         int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
         for (int hi = 0; hi < 2; hi++) {
             hf_cfd_bc_type t = bc_of(g, d, hi);
+            const int inflow = t == HF_CFD_BC_INFLOW;
             double sgn[3];
             for (int c = 0; c < 3; c++)
                 sgn[c] = t == HF_CFD_BC_WALL ? -1.0 : (t == HF_CFD_BC_SLIP && c == d) ? -1.0 : 1.0;
@@ -128,6 +133,14 @@ static void fill_vertex_ghosts(const hf_gas *g, double *a[3])
                         if (is[d] < 0) is[d] = 0;
                         if (is[d] > g->n[d]) is[d] = g->n[d];
                         size_t vg = VI(g, ig[0], ig[1], ig[2]), vs = VI(g, is[0], is[1], is[2]);
+                        if (inflow) {
+                            /* odd about the values held on the face */
+                            int iface[3] = {ig[0], ig[1], ig[2]};
+                            iface[d] = hi ? g->n[d] : 0;
+                            size_t vf = VI(g, iface[0], iface[1], iface[2]);
+                            for (int c = 0; c < 3; c++) a[c][vg] = 2.0 * a[c][vf] - a[c][vs];
+                            continue;
+                        }
                         for (int c = 0; c < 3; c++) a[c][vg] = sgn[c] * a[c][vs];
                     }
         }
@@ -222,6 +235,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         ok &= (g->F[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->Fs[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->kf[d] = calloc(nf[d], sizeof(double))) != NULL;
+        ok &= (g->ufix[d] = calloc(g->nvp, sizeof(double))) != NULL;
     }
     for (int s = 0; s < 6; s++) ok &= (g->sig[s] = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->fix = calloc(g->nvp, 1)) != NULL;
@@ -249,13 +263,19 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
             for (int i = 0; i <= g->n[0]; i++) {
                 int idx[3] = {i, j, k};
                 unsigned char b = 0;
+                double uf[3] = {0.0, 0.0, 0.0};
                 for (int d = 0; d < 3; d++)
                     for (int hi = 0; hi < 2; hi++) {
                         if (idx[d] != (hi ? g->n[d] : 0)) continue;
                         hf_cfd_bc_type t = bc_of(g, d, hi);
                         if (t == HF_CFD_BC_WALL) b |= 7;
                         else if (t == HF_CFD_BC_SLIP) b |= (unsigned char)(1u << d);
+                        else if (t == HF_CFD_BC_INFLOW) {
+                            b |= 7;
+                            uf[d] = hi ? -grid->bc[2 * d + hi].p : grid->bc[2 * d + hi].p;
+                        }
                     }
+                int touches_solid = 0;
                 for (int c = 0; c < 2 && b != 7; c++)
                     for (int bb = 0; bb < 2; bb++)
                         for (int a = 0; a < 2; a++) {
@@ -266,9 +286,12 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                             if (ci >= g->n[0]) ci = g->n[0] - 1;
                             if (cj >= g->n[1]) cj = g->n[1] - 1;
                             if (ck >= g->n[2]) ck = g->n[2] - 1;
-                            if (solid_at(g, ci, cj, ck)) b = 7;
+                            if (solid_at(g, ci, cj, ck)) b = 7, touches_solid = 1;
                         }
                 g->fix[VI(g, i, j, k)] = b;
+                for (int d = 0; d < 3; d++)
+                    g->u[d][VI(g, i, j, k)] = g->ufix[d][VI(g, i, j, k)] =
+                        touches_solid ? 0.0 : uf[d];
             }
     for (size_t c = 0; c < g->ncp; c++) g->eps[c] = g->eps_prev[c] = 1.0;
     /* hydrostatic start: p = p_ref + rho g.(x - x_ref), referenced to the first open face */
@@ -347,7 +370,7 @@ hf_status hf_gas_set_velocity(hf_gas *g, const double *u)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t v = hf_cfd_vertex_index(&g->grid, i, j, k), q = VI(g, i, j, k);
-                for (int d = 0; d < 3; d++) g->u[d][q] = (g->fix[q] >> d & 1) ? 0.0 : u[3 * v + d];
+                for (int d = 0; d < 3; d++) g->u[d][q] = (g->fix[q] >> d & 1) ? g->ufix[d][q] : u[3 * v + d];
             }
     return HF_OK;
 }
@@ -411,7 +434,8 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t q = VI(g, i, j, k);
                 double ie = 1.0 / epsv[q];
-                for (int d = 0; d < 3; d++) g->w[d][q] = g->fix[q] >> d & 1 ? 0.0 : u[d][q] * ie;
+                for (int d = 0; d < 3; d++)
+                    g->w[d][q] = (g->fix[q] >> d & 1 ? g->ufix[d][q] : u[d][q]) * ie;
             }
     fill_vertex_ghosts(g, g->w);
     if (nu > 0.0) {
@@ -651,7 +675,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                 size_t q = VI(g, i, j, k);
                 double cf = (dt / rho) * g->epsv[q] / (1.0 + dt * (g->beta[q] / rho + g->dvis)) * (0.25 / h);
                 for (int c = 0; c < 3; c++) {
-                    double v = (g->fix[q] >> c & 1) ? 0.0 : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
+                    double v = (g->fix[q] >> c & 1) ? g->ufix[c][q] : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
                     if (!isfinite(v)) return HF_ENONFINITE;
                     uo[c][q] = v;
                 }
@@ -689,7 +713,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                 double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
                     g->ua[c][q] = (g->fix[q] >> c & 1)
-                                      ? 0.0
+                                      ? g->ufix[c][q]
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] + dt * g->R0[c][q]) / den;
             }
     if (g->par.project_stages) {
@@ -705,7 +729,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                 double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
                     g->us[c][q] = (g->fix[q] >> c & 1)
-                                      ? 0.0
+                                      ? g->ufix[c][q]
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] +
                                          0.5 * dt * (g->R0[c][q] + g->R1[c][q])) / den;
             }

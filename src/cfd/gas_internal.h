@@ -14,7 +14,9 @@ struct hf_gas {
     int NV[3], NC[3];           /* padded dims: vertices n+1+2GV, cells n+2 */
     size_t nvp, ncp;            /* padded counts */
     size_t nfx, nfy, nfz;       /* face counts */
-    unsigned char *fix;         /* per padded vertex: bit d set = component d held at 0 */
+    unsigned char *fix;         /* per padded vertex: bit d set = component d held fixed */
+    double *ufix[3];            /* per padded vertex: the value a fixed component is held at
+                                   (0 except the normal component on an inflow face) */
     double *u[3], *ua[3], *us[3], *un[3], *R0[3], *R1[3], *w[3];
     double *fex[3], *beta, *epsv, *epsv_prev; /* epsv: vertex means of eps (end of step), of eps_prev */
     double *eps, *eps_prev, *deps, *p, *pc;

@@ -27,11 +27,20 @@ hf_status hf_cfd_grid_init(hf_cfd_grid *g, const int n[3], const double lo[3], d
     if (bc) {
         for (int f = 0; f < 6; f++) {
             if (bc[f].type != HF_CFD_BC_WALL && bc[f].type != HF_CFD_BC_SLIP &&
-                bc[f].type != HF_CFD_BC_OPEN)
+                bc[f].type != HF_CFD_BC_OPEN && bc[f].type != HF_CFD_BC_INFLOW)
                 return HF_EINVAL;
             if (bc[f].type == HF_CFD_BC_OPEN && !isfinite(bc[f].p)) return HF_EINVAL;
+            if (bc[f].type == HF_CFD_BC_INFLOW && !isfinite(bc[f].p)) return HF_EINVAL;
             g->bc[f] = bc[f];
         }
+        /* an inflow needs an open face for the gas to leave by (else the pressure equation
+         * has no solution) */
+        int inflow = 0, open = 0;
+        for (int f = 0; f < 6; f++) {
+            inflow |= bc[f].type == HF_CFD_BC_INFLOW;
+            open |= bc[f].type == HF_CFD_BC_OPEN;
+        }
+        if (inflow && !open) return HF_EINVAL;
     }
     g->n_cells = (size_t)n[0] * n[1] * n[2];
     g->n_vertices = (size_t)(n[0] + 1) * (n[1] + 1) * (n[2] + 1);

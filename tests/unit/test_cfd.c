@@ -240,6 +240,123 @@ static void test_darcy(void **state)
 }
 
 /* ---------------------------------------------------------------------------------------- */
+/* (2c) Inflow faces: (a) the Darcy column driven by a fixed superficial velocity U through the
+ * bottom (slip sides, open top): u' = U at every vertex and the pressure drop is the sum of
+ * beta h U / eps_v over the drag vertices, with no iteration on a pressure; (b) a column with
+ * no-slip side walls and a voidage blob that breathes: the flux through the inflow face is
+ * U A in every step to round-off (the pressure correction does not touch it), and the outflow
+ * through the open top is U A minus the change of the gas volume, to the solver bound;
+ * (c) an inflow with no open face is refused (the pressure equation would have no solution). */
+static void test_inflow(void **state)
+{
+    (void)state;
+    const int nz = 16;
+    const double h = 1.0 / nz, U = 0.01, eps_bed = 0.4, beta0 = 1e5;
+    hf_gas_params par;
+    hf_gas_params_default(&par);
+    par.gravity[2] = 0.0;
+    hf_cfd_bc bc[6];
+    memset(bc, 0, sizeof bc);
+    for (int f = 0; f < 4; f++) bc[f].type = HF_CFD_BC_SLIP;
+    bc[4].type = HF_CFD_BC_INFLOW;
+    bc[4].p = U;
+    bc[5].type = HF_CFD_BC_OPEN;
+    int n[3] = {2, 2, nz};
+    double lo[3] = {0, 0, 0};
+    hf_cfd_grid grid;
+    hf_gas *g = make_gas(&grid, n, lo, h, bc, NULL, NULL, &par);
+    const int k1 = 4, k2 = 12;
+    double *beta = calloc(grid.n_vertices, sizeof *beta);
+    double *eps = calloc(grid.n_cells, sizeof *eps);
+    for (int k = 0; k <= nz; k++)
+        for (int j = 0; j <= 2; j++)
+            for (int i = 0; i <= 2; i++)
+                beta[hf_cfd_vertex_index(&grid, i, j, k)] = (k >= k1 && k <= k2) ? beta0 : 0.0;
+    for (int k = 0; k < nz; k++)
+        for (int j = 0; j < 2; j++)
+            for (int i = 0; i < 2; i++)
+                eps[hf_cfd_cell_index(&grid, i, j, k)] = (k >= k1 - 1 && k <= k2) ? eps_bed : 1.0;
+    assert_int_equal(hf_gas_set_forces(g, NULL, beta), HF_OK);
+    assert_int_equal(hf_gas_set_voidage(g, eps, NULL), HF_OK);
+    for (int s = 0; s < 400; s++) assert_int_equal(hf_gas_step(g, 1e-3), HF_OK);
+    double umax = 0.0;
+    for (int k = 0; k <= nz; k++) {
+        double u[3];
+        hf_gas_vertex_velocity(g, 1, 1, k, u);
+        umax = fmax(umax, fabs(u[2] / U - 1.0));
+    }
+    double sum = 0.0;
+    for (int k = k1; k <= k2; k++) {
+        double e = 0.0;
+        for (int c = 0; c < 2; c++) e += 0.5 * eps[hf_cfd_cell_index(&grid, 0, 0, k - 1 + c)];
+        sum += beta0 * h / e;
+    }
+    const double dp = hf_gas_cell_pressure(g, 0, 0, 0) - hf_gas_cell_pressure(g, 0, 0, nz - 1);
+    double fl[6];
+    hf_gas_boundary_flux(g, fl);
+    const double A = 4 * h * h;
+    printf("inflow darcy: max |u'/U - 1| = %.2e, dp = %.9g Pa (exact %.9g, rel %.2e), "
+           "flux in %.3e out %.3e (U A = %.3e)\n",
+           umax, dp, sum * U, fabs(dp / (sum * U) - 1.0), -fl[4], fl[5], U * A);
+    /* the inertial and viscous terms at the bed ends are below 1e-7 of the drop (test_darcy) */
+    assert_true(umax < 1e-9);
+    assert_true(fabs(dp / (sum * U) - 1.0) < 1e-6);
+    assert_true(fabs(-fl[4] / (U * A) - 1.0) < 1e-14);
+    assert_true(fabs(fl[5] / (U * A) - 1.0) < 1e-9);
+    hf_gas_free(g);
+    hf_cfd_grid_free(&grid);
+    free(beta);
+    free(eps);
+
+    /* (b) no-slip sides, breathing blob */
+    const int m = 6;
+    int n2[3] = {m, m, 12};
+    for (int f = 0; f < 4; f++) bc[f].type = HF_CFD_BC_WALL;
+    par.gravity[2] = -9.81;
+    g = make_gas(&grid, n2, lo, h, bc, NULL, NULL, &par);
+    eps = malloc(grid.n_cells * sizeof *eps);
+    const double A2 = m * m * h * h, V = h * h * h, dt = 2e-3;
+    double vol0 = 0.0, flux_int = 0.0, worst_in = 0.0, flux_scale = 0.0, worst_bal = 0.0;
+    for (int s = 0; s <= 60; s++) {
+        double vol = 0.0;
+        for (int k = 0; k < n2[2]; k++)
+            for (int j = 0; j < m; j++)
+                for (int i = 0; i < m; i++) {
+                    const double x = (i + 0.5) * h - 0.5 * m * h, y = (j + 0.5) * h - 0.5 * m * h;
+                    const double z = (k + 0.5) * h - 6 * h;
+                    const double r2 = (x * x + y * y + z * z) / (4 * h * h);
+                    const double e = 1.0 - 0.4 * exp(-r2) * (1.0 + 0.5 * sin(0.3 * s)) / 1.5;
+                    eps[hf_cfd_cell_index(&grid, i, j, k)] = e;
+                    vol += e * V;
+                }
+        /* the voidage set before the first step is the initial one */
+        if (s <= 1) vol0 = vol;
+        assert_int_equal(hf_gas_set_voidage(g, eps, NULL), HF_OK);
+        if (s == 0) continue;
+        assert_int_equal(hf_gas_step(g, dt), HF_OK);
+        hf_gas_boundary_flux(g, fl);
+        worst_in = fmax(worst_in, fabs(-fl[4] / (U * A2) - 1.0));
+        flux_int += dt * (fl[4] + fl[5] + fl[0] + fl[1] + fl[2] + fl[3]);
+        flux_scale += dt * fabs(fl[5]);
+        /* gas volume now (the voidage of this step) plus what left equals the start */
+        const double imbalance = vol - vol0 + flux_int;
+        worst_bal = fmax(worst_bal, fabs(imbalance) / flux_scale);
+        assert_true(fabs(imbalance) < 1e-8 * flux_scale);
+        assert_true(fl[0] == 0.0 && fl[1] == 0.0 && fl[2] == 0.0 && fl[3] == 0.0);
+    }
+    printf("inflow with walls: flux in / (U A) - 1 worst %.2e over 60 steps; gas volume "
+           "imbalance worst %.2e of the outflow integral\n", worst_in, worst_bal);
+    assert_true(worst_in < 1e-13);
+    free(eps);
+    hf_gas_free(g);
+    hf_cfd_grid_free(&grid);
+
+    /* (c) no open face */
+    bc[5].type = HF_CFD_BC_WALL;
+    assert_int_equal(hf_cfd_grid_init(&grid, n, lo, h, bc, NULL, NULL), HF_EINVAL);
+}
+
+/* ---------------------------------------------------------------------------------------- */
 /* (2b) The inertial terms of Eq. (40): steady inviscid flow of superficial velocity U along a
  * channel whose voidage varies, eps(z) = 1 - 0.5 sin^2(pi z), open ends at p = 0. Continuity
  * keeps u' = U; Eq. (40) reduces to U d/dz(U/eps) = -(eps/rho) dp/dz, i.e. Bernoulli for the
@@ -964,6 +1081,7 @@ int main(void)
         cmocka_unit_test(test_hydrostatic),
         cmocka_unit_test(test_duct_poiseuille),
         cmocka_unit_test(test_darcy),
+        cmocka_unit_test(test_inflow),
         cmocka_unit_test(test_bernoulli),
         cmocka_unit_test(test_mass_conservation),
         cmocka_unit_test(test_time_convergence),
