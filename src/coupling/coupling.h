@@ -73,6 +73,23 @@ double hf_drag_ergun_dpdz(double rho, double eta, double d, double eps, double U
 hf_status hf_drag_terminal_velocity(double rho, double eta, double d, double eps, double rho_p,
                                     double g, hf_cd_model model, double *vt);
 
+/* Fluidisation (rho, eta gas; d, rho_p particles; g > 0 the gravity magnitude; eps voidage):
+ * the Archimedes number rho (rho_p - rho) g d^3 / eta^2; Wen & Yu's minimum fluidisation
+ * velocity, Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7 (m/s); Ergun's: the U at which Ergun's
+ * dp/dz at eps equals the buoyant weight (1 - eps)(rho_p - rho) g (m/s); the model's: the same
+ * with hf_drag_fixed_bed_dpdz (m/s, NAN for bad input); the voidage of the model's
+ * homogeneously expanded bed at U, where each particle's drag F(eps, U/eps) equals
+ * eps (rho_p - rho) g V (1 at or above the terminal velocity); Richardson & Zaki's exponent n
+ * of U/U_t = eps^n at the terminal Reynolds number rho d U_t / eta. */
+double hf_drag_archimedes(double rho, double eta, double d, double rho_p, double g);
+double hf_drag_wen_yu_umf(double rho, double eta, double d, double rho_p, double g);
+double hf_drag_ergun_umf(double rho, double eta, double d, double rho_p, double g, double eps);
+double hf_drag_model_umf(double rho, double eta, double d, double rho_p, double g, double eps,
+                         hf_cd_model model);
+double hf_drag_expansion_voidage(double rho, double eta, double d, double rho_p, double g,
+                                 double U, hf_cd_model model);
+double hf_drag_rz_exponent(double re_t);
+
 /* Exponential drag update over an interval T (s) of a particle of mass m (kg). The drag is
  * linearised about the particle velocity v0 at the start of the interval,
  * F_d(v) ~ F0 - lambda (v - v0), F0 = F_d(v0), lambda >= 0 (kg/s) the stiffness (the

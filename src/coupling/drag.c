@@ -19,6 +19,19 @@
  * item 6), Ergun's law for comparison, the terminal velocity of a sphere (GSL Brent), the
  * exponential drag update over a time interval (the stiff-drag integration) and the check
  * of the step against the relaxation time.
+ *
+ * Fluidisation (the fluidised_bed case, src/cases/fluidised_bed.c), with Ar = rho (rho_p - rho)
+ * g d^3 / eta^2, Delta = rho_p - rho, U the superficial velocity:
+ *   Wen & Yu (1966):  Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7,  U_mf = Re_mf eta / (rho d)
+ *   Ergun's balance:  Ergun dp/dz(eps, U_mf) = (1 - eps) Delta g   (a quadratic in U_mf)
+ *   the model's:      n F(eps, U/eps) / eps = (1 - eps) Delta g    (hf_drag_fixed_bed_dpdz)
+ *   homogeneous expansion of the model: each particle's drag carries its buoyant weight less
+ *   the pressure-gradient share, F(eps, U/eps) = eps Delta g V; with Re on the superficial
+ *   slip, F = F_1(U) eps^-chi(Re_U) (F_1 the single-sphere drag at U), so
+ *   U / U_t = eps^n with the law's own exponent n = (1 + chi) / (d ln F_1 / d ln U)
+ *   (4.7 in the Stokes limit, 2.35 in the Newton one; U_t the law's terminal velocity);
+ *   Richardson & Zaki (1954): n = 4.65 (Re_t < 0.2), 4.4 Re_t^-0.03 (< 1), 4.4 Re_t^-0.1
+ *   (< 500), 2.4 (above), Re_t = rho d U_t / eta.
  */
 #include "coupling/coupling.h"
 
@@ -192,4 +205,102 @@ hf_drag_regime hf_drag_step_regime(double dt, double tau, double resolve, double
     if (!(tau < INFINITY) || dt <= resolve * tau) return HF_DRAG_RESOLVED;
     if (dt >= equil * tau) return HF_DRAG_EQUILIBRIUM;
     return HF_DRAG_NEITHER;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* Fluidisation                                                                               */
+
+double hf_drag_archimedes(double rho, double eta, double d, double rho_p, double g)
+{
+    return rho * (rho_p - rho) * g * d * d * d / (eta * eta);
+}
+
+double hf_drag_wen_yu_umf(double rho, double eta, double d, double rho_p, double g)
+{
+    const double ar = hf_drag_archimedes(rho, eta, d, rho_p, g);
+    /* sqrt(a^2 + b) - a without cancellation: b / (sqrt(a^2 + b) + a) */
+    const double a = 33.7, b = 0.0408 * ar;
+    return b / (sqrt(a * a + b) + a) * eta / (rho * d);
+}
+
+double hf_drag_ergun_umf(double rho, double eta, double d, double rho_p, double g, double eps)
+{
+    /* A U^2 + B U = C with A = 1.75 rho / (eps^3 d), B = 150 eta (1 - eps) / (eps^3 d^2),
+     * C = (rho_p - rho) g (the (1 - eps) cancels); the positive root without cancellation */
+    const double e3 = eps * eps * eps;
+    const double A = 1.75 * rho / (e3 * d), B = 150.0 * eta * (1.0 - eps) / (e3 * d * d);
+    const double C = (rho_p - rho) * g;
+    return 2.0 * C / (B + sqrt(B * B + 4.0 * A * C));
+}
+
+/* Bisection in log U of f(U) = 0 for an increasing f with f(lo) < 0 < f(hi). */
+static double bisect_log(double (*f)(double, const void *), const void *ctx, double lo,
+                         double hi)
+{
+    for (int it = 0; it < 200 && hi / lo > 1.0 + 1e-15; it++) {
+        const double mid = sqrt(lo * hi);
+        if (f(mid, ctx) < 0.0)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return sqrt(lo * hi);
+}
+
+typedef struct fl_ctx {
+    double rho, eta, d, rho_p, g, eps;
+    hf_cd_model model;
+} fl_ctx;
+
+static double model_umf_res(double U, const void *vp)
+{
+    const fl_ctx *c = vp;
+    return hf_drag_fixed_bed_dpdz(c->rho, c->eta, c->d, c->eps, U, c->model) -
+           (1.0 - c->eps) * (c->rho_p - c->rho) * c->g;
+}
+
+double hf_drag_model_umf(double rho, double eta, double d, double rho_p, double g, double eps,
+                         hf_cd_model model)
+{
+    if (!(eps > 0.0 && eps < 1.0) || !(rho_p > rho) || !(g > 0.0) || !(d > 0.0) || !(eta > 0.0))
+        return NAN;
+    fl_ctx c = {rho, eta, d, rho_p, g, eps, model};
+    double lo = 1e-12, hi = 1.0;
+    while (model_umf_res(hi, &c) < 0.0 && hi < 1e6) hi *= 2.0;
+    return bisect_log(model_umf_res, &c, lo, hi);
+}
+
+/* F(eps, U/eps) - eps Delta g V: decreasing in eps (the drag falls, the weight share rises) */
+static double expansion_res(double eps, const fl_ctx *c, double U)
+{
+    const double s[3] = {0.0, 0.0, U / eps};
+    double F[3];
+    hf_drag_force(c->rho, c->eta, c->d, eps, s, c->model, F);
+    return F[2] - eps * (c->rho_p - c->rho) * c->g * M_PI / 6.0 * c->d * c->d * c->d;
+}
+
+double hf_drag_expansion_voidage(double rho, double eta, double d, double rho_p, double g,
+                                 double U, hf_cd_model model)
+{
+    if (!(U > 0.0) || !(rho_p > rho) || !(g > 0.0) || !(d > 0.0) || !(eta > 0.0)) return NAN;
+    fl_ctx c = {rho, eta, d, rho_p, g, 1.0, model};
+    if (expansion_res(1.0, &c, U) >= 0.0) return 1.0; /* at or above the terminal velocity */
+    double lo = 1e-6, hi = 1.0;
+    if (expansion_res(lo, &c, U) <= 0.0) return lo;
+    for (int it = 0; it < 200 && hi - lo > 1e-15; it++) {
+        const double mid = 0.5 * (lo + hi);
+        if (expansion_res(mid, &c, U) > 0.0)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+double hf_drag_rz_exponent(double re_t)
+{
+    if (re_t < 0.2) return 4.65;
+    if (re_t < 1.0) return 4.4 * pow(re_t, -0.03);
+    if (re_t < 500.0) return 4.4 * pow(re_t, -0.1);
+    return 2.4;
 }

@@ -1330,6 +1330,49 @@ static void test_rotational(void **state)
     hf_cfd_grid_free(&g);
 }
 
+/* Fluidisation correlations against values computed by hand (python, double precision) for
+ * 0.5 mm sand (2650 kg/m^3) and 2 mm glass (2500 kg/m^3) in air (1.2 kg/m^3, 1.8e-5 Pa s),
+ * g = 9.81: Ar = 12029.96667 and 726317.8667, Wen-Yu Re_mf = 6.630046367 and 141.7122543,
+ * U_mf = 0.198901391 and 1.062841907 m/s; Ergun's balance at eps = 0.42: 0.2614899626 and
+ * 1.141882002 m/s. The model's U_mf satisfies its balance; its homogeneous expansion with
+ * Stokes drag is U/U_t = eps^(1 + chi) exactly (U_t the Stokes terminal velocity);
+ * Richardson-Zaki's exponent at one Re_t in each range. */
+static void test_fluidisation(void **state)
+{
+    (void)state;
+    const double rho = 1.2, eta = 1.8e-5, g = 9.81;
+    const double d[2] = {5e-4, 2e-3}, rp[2] = {2650.0, 2500.0};
+    const double ar[2] = {12029.96667, 726317.8667}, wy[2] = {0.198901391, 1.062841907};
+    const double er[2] = {0.2614899626, 1.141882002};
+    for (int k = 0; k < 2; k++) {
+        assert_true(fabs(hf_drag_archimedes(rho, eta, d[k], rp[k], g) / ar[k] - 1.0) < 1e-9);
+        assert_true(fabs(hf_drag_wen_yu_umf(rho, eta, d[k], rp[k], g) / wy[k] - 1.0) < 1e-8);
+        assert_true(fabs(hf_drag_ergun_umf(rho, eta, d[k], rp[k], g, 0.42) / er[k] - 1.0) < 1e-9);
+        const double um = hf_drag_model_umf(rho, eta, d[k], rp[k], g, 0.42, HF_CD_HOLZER);
+        const double res = hf_drag_fixed_bed_dpdz(rho, eta, d[k], 0.42, um, HF_CD_HOLZER) /
+                           ((1.0 - 0.42) * (rp[k] - rho) * g);
+        printf("d = %g m: U_mf Wen-Yu %.6g, Ergun(0.42) %.6g, model(0.42) %.6g m/s\n", d[k],
+               wy[k], er[k], um);
+        assert_true(fabs(res - 1.0) < 1e-12);
+        /* the model lies below Ergun, so its U_mf is higher */
+        assert_true(um > er[k]);
+    }
+    /* Stokes drag, 20 um glass: F = 3 pi eta d U eps^-chi */
+    const double ds = 20e-6, rs = 2500.0, ut = (rs - rho) * g * ds * ds / (18.0 * eta);
+    for (double f = 0.01; f < 0.5; f *= 3.0) {
+        const double U = f * ut;
+        const double chi = hf_drag_chi(rho * ds * U / eta);
+        const double e = hf_drag_expansion_voidage(rho, eta, ds, rs, g, U, HF_CD_STOKES);
+        const double ex = pow(f, 1.0 / (1.0 + chi));
+        assert_true(fabs(e / ex - 1.0) < 1e-12);
+    }
+    assert_true(hf_drag_expansion_voidage(rho, eta, ds, rs, g, 1.01 * ut, HF_CD_STOKES) == 1.0);
+    assert_true(fabs(hf_drag_rz_exponent(0.1) - 4.65) < 1e-15);
+    assert_true(fabs(hf_drag_rz_exponent(0.5) - 4.4 * pow(0.5, -0.03)) < 1e-15);
+    assert_true(fabs(hf_drag_rz_exponent(100.0) - 2.7762123157) < 1e-9);
+    assert_true(fabs(hf_drag_rz_exponent(1000.0) - 2.4) < 1e-15);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1351,6 +1394,7 @@ int main(void)
         cmocka_unit_test(test_exponential_settling),
         cmocka_unit_test(test_dem_hooks),
         cmocka_unit_test(test_rotational),
+        cmocka_unit_test(test_fluidisation),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
