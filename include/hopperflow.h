@@ -75,8 +75,16 @@ typedef enum hf_case_type {
     HF_CASE_HOPPER = 0,   /* hopper discharge */
     HF_CASE_BOX = 1,      /* particles from a file in a box of planes */
     HF_CASE_SETTLING = 2, /* one sphere falling from rest in still gas (gas verification) */
-    HF_CASE_FIXED_BED = 3 /* gas driven through a packed bed of fixed spheres (verification) */
+    HF_CASE_FIXED_BED = 3, /* gas driven through a packed bed of fixed spheres (verification) */
+    HF_CASE_FLUIDISED_BED = 4 /* gas driven up through a bed of free particles (verification) */
 } hf_case_type;
+
+/* A list of real numbers (a key of type list: blank- or comma-separated values). */
+#define HF_CONFIG_LIST_MAX 32
+typedef struct hf_real_list {
+    int n;                         /* values given (0: none) */
+    double v[HF_CONFIG_LIST_MAX];  /* the values, in the order given */
+} hf_real_list;
 
 /* Faces of a box ([box] walls): bit HF_FACE_BIT(k, side) for axis k (0 x, 1 y, 2 z) and side
  * 0 lo / 1 hi, in the order xlo xhi ylo yhi zlo zhi. */
@@ -84,7 +92,8 @@ typedef enum hf_case_type {
 
 typedef struct hf_config {
     struct {
-        int type; /* hf_case_type: hopper, box, settling, fixed_bed; default hopper */
+        int type; /* hf_case_type: hopper, box, settling, fixed_bed, fluidised_bed; default
+                     hopper */
     } case_;
     struct {
         double lo[3];   /* lower corner, m, default 0 0 0 */
@@ -155,6 +164,18 @@ typedef struct hf_config {
                              incompressible, only differences act */
         double solver_tolerance; /* pressure solve: relative residual, default 1e-8 */
     } gas;
+    struct {
+        hf_real_list velocities; /* superficial velocities of the ramp, m/s, up then down;
+                                    empty (default): gas.superficial_velocity alone */
+        double stage_time;    /* shortest simulated time at each velocity, s; 0 = auto */
+        double target_error;  /* a stage ends once the pressure drop's relative standard
+                                 error is below this (after stage_time, at most 4 stage_time),
+                                 default 0.005 */
+        double column_height; /* height of the column (the lid) above the distributor, m
+                                 (scaled by run.scale); 0 = auto (3 x the packed bed) */
+        int gas_walls;        /* the column's side faces for the gas: 0 wall (no slip,
+                                 default), 1 slip */
+    } fluidised_bed;
     struct {
         double scale;      /* s, multiplies every length (Table I), default 1 */
         double gravity[3]; /* gravity vector, m/s^2, default 0 0 -9.8 (one number: magnitude

@@ -30,8 +30,9 @@
 
 const hf_cfg_key hf_cfg_keys[] = {
     {"case", "type", HF_CFG_ENUM, F(case_.type), "hopper", "", ANY, 0,
-     "what `hopperflow run` simulates: hopper, box (a DEM box), settling or fixed_bed (gas checks)",
-     "hopper box settling fixed_bed"},
+     "what `hopperflow run` simulates: hopper, box (a DEM box), settling, fixed_bed or "
+     "fluidised_bed (gas checks; fluidized_bed is read as fluidised_bed)",
+     "hopper box settling fixed_bed fluidised_bed"},
     {"box", "lo", HF_CFG_VEC3, F(box.lo), "0 0 0", "m", ANY, 0, "lower corner x y z of the box",
      NULL},
     {"box", "hi", HF_CFG_VEC3, F(box.hi), "1 1 1", "m", ANY, 0, "upper corner x y z of the box",
@@ -132,7 +133,8 @@ const hf_cfg_key hf_cfg_keys[] = {
      "the drag relaxation and cell-crossing times)",
      NULL},
     {"gas", "superficial_velocity", HF_CFG_REAL, F(gas.superficial_velocity), "0.01", "m/s",
-     POS, 0, "fixed_bed: superficial gas velocity U driven up through the bed", NULL},
+     POS, 0, "fixed_bed, fluidised_bed: superficial gas velocity U driven up through the bed",
+     NULL},
     {"gas", "pressure", HF_CFG_REAL, F(gas.pressure), "0", "Pa", ANY, 0,
      "gauge pressure at the open boundary (incompressible gas: only differences act)", NULL},
     {"gas", "depth_below", HF_CFG_REAL_AUTO, F(gas.depth_below), "auto", "m", POS,
@@ -141,6 +143,21 @@ const hf_cfg_key hf_cfg_keys[] = {
      "paper's grid)", NULL},
     {"gas", "solver_tolerance", HF_CFG_REAL, F(gas.solver_tolerance), "1e-8", "", OPEN01, 0,
      "pressure solve: relative residual |b - A p| / |b| reached every gas step", NULL},
+    {"fluidised_bed", "velocities", HF_CFG_LIST, F(fluidised_bed.velocities), "", "m/s", POS,
+     0, "superficial velocities of a ramp, rising then falling (each held until the pressure "
+     "drop is steady); empty: gas.superficial_velocity alone", NULL},
+    {"fluidised_bed", "stage_time", HF_CFG_REAL_AUTO, F(fluidised_bed.stage_time), "auto", "s",
+     POS, 0, "shortest simulated time at each velocity, or auto (40 sqrt(H/g), H the packed "
+     "bed)", NULL},
+    {"fluidised_bed", "target_error", HF_CFG_REAL, F(fluidised_bed.target_error), "0.005", "",
+     OPEN01, 0, "a velocity is held (up to 4 stage_time) until the pressure drop's relative "
+     "standard error is below this", NULL},
+    {"fluidised_bed", "column_height", HF_CFG_REAL_AUTO, F(fluidised_bed.column_height), "auto",
+     "m", POS, HF_CFG_LENGTH, "height of the column's lid above the distributor, or auto "
+     "(3 x the packed bed height)", NULL},
+    {"fluidised_bed", "gas_walls", HF_CFG_ENUM, F(fluidised_bed.gas_walls), "wall", "", ANY, 0,
+     "the column's side faces for the gas: wall (no slip) or slip (a slice of a wide bed)",
+     "wall slip"},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
      "scale factor s multiplying every length (Table I)", NULL},
     {"run", "gravity", HF_CFG_GRAVITY, F(run.gravity), "0 0 -9.8", "m/s^2", ANY, 0,
@@ -416,6 +433,9 @@ static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
         if (split_words(value, w, 1) != 1)
             return 1;
         int i = choice_index(k->choices, w[0]);
+        /* other spellings of a value */
+        if (i < 0 && !strcmp(w[0], "fluidized_bed"))
+            i = choice_index(k->choices, "fluidised_bed");
         /* the usual spellings of a switch */
         static const char *const other[] = {"false true", "off on", "0 1"};
         for (int o = 0; i < 0 && o < 3 && !strcmp(k->choices, "no yes"); o++)
@@ -423,6 +443,30 @@ static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
         if (i < 0)
             return 1;
         *(int *)field = i;
+        return 0;
+    }
+    case HF_CFG_LIST: {
+        char w[HF_CONFIG_LIST_MAX + 1][64];
+        int n = split_words(value, w, HF_CONFIG_LIST_MAX);
+        if (n > HF_CONFIG_LIST_MAX) {
+            snprintf(bad, nbad, "more than %d values", HF_CONFIG_LIST_MAX);
+            return 1;
+        }
+        hf_real_list l;
+        l.n = n;
+        for (int i = 0; i < n; i++) {
+            if (!hf_cfg_parse_real(w[i], &l.v[i])) {
+                snprintf(bad, nbad, "%.63s", w[i]);
+                return 1;
+            }
+            if (!in_range(k, l.v[i])) {
+                snprintf(bad, nbad, "%.63s", w[i]);
+                return 2;
+            }
+        }
+        for (int i = n; i < HF_CONFIG_LIST_MAX; i++)
+            l.v[i] = 0.0;
+        memcpy(field, &l, sizeof l);
         return 0;
     }
     case HF_CFG_FACES: {
@@ -478,6 +522,10 @@ static void expected_text(const hf_cfg_key *k, char *buf, size_t n)
         break;
     case HF_CFG_FACES:
         snprintf(buf, n, "a list of faces from: %s, or none", k->choices);
+        break;
+    case HF_CFG_LIST:
+        snprintf(buf, n, "a list of at most %d real numbers, each in %s", HF_CONFIG_LIST_MAX,
+                 range);
         break;
     }
 }
@@ -793,7 +841,8 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
         bad = 1;
     }
     if (cfg->case_.type == HF_CASE_BOX ||
-        ((cfg->case_.type == HF_CASE_SETTLING || cfg->case_.type == HF_CASE_FIXED_BED) &&
+        ((cfg->case_.type == HF_CASE_SETTLING || cfg->case_.type == HF_CASE_FIXED_BED ||
+          cfg->case_.type == HF_CASE_FLUIDISED_BED) &&
          (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi"))))
         for (int k = 0; k < 3; k++)
             if (!(cfg->box.hi[k] > cfg->box.lo[k])) {
@@ -806,6 +855,25 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
                 bad = 1;
                 break;
             }
+    /* a ramp rises, then falls (as in the experiment): strictly up to its largest value, then
+     * strictly down */
+    const hf_real_list *vl = &cfg->fluidised_bed.velocities;
+    for (int i = 1, down = 0; i < vl->n; i++) {
+        if (vl->v[i] == vl->v[i - 1] || (down && vl->v[i] > vl->v[i - 1])) {
+            char val[HF_CONFIG_LIST_MAX * 32];
+            hf_cfg_format_value(cfg, hf_cfg_find("fluidised_bed", "velocities"), val, sizeof val);
+            hf_diag_error(diag,
+                          "%s: fluidised_bed.velocities = %s: value %d (%g m/s) %s; the ramp "
+                          "must rise strictly to its largest velocity, then fall strictly",
+                          origin_of(cfg, "fluidised_bed", "velocities"), val, i + 1, vl->v[i],
+                          vl->v[i] == vl->v[i - 1] ? "repeats the one before"
+                                                   : "rises again after the ramp fell");
+            bad = 1;
+            break;
+        }
+        if (vl->v[i] < vl->v[i - 1])
+            down = 1;
+    }
     if (bad)
         return HF_EINVAL;
 
@@ -866,6 +934,16 @@ void hf_cfg_format_value(const hf_config *cfg, const hf_cfg_key *k, char *buf, s
     case HF_CFG_STRING:
         snprintf(buf, n, "%s", (const char *)field);
         return;
+    case HF_CFG_LIST: {
+        const hf_real_list *l = field;
+        size_t len = 0;
+        buf[0] = '\0';
+        for (int i = 0; i < l->n; i++) {
+            hf_cfg_format_real(l->v[i], a, sizeof a);
+            len += (size_t)snprintf(buf + len, len < n ? n - len : 0, "%s%s", i ? " " : "", a);
+        }
+        return;
+    }
     case HF_CFG_ENUM:
     case HF_CFG_FACES: {
         char list[256], *save = NULL;

@@ -14,7 +14,9 @@ typedef enum hf_cfg_type {
     HF_CFG_STRING,    /* char[HF_CONFIG_STR] */
     HF_CFG_ENUM,      /* int: index of the value in choices (blank-separated names) */
     HF_CFG_FACES,     /* unsigned: mask of the faces named (choices), or "none" */
-    HF_CFG_REAL_AUTO  /* double: "auto" (stored as 0) or a number in the range */
+    HF_CFG_REAL_AUTO, /* double: "auto" (stored as 0) or a number in the range */
+    HF_CFG_LIST       /* hf_real_list: up to HF_CONFIG_LIST_MAX numbers, each in the range;
+                         empty text: none */
 } hf_cfg_type;
 
 enum {
