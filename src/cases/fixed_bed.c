@@ -47,55 +47,17 @@
 #include "io/csv.h"
 #include "io/json.h"
 
-#include <gsl/gsl_rng.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* Random sequential addition (src/cases/packing.c) of n spheres of diameter d in
- * [0, W0] x [0, W1] x [0, ztop]. */
-static hf_status place(hf_dem *s, long n, double d, double rho_p, const double W[2],
-                       double ztop, unsigned long seed, hf_diag *diag)
-{
-    const double r = 0.5 * d * 1.001, d2 = d * d * 1.0001;
-    const double lo[3] = {r, r, r}, hi[3] = {W[0] - r, W[1] - r, ztop - r};
-    hf_rsa grid;
-    if (hf_rsa_init(&grid, lo, hi, d, n, d2) != HF_OK)
-        return HF_ENOMEM;
-    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
-    if (!rng) {
-        hf_rsa_free(&grid);
-        return HF_ENOMEM;
-    }
-    gsl_rng_set(rng, seed);
-    long tries = 0;
-    while (grid.placed < n && tries < 1000 * n + 100000) {
-        tries++;
-        double p[3];
-        p[0] = r + gsl_rng_uniform(rng) * (W[0] - 2.0 * r);
-        p[1] = r + gsl_rng_uniform(rng) * (W[1] - 2.0 * r);
-        p[2] = r + gsl_rng_uniform(rng) * (ztop - 2.0 * r);
-        hf_rsa_try(&grid, p);
-    }
-    gsl_rng_free(rng);
-    hf_status st = HF_OK;
-    if (grid.placed < n) {
-        hf_diag_error(diag, "fixed_bed: placed only %ld of %ld spheres", grid.placed, n);
-        st = HF_ECONVERGE;
-    }
-    if (st == HF_OK)
-        st = hf_rsa_add_to_dem(&grid, s, d, rho_p);
-    hf_rsa_free(&grid);
-    return st;
-}
-
 /* The packing: place and settle; fills r's bed fields. */
 static hf_status make_bed(const hf_config *cfg, hf_dem *s, hf_fixed_bed_result *r,
                           double H_target, hf_diag *diag)
 {
-    const double d = r->d, g = hf_config_gravity_magnitude(cfg);
-    const double vp = M_PI / 6.0 * d * d * d, m = r->rho_p * vp;
+    const double d = r->d;
+    const double vp = M_PI / 6.0 * d * d * d;
     const double W[2] = {r->n[0] * r->h, r->n[1] * r->h};
     const long n = (long)floor(cfg->fill.solid_fraction * W[0] * W[1] * H_target / vp + 0.5);
     if (n < 1) {
@@ -104,37 +66,9 @@ static hf_status make_bed(const hf_config *cfg, hf_dem *s, hf_fixed_bed_result *
     }
     const double ztop = n * vp / (0.3 * W[0] * W[1]) + d;
     /* walls: the four sides, the floor, a lid above the placement */
-    const double kn = cfg->particles.stiffness > 0.0
-                          ? cfg->particles.stiffness
-                          : hf_contact_stiffness_auto(m, cfg->particles.max_overlap * d,
-                                                      sqrt(2.0 * g * ztop), m * g * ztop / d);
-    const double kt = isnan(cfg->particles.tangential_stiffness)
-                          ? 2.0 / 7.0 * kn
-                          : cfg->particles.tangential_stiffness;
-    s->law = hf_contact_law_make(kn, kt, cfg->particles.restitution,
-                                 cfg->particles.tangential_damping, cfg->particles.friction);
-    const hf_contact_law wl = hf_contact_law_make(kn, kt, cfg->walls.restitution,
-                                                  cfg->particles.tangential_damping,
-                                                  cfg->walls.friction);
-    static const char *const names[6] = {"xlo", "xhi", "ylo", "yhi", "floor", "lid"};
-    for (int f = 0; f < 6; f++) {
-        double pt[3] = {0.0, 0.0, 0.0}, nn[3] = {0.0, 0.0, 0.0};
-        const int k = f / 2, hi = f % 2;
-        pt[k] = hi ? (k < 2 ? W[k] : ztop + d) : 0.0;
-        nn[k] = hi ? -1.0 : 1.0;
-        hf_wall w = hf_wall_plane(names[f], pt, nn);
-        w.law = wl;
-        hf_status st = hf_dem_add_wall(s, &w, diag);
-        if (st != HF_OK)
-            return st;
-    }
-    for (int k = 0; k < 3; k++) {
-        s->kill_lo[k] = -2.0 * d;
-        s->kill_hi[k] = (k < 2 ? W[k] : ztop + d) + 2.0 * d;
-    }
-    memcpy(s->g, cfg->run.gravity, sizeof s->g);
-    s->skin = cfg->run.skin * d;
-    hf_status st;
+    hf_status st = hf_column_setup(cfg, s, d, r->rho_p, W, ztop, ztop + d, NULL, diag);
+    if (st != HF_OK)
+        return st;
     if (cfg->particles.file[0]) {
         /* a bed made before (DIR/bed.csv of an earlier run): held fixed as read */
         st = hf_csv_read_particles(cfg->particles.file, s, diag);
@@ -143,33 +77,9 @@ static hf_status make_bed(const hf_config *cfg, hf_dem *s, hf_fixed_bed_result *
         r->bed_from_file = 1;
         goto fixed;
     }
-    st = place(s, n, d, r->rho_p, W, ztop, (unsigned long)cfg->fill.seed, diag);
+    st = hf_column_pour(cfg, s, n, d, r->rho_p, W, ztop, "fixed_bed", &r->settle_time, diag);
     if (st != HF_OK)
         return st;
-    s->dt = hf_fill_dt_fraction(cfg, &s->law) * hf_dem_contact_time_min(s);
-    const double tmin = 2.0 * sqrt(2.0 * ztop / g);
-    const double tmax = cfg->fill.max_time > 0.0 ? cfg->fill.max_time : 30.0 * sqrt(ztop / g);
-    const double thresh = cfg->fill.settle_energy * m * g * d;
-    const long chunk = (long)ceil(0.01 * sqrt(d / g) / s->dt) + 1;
-    for (;;) {
-        st = hf_dem_run(s, chunk, diag);
-        if (st != HF_OK)
-            return st;
-        if (s->p.n != (size_t)n) {
-            hf_diag_error(diag, "fixed_bed: %ld spheres left the container while packing",
-                          n - (long)s->p.n);
-            return HF_ECONVERGE;
-        }
-        const double ke = hf_dem_kinetic_energy(s) / (double)n;
-        if (s->time >= tmin && ke < thresh)
-            break;
-        if (s->time > tmax) {
-            hf_diag_error(diag, "fixed_bed: the packing did not settle within %g s (fill.max_time)",
-                          tmax);
-            return HF_ECONVERGE;
-        }
-    }
-    r->settle_time = s->time;
 fixed:
     r->particles = (long)s->p.n;
     double top = 0.0, bottom = INFINITY;

@@ -7,6 +7,7 @@
 #include "dem/contact.h"
 #include "dem/dem.h"
 
+#include <gsl/gsl_rng.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -96,4 +97,116 @@ hf_status hf_rsa_add_to_dem(const hf_rsa *g, hf_dem *s, double d, double rho)
     for (long i = 0; i < g->placed && st == HF_OK; i++)
         st = hf_dem_add_particle(s, g->pos + 3 * i, zero, zero, d, rho, NULL);
     return st;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* A square column of equal spheres (fixed_bed, fluidised_bed)                                */
+
+hf_status hf_column_setup(const hf_config *cfg, hf_dem *s, double d, double rho_p,
+                          const double W[2], double ztop, double zlid, double *kn_out,
+                          hf_diag *diag)
+{
+    const double g = hf_config_gravity_magnitude(cfg);
+    const double vp = M_PI / 6.0 * d * d * d, m = rho_p * vp;
+    /* stiffness: the overlap target at the pour's impact speed and under the bed's weight */
+    const double kn = cfg->particles.stiffness > 0.0
+                          ? cfg->particles.stiffness
+                          : hf_contact_stiffness_auto(m, cfg->particles.max_overlap * d,
+                                                      sqrt(2.0 * g * ztop), m * g * ztop / d);
+    const double kt = isnan(cfg->particles.tangential_stiffness)
+                          ? 2.0 / 7.0 * kn
+                          : cfg->particles.tangential_stiffness;
+    s->law = hf_contact_law_make(kn, kt, cfg->particles.restitution,
+                                 cfg->particles.tangential_damping, cfg->particles.friction);
+    const hf_contact_law wl = hf_contact_law_make(kn, kt, cfg->walls.restitution,
+                                                  cfg->particles.tangential_damping,
+                                                  cfg->walls.friction);
+    static const char *const names[6] = {"xlo", "xhi", "ylo", "yhi", "floor", "lid"};
+    for (int f = 0; f < 6; f++) {
+        double pt[3] = {0.0, 0.0, 0.0}, nn[3] = {0.0, 0.0, 0.0};
+        const int k = f / 2, hi = f % 2;
+        pt[k] = hi ? (k < 2 ? W[k] : zlid) : 0.0;
+        nn[k] = hi ? -1.0 : 1.0;
+        hf_wall w = hf_wall_plane(names[f], pt, nn);
+        w.law = wl;
+        hf_status st = hf_dem_add_wall(s, &w, diag);
+        if (st != HF_OK)
+            return st;
+    }
+    for (int k = 0; k < 3; k++) {
+        s->kill_lo[k] = -2.0 * d;
+        s->kill_hi[k] = (k < 2 ? W[k] : zlid) + 2.0 * d;
+    }
+    memcpy(s->g, cfg->run.gravity, sizeof s->g);
+    s->skin = cfg->run.skin * d;
+    if (kn_out)
+        *kn_out = kn;
+    return HF_OK;
+}
+
+hf_status hf_column_pour(const hf_config *cfg, hf_dem *s, long n, double d, double rho_p,
+                         const double W[2], double ztop, const char *who, double *settle_time,
+                         hf_diag *diag)
+{
+    /* random sequential addition in [0, W0] x [0, W1] x [0, ztop] */
+    const double r = 0.5 * d * 1.001, d2 = d * d * 1.0001;
+    const double lo[3] = {r, r, r}, hi[3] = {W[0] - r, W[1] - r, ztop - r};
+    hf_rsa grid;
+    if (hf_rsa_init(&grid, lo, hi, d, n, d2) != HF_OK)
+        return HF_ENOMEM;
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    if (!rng) {
+        hf_rsa_free(&grid);
+        return HF_ENOMEM;
+    }
+    gsl_rng_set(rng, (unsigned long)cfg->fill.seed);
+    long tries = 0;
+    while (grid.placed < n && tries < 1000 * n + 100000) {
+        tries++;
+        double p[3];
+        p[0] = r + gsl_rng_uniform(rng) * (W[0] - 2.0 * r);
+        p[1] = r + gsl_rng_uniform(rng) * (W[1] - 2.0 * r);
+        p[2] = r + gsl_rng_uniform(rng) * (ztop - 2.0 * r);
+        hf_rsa_try(&grid, p);
+    }
+    gsl_rng_free(rng);
+    hf_status st = HF_OK;
+    if (grid.placed < n) {
+        hf_diag_error(diag, "%s: placed only %ld of %ld spheres", who, grid.placed, n);
+        st = HF_ECONVERGE;
+    }
+    if (st == HF_OK)
+        st = hf_rsa_add_to_dem(&grid, s, d, rho_p);
+    hf_rsa_free(&grid);
+    if (st != HF_OK)
+        return st;
+    /* settle under gravity until the kinetic energy per sphere is below the threshold */
+    const double g = hf_config_gravity_magnitude(cfg);
+    const double m = rho_p * M_PI / 6.0 * d * d * d;
+    s->dt = hf_fill_dt_fraction(cfg, &s->law) * hf_dem_contact_time_min(s);
+    const double tmin = 2.0 * sqrt(2.0 * ztop / g);
+    const double tmax = cfg->fill.max_time > 0.0 ? cfg->fill.max_time : 30.0 * sqrt(ztop / g);
+    const double thresh = cfg->fill.settle_energy * m * g * d;
+    const long chunk = (long)ceil(0.01 * sqrt(d / g) / s->dt) + 1;
+    for (;;) {
+        st = hf_dem_run(s, chunk, diag);
+        if (st != HF_OK)
+            return st;
+        if (s->p.n != (size_t)n) {
+            hf_diag_error(diag, "%s: %ld spheres left the container while packing", who,
+                          n - (long)s->p.n);
+            return HF_ECONVERGE;
+        }
+        const double ke = hf_dem_kinetic_energy(s) / (double)n;
+        if (s->time >= tmin && ke < thresh)
+            break;
+        if (s->time > tmax) {
+            hf_diag_error(diag, "%s: the packing did not settle within %g s (fill.max_time)",
+                          who, tmax);
+            return HF_ECONVERGE;
+        }
+    }
+    if (settle_time)
+        *settle_time = s->time;
+    return HF_OK;
 }

@@ -34,4 +34,22 @@ hf_status hf_rsa_add_to_dem(const hf_rsa *g, struct hf_dem *s, double d, double 
 struct hf_contact_law;
 double hf_fill_dt_fraction(const hf_config *cfg, const struct hf_contact_law *law);
 
+/* A square column [0, W0] x [0, W1] for the gas cases (fixed_bed, fluidised_bed): the contact
+ * law of spheres of diameter d and density rho_p from [particles] (stiffness auto from
+ * particles.max_overlap at the impact speed of a drop from ztop and the weight of a bed that
+ * high), six plane walls (the sides, the floor z = 0, a lid at zlid) with the [walls]
+ * coefficients, the kill box 2 d outside them, gravity and skin from [run]. *kn_out (may be
+ * NULL): the normal stiffness, N/m. */
+hf_status hf_column_setup(const hf_config *cfg, struct hf_dem *s, double d, double rho_p,
+                          const double W[2], double ztop, double zlid, double *kn_out,
+                          hf_diag *diag);
+/* Pour n spheres into the column: random sequential addition in [0, W0] x [0, W1] x
+ * [0, ztop] (fill.seed), then a DEM settle under gravity (dt: fill.dt_fraction of the contact
+ * time) until the kinetic energy per sphere is below fill.settle_energy m g d, at least the
+ * time of a free fall from ztop twice, at most fill.max_time (auto 30 sqrt(ztop/g)).
+ * *settle_time (may be NULL): the simulated time. who names the case in messages. */
+hf_status hf_column_pour(const hf_config *cfg, struct hf_dem *s, long n, double d, double rho_p,
+                         const double W[2], double ztop, const char *who, double *settle_time,
+                         hf_diag *diag);
+
 #endif
