@@ -172,7 +172,11 @@ double hf_gas_cell_voidage(const hf_gas *gas, int i, int j, int k);
 /* Copy u' (3 n_vertices, interleaved) / p (n_cells) out. */
 void hf_gas_copy_velocity(const hf_gas *gas, double *u);
 void hf_gas_copy_pressure(const hf_gas *gas, double *p);
-/* Set u' at the vertices (initial condition; fixed components are kept at zero). */
+/* Change the velocity of inflow face `face` (HF_CFD_FACE_*) to u_in, m/s, from the next step
+ * on (the face's vertices take it now). HF_EINVAL when the face is not an inflow. */
+hf_status hf_gas_set_inflow(hf_gas *gas, int face, double u_in);
+/* Set u' at the vertices (initial condition; fixed components keep their held values: zero,
+ * or an inflow's velocity). */
 hf_status hf_gas_set_velocity(hf_gas *gas, const double *u);
 /* Volume flux (m^3/s) through cell face: dir 0, 1, 2 for faces normal to x, y, z; the face
  * of index (i, j, k) is the lower face of cell (i, j, k) (i in 0..nx for dir 0, ...); positive

@@ -97,7 +97,7 @@ void hf_gas_free(hf_gas *g)
         free(g->kf[d]); free(g->ufix[d]);
     }
     for (int s = 0; s < 6; s++) free(g->sig[s]);
-    free(g->fix); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
+    free(g->fix); free(g->inflow_free); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
     free(g->p); free(g->pc); free(g->rhs); free(g->sol); free(g->s_new); free(g->s_used);
     free(g->csum); free(g->cabs);
     hf_poisson_free(g->ps);
@@ -239,6 +239,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     }
     for (int s = 0; s < 6; s++) ok &= (g->sig[s] = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->fix = calloc(g->nvp, 1)) != NULL;
+    ok &= (g->inflow_free = calloc(g->nvp, 1)) != NULL;
     ok &= (g->beta = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv_prev = calloc(g->nvp, sizeof(double))) != NULL;
@@ -292,6 +293,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                 for (int d = 0; d < 3; d++)
                     g->u[d][VI(g, i, j, k)] = g->ufix[d][VI(g, i, j, k)] =
                         touches_solid ? 0.0 : uf[d];
+                g->inflow_free[VI(g, i, j, k)] = !touches_solid;
             }
     for (size_t c = 0; c < g->ncp; c++) g->eps[c] = g->eps_prev[c] = 1.0;
     /* hydrostatic start: p = p_ref + rho g.(x - x_ref), referenced to the first open face */
@@ -358,6 +360,28 @@ hf_status hf_gas_set_forces(hf_gas *g, const double *f, const double *beta)
                 size_t v = hf_cfd_vertex_index(&g->grid, i, j, k), q = VI(g, i, j, k);
                 for (int d = 0; d < 3; d++) g->fex[d][q] = f ? f[3 * v + d] : 0.0;
                 g->beta[q] = beta ? beta[v] : 0.0;
+            }
+    return HF_OK;
+}
+
+hf_status hf_gas_set_inflow(hf_gas *g, int face, double u_in)
+{
+    if (!g || face < 0 || face > 5 || g->grid.bc[face].type != HF_CFD_BC_INFLOW ||
+        !isfinite(u_in))
+        return HF_EINVAL;
+    const int d = face / 2, hi = face % 2;
+    g->grid.bc[face].p = u_in;
+    /* the face's vertices that touch no solid cell hold the inflow (as set up in init) */
+    const double un = hi ? -u_in : u_in;
+    for (int k = 0; k <= g->n[2]; k++)
+        for (int j = 0; j <= g->n[1]; j++)
+            for (int i = 0; i <= g->n[0]; i++) {
+                const int idx[3] = {i, j, k};
+                if (idx[d] != (hi ? g->n[d] : 0)) continue;
+                const size_t q = VI(g, i, j, k);
+                if (!g->inflow_free[q]) continue;
+                g->ufix[d][q] = un;
+                g->u[d][q] = un;
             }
     return HF_OK;
 }

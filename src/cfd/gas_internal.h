@@ -17,6 +17,8 @@ struct hf_gas {
     unsigned char *fix;         /* per padded vertex: bit d set = component d held fixed */
     double *ufix[3];            /* per padded vertex: the value a fixed component is held at
                                    (0 except the normal component on an inflow face) */
+    unsigned char *inflow_free; /* per padded vertex: 1 when it touches no solid cell (an
+                                   inflow face's vertex then holds the inflow velocity) */
     double *u[3], *ua[3], *us[3], *un[3], *R0[3], *R1[3], *w[3];
     double *fex[3], *beta, *epsv, *epsv_prev; /* epsv: vertex means of eps (end of step), of eps_prev */
     double *eps, *eps_prev, *deps, *p, *pc;

@@ -347,6 +347,12 @@ static void test_inflow(void **state)
     printf("inflow with walls: flux in / (U A) - 1 worst %.2e over 60 steps; gas volume "
            "imbalance worst %.2e of the outflow integral\n", worst_in, worst_bal);
     assert_true(worst_in < 1e-13);
+    /* a new inflow velocity acts from the next step */
+    assert_int_equal(hf_gas_set_inflow(g, HF_CFD_FACE_ZLO, 2.0 * U), HF_OK);
+    assert_int_equal(hf_gas_step(g, dt), HF_OK);
+    hf_gas_boundary_flux(g, fl);
+    assert_true(fabs(-fl[4] / (2.0 * U * A2) - 1.0) < 1e-13);
+    assert_int_equal(hf_gas_set_inflow(g, HF_CFD_FACE_ZHI, U), HF_EINVAL);
     free(eps);
     hf_gas_free(g);
     hf_cfd_grid_free(&grid);
