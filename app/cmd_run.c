@@ -12,6 +12,8 @@
  *           terminal velocity and relaxation time, timeseries.csv (t,vz).
  *   fixed_bed: gas driven through a packed bed (src/cases/fixed_bed.c): summary.json with the
  *           pressure drop, bed height and voidage, the model's and Ergun's predictions.
+ *   fluidised_bed: gas driven up through free particles (src/cases/fluidised_bed.c):
+ *           summary.json, curve.csv (one row per velocity), bed.vtp, fluidised_bed.png.
  * Exit status: 0 success, 1 failure while running, 2 bad input.
  */
 #include "commands.h"
@@ -53,6 +55,11 @@ static const char run_help[] =
     "  [case] type = fixed_bed  a random packed bed of fixed spheres, gas driven up through it\n"
     "                        at [gas] superficial_velocity; writes summary.json (pressure_drop,\n"
     "                        bed_height, bed_voidage, the model's and Ergun's pressure drop)\n"
+    "  [case] type = fluidised_bed  free particles poured into a column, gas driven up through\n"
+    "                        them at [gas] superficial_velocity or the ramp [fluidised_bed]\n"
+    "                        velocities; writes summary.json (pressure drop against the bed's\n"
+    "                        weight, bed height and voidage, U_mf), curve.csv, bed.vtp and\n"
+    "                        fluidised_bed.png\n"
     "See `hopperflow config` for every key. Relative paths in CASE.ini are relative to it.\n"
     "  --out DIR      run folder (default out/NAME, NAME the case file's name or 'default')\n"
     "  --restart FILE continue an interrupted run from its checkpoint (DIR/checkpoint.chk),\n"
@@ -391,6 +398,73 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     return rc;
 }
 
+/* The fluidised bed's picture (tools/plot_fluidised_bed.py); 1 when drawn. */
+static int draw_fluidised(const char *out)
+{
+    if (system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
+        fprintf(stderr, "run: no picture: tools/plot_fluidised_bed.py needs /usr/bin/python3 "
+                        "with matplotlib (scripts/install-deps installs python3-matplotlib)\n");
+        return 0;
+    }
+    char cmd[8400];
+    snprintf(cmd, sizeof cmd, "/usr/bin/python3 '%s/plot_fluidised_bed.py' '%s' >/dev/null",
+             HF_TOOLS_DIR, out);
+    if (system(cmd) != 0) {
+        fprintf(stderr, "run: no picture: tools/plot_fluidised_bed.py failed on %s (its message "
+                        "is above)\n", out);
+        return 0;
+    }
+    return 1;
+}
+
+static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
+{
+    (void)threads;
+    hf_diag diag;
+    hf_diag_init(&diag);
+    hf_fluidised_bed_result *r = calloc(1, sizeof *r);
+    if (!r)
+        return 1;
+    hf_cli_progress_state pst = {0.0};
+    hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
+    const double t0 = wall_now();
+    hf_status st = hf_fluidised_bed_run(cfg, r, &ctl, &diag);
+    const double wall_s = wall_now() - t0;
+    fprintf(stderr, "\n");
+    int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
+    if (st == HF_EINTERRUPTED)
+        hf_diag_error(&diag, "interrupted: the velocities done so far are written");
+    if (r->stages_done > 0 && rc != 2 &&
+        hf_fluidised_bed_write(cfg, r, out, wall_s, &diag) != HF_OK)
+        rc = 1;
+    flush_diag(&diag);
+    const int pic = r->stages_done > 0 && rc != 2 && cfg->output.plots && draw_fluidised(out);
+    if (r->stages_done > 0 && rc != 2) {
+        printf("fluidised bed    %ld particles of %g m, %g kg/m^3; column %.4g m square, cells "
+               "%d x %d x %d of %g m; packed %.4g m, voidage %.4f\n",
+               r->particles, r->d, r->rho_p, sqrt(r->area), r->n[0], r->n[1], r->n[2], r->h,
+               r->packed_height, r->packed_voidage);
+        printf("weight           (rho_p - rho_g) g N V_p / A = %.6g Pa\n", r->bed_weight);
+        printf("  U (m/s)  branch  dp (Pa)           dp/weight  height (m)  voidage  v_rms (m/s)\n");
+        for (int i = 0; i < r->stages_done; i++) {
+            const hf_fluidised_stage *sg = &r->stages[i];
+            printf("  %-8.4g %-6s  %-9.5g +- %-6.2g %-9.4f  %-10.4g  %-7.4f  %.3g%s\n", sg->U_top,
+                   sg->rising ? "up" : "down", sg->dp, sg->dp_err, sg->dp / r->bed_weight,
+                   sg->bed_height, sg->voidage, sg->v_rms, sg->converged ? "" : "  (not steady)");
+        }
+        if (r->ramp)
+            printf("U_mf             %.4g m/s from the curve; Wen-Yu %.4g, Ergun %.4g and the "
+                   "model %.4g at the packed voidage\n",
+                   r->umf, r->umf_wen_yu, r->umf_ergun, r->umf_model);
+        printf("files            %s/summary.json, curve.csv%s%s; %.3g s simulated, %.0f s of "
+               "wall time\n",
+               out, cfg->output.vtk ? ", bed.vtp" : "", pic ? ", fluidised_bed.png" : "",
+               r->run_time, wall_s);
+    }
+    hf_fluidised_bed_free(r);
+    free(r);
+    return rc;
+}
 
 int hf_cmd_run(int argc, char **argv)
 {
@@ -469,6 +543,8 @@ int hf_cmd_run(int argc, char **argv)
         return run_settling(&cfg, out);
     case HF_CASE_FIXED_BED:
         return run_fixed_bed(&cfg, out);
+    case HF_CASE_FLUIDISED_BED:
+        return run_fluidised_bed(&cfg, out, threads);
     default:
         return run_hopper(&cfg, out, threads, restart, bed, fill_only, &cc);
     }

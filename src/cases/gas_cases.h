@@ -101,4 +101,70 @@ void hf_fixed_bed_free(hf_fixed_bed_result *r);
 hf_status hf_fixed_bed_write(const hf_config *cfg, const hf_fixed_bed_result *r,
                              const char *dir, double wall_seconds, hf_diag *diag);
 
+/* ---- fluidised_bed: gas driven up through a bed of free particles ----------------------- */
+typedef struct hf_fluidised_stage {
+    double U;               /* target superficial velocity (the inflow), m/s */
+    int rising;             /* 1 on the rising branch of the ramp, 0 on the falling one */
+    long steps_per_gas_step; /* DEM steps per gas step at this velocity */
+    double time;            /* simulated time held, s */
+    long samples, window;   /* samples (one a gas step), of which in the steady window */
+    int stationary;         /* the window passed the stationarity test */
+    int converged;          /* ... and its relative error is below target_error */
+    /* means over the pressure drop's steady window: */
+    double U_top;           /* outflow through the top / area, m/s */
+    double dp, dp_err;      /* pressure drop (dynamic pressure below minus above), Pa, and
+                               its standard error (blocking) */
+    double bed_height;      /* 2 <z> of the particles, m */
+    double voidage;         /* 1 - N V_p / (A bed_height) */
+    double vz_mean;         /* mean vertical particle velocity, m/s */
+    double v_rms;           /* rms particle velocity about the mean, m/s */
+    double dp_model;        /* the model's fixed-bed drop at (voidage, U) over bed_height, Pa */
+    double dp_ergun;        /* Ergun's, the same, Pa */
+    double voidage_expansion; /* the model's homogeneous expansion at U */
+} hf_fluidised_stage;
+
+typedef struct hf_fluidised_bed_result {
+    double d, rho_p;          /* particle diameter (m), density (kg/m^3) */
+    double h;                 /* gas cell side, m */
+    int n[3];                 /* gas cells */
+    double area;              /* column cross-section, m^2 */
+    double column_height;     /* lid above the floor, m */
+    long particles;           /* in the bed */
+    double kn;                /* normal stiffness, N/m */
+    double dt;                /* DEM step of the run, s */
+    double settle_time;       /* simulated time of the pour, s */
+    double packed_height;     /* 2 <z> after the pour, m */
+    double packed_voidage;    /* 1 - N V_p / (A packed_height) */
+    double bed_weight;        /* buoyant weight per area (rho_p - rho_g) g N V_p / A, Pa */
+    int k0, k1;               /* gas cell layers where the pressure is read */
+    int cd_model;             /* the drag law of the coupling parameters (hf_cd_model) */
+    double stage_time;        /* shortest time at each velocity, s */
+    int ramp;                 /* more than one velocity */
+    int n_stages, stages_done;
+    hf_fluidised_stage stages[HF_CONFIG_LIST_MAX];
+    double umf;               /* U_mf from the curve, m/s (NAN: not found) */
+    int umf_branch;           /* 0: from the falling branch, 1: the rising one */
+    double umf_wen_yu, umf_ergun, umf_model; /* correlations; Ergun and the model at the
+                                                packed voidage, m/s */
+    double u_terminal, re_terminal; /* the drag law's terminal velocity (eps = 1), Re */
+    double rz_exponent;       /* Richardson-Zaki's n at re_terminal */
+    double run_time;          /* simulated time with the gas, s */
+    long steps, gas_steps;    /* DEM steps (pour included) and gas steps */
+    int pcg_max;              /* most PCG iterations in a gas step */
+    double drag_neither;      /* fraction of particle evaluations in the NEITHER regime */
+    hf_particles bed;         /* the last state (owned; hf_fluidised_bed_free) */
+    double *ts;               /* every sample: t, stage, dp, U_top, bed height, vz mean,
+                                 v rms (HF_FB_TS_COLS a row; owned) */
+    size_t ts_n, ts_cap;      /* rows */
+} hf_fluidised_bed_result;
+#define HF_FB_TS_COLS 7
+
+/* Pour and fluidise; free r with hf_fluidised_bed_free (also on failure). ctl may be NULL. */
+hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
+                               const hf_run_control *ctl, hf_diag *diag);
+void hf_fluidised_bed_free(hf_fluidised_bed_result *r);
+/* DIR/summary.json, DIR/curve.csv, DIR/timeseries.csv, DIR/bed.vtp (output.vtk). */
+hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_result *r,
+                                 const char *dir, double wall_seconds, hf_diag *diag);
+
 #endif

@@ -1,0 +1,630 @@
+/*
+ * The fluidised-bed case ([case] type = fluidised_bed, or fluidized_bed): free particles poured
+ * into a square column, gas driven up through them at a superficial velocity U, through the
+ * real coupled path (DEM src/dem with the coupling hooks src/coupling, the gas src/cfd). It
+ * checks the coupling where many particles move and the voidage changes.
+ *
+ * Equations (paper Eqs. 32-42, NOTES items 5-7). Particles: m dv/dt = F_d - V grad p + m g +
+ * contacts; gas: Eqs. (39)-(41) with -f_g of Eq. (42). Summed over the column, in a steady
+ * state (time means) and with no force from the side walls on either phase,
+ *     (p_below - p_above) A = N m g + (gas weight),
+ * so the dynamic pressure p - rho_g g.x drops across the bed by the buoyant weight per area
+ *     W = (rho_p - rho_g) |g| N V_p / A
+ * once every particle is carried by the gas (above minimum fluidisation): any momentum lost
+ * between the phases shows here. Below it the bed is a fixed bed: the model's
+ *     -dp/dz = n F(eps, U/eps) / eps            (hf_drag_fixed_bed_dpdz, as fixed_bed.c)
+ * and Ergun's correlation. Minimum fluidisation (pure functions in src/coupling/drag.c):
+ * Wen & Yu, Re_mf = sqrt(33.7^2 + 0.0408 Ar) - 33.7; Ergun's balance and the model's at the
+ * packed bed's voidage, dp/dz(eps, U_mf) = (1 - eps)(rho_p - rho_g) g. Expansion above it:
+ * the model's homogeneous bed, F(eps, U/eps) = eps (rho_p - rho_g) g V, i.e. U/U_t = eps^n
+ * with the law's own exponent (hf_drag_expansion_voidage), and Richardson-Zaki's n(Re_t).
+ *
+ * Choices and departures:
+ *  - Column: n_x x n_y gas cells across ([box] lo, hi in x and y rounded to whole cells; auto
+ *    3 x 3 cells of [gas] cell_size), plane DEM walls on the sides, a floor at z = 0 (the
+ *    distributor: the gas passes it freely) and a lid at fluidised_bed.column_height (auto 3
+ *    times the packed bed), with [walls] friction and restitution. The number of particles is
+ *    fill.solid_fraction times the volume of the target packed bed ([box] hi_z - lo_z, auto 6
+ *    cells) over the particle volume; they are poured as in fixed_bed.c (hf_column_pour).
+ *  - Gas: 3 cells below the floor to 2 cells above the lid. The bottom face is an inflow face
+ *    (HF_CFD_BC_INFLOW): the superficial velocity U enters through every cell face of it
+ *    exactly, whatever the bed does, and the gas volume balance makes the outflow through the
+ *    open top (at gas.pressure) U A minus the change of the gas volume, which averages to
+ *    zero: no controller on a pressure is needed. The side faces are no-slip walls
+ *    (fluidised_bed.gas_walls = wall, as a real column) or slip planes (a slice of a wide bed).
+ *  - Coupling: through hf_gascase_coupling_params (so the [gas] drag options apply), hooks on
+ *    the DEM, a gas step every N DEM steps (hf_gascase_steps_per_gas_step with a particle
+ *    speed bound 2 U / eps_packed + sqrt(g h), fixed for a stage so that the samples are
+ *    uniform in time), the gas sub-stepped to its stable dt (hf_gascase_gas_advance).
+ *  - Time step: the pour's contact law (stiffness auto from particles.max_overlap at the drop
+ *    speed from the pour's height); the run's DEM dt is run.dt or run.dt_fraction of the
+ *    shortest contact time. The drag relaxation is the coupling's exponential update.
+ *  - Velocities: fluidised_bed.velocities, each held for at least fluidised_bed.stage_time
+ *    (auto 40 sqrt(H/g), H the packed bed) and then until the pressure drop's steady window
+ *    (src/core/series.c: MSER-5, a stationarity test, blocking standard error) has a relative
+ *    error below fluidised_bed.target_error, at most 4 stage_time; or gas.superficial_velocity
+ *    alone.
+ *  - Measured, every gas step: the pressure drop, the layer mean of p - rho_g g.x in the
+ *    second cell layer below the floor minus that in the top layer (above the lid, so above
+ *    the bed whatever its expansion); U at the top (outflow over the area); the bed height
+ *    2 <z> (twice the particles' mean centre height: the height of a uniform bed with the
+ *    same centroid, insensitive to the few particles thrown up); the mean voidage 1 - N V_p /
+ *    (A H); the particles' mean vertical velocity and the rms of their velocity about the
+ *    mean. Each stage reports the means over the pressure drop's steady window.
+ *  - U_mf from the curve: the intersection of the fixed-bed branch with W: a least-squares
+ *    a U + b U^2 (b >= 0; a U alone from one point) through the stages with dp < 0.85 W of
+ *    the falling branch (the rising one when there is none), as the experiment reads it off
+ *    the defluidisation curve.
+ */
+#include "cases/gas_cases.h"
+#include "cases/packing.h"
+
+#include "dem/dem.h"
+#include "io/json.h"
+#include "io/vtk.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Layer mean of the dynamic pressure p - rho g.x over the cells of layer k. */
+static double layer_pressure(const hf_gas *gas, int k, double rho, const double grav[3])
+{
+    const hf_cfd_grid *g = hf_gas_grid(gas);
+    double sum = 0.0;
+    for (int j = 0; j < g->n[1]; j++)
+        for (int i = 0; i < g->n[0]; i++) {
+            const double x[3] = {g->lo[0] + (i + 0.5) * g->h, g->lo[1] + (j + 0.5) * g->h,
+                                 g->lo[2] + (k + 0.5) * g->h};
+            sum += hf_gas_cell_pressure(gas, i, j, k) -
+                   rho * (grav[0] * x[0] + grav[1] * x[1] + grav[2] * x[2]);
+        }
+    return sum / (double)(g->n[0] * g->n[1]);
+}
+
+/* growable sample series of one stage */
+enum { S_DP, S_UTOP, S_H, S_VZ, S_VRMS, S_N };
+typedef struct series {
+    double *x[S_N];
+    size_t n, cap;
+} series;
+
+static int series_push(series *s, const double v[S_N])
+{
+    if (s->n == s->cap) {
+        size_t cap = s->cap ? 2 * s->cap : 4096;
+        for (int k = 0; k < S_N; k++) {
+            double *p = realloc(s->x[k], cap * sizeof *p);
+            if (!p)
+                return -1;
+            s->x[k] = p;
+        }
+        s->cap = cap;
+    }
+    for (int k = 0; k < S_N; k++)
+        s->x[k][s->n] = v[k];
+    s->n++;
+    return 0;
+}
+
+static double window_mean(const double *x, size_t a, size_t b)
+{
+    double s = 0.0;
+    for (size_t i = a; i < b; i++)
+        s += x[i];
+    return b > a ? s / (double)(b - a) : NAN;
+}
+
+/* U_mf: the fixed-bed branch (dp < 0.85 W) fitted by a U + b U^2, b >= 0, meeting W. */
+static double find_umf(const hf_fluidised_stage *st, int n, double W, int *branch_out)
+{
+    int have_down = 0;
+    for (int i = 0; i < n; i++)
+        have_down |= !st[i].rising && st[i].dp < 0.85 * W;
+    double s11 = 0.0, s12 = 0.0, s22 = 0.0, r1 = 0.0, r2 = 0.0;
+    int m = 0, fl = 0;
+    for (int i = 0; i < n; i++) {
+        fl |= st[i].dp >= 0.85 * W;
+        if (st[i].dp >= 0.85 * W || (have_down && st[i].rising) || !isfinite(st[i].dp))
+            continue;
+        const double u = st[i].U_top;
+        s11 += u * u;
+        s12 += u * u * u;
+        s22 += u * u * u * u;
+        r1 += u * st[i].dp;
+        r2 += u * u * st[i].dp;
+        m++;
+    }
+    *branch_out = have_down ? 0 : 1;
+    if (m == 0 || !fl)
+        return NAN;
+    double a, b;
+    const double det = s11 * s22 - s12 * s12;
+    if (m >= 2 && det > 1e-12 * s11 * s22) {
+        a = (r1 * s22 - r2 * s12) / det;
+        b = (s11 * r2 - s12 * r1) / det;
+        if (b < 0.0 || a < 0.0) {
+            a = r1 / s11;
+            b = 0.0;
+        }
+    } else {
+        a = r1 / s11;
+        b = 0.0;
+    }
+    if (b == 0.0)
+        return W / a;
+    return 2.0 * W / (a + sqrt(a * a + 4.0 * b * W));
+}
+
+void hf_fluidised_bed_free(hf_fluidised_bed_result *r)
+{
+    free(r->ts);
+    r->ts = NULL;
+    r->ts_n = r->ts_cap = 0;
+    hf_particles_free(&r->bed);
+    memset(&r->bed, 0, sizeof r->bed);
+}
+
+hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
+                               const hf_run_control *ctl, hf_diag *diag)
+{
+    memset(r, 0, sizeof *r);
+    hf_particles_init(&r->bed, 0);
+    const double d = hf_config_length(cfg, cfg->particles.diameter);
+    const double rho_p = cfg->particles.density, rho = cfg->gas.density;
+    const double eta = cfg->gas.viscosity, g = hf_config_gravity_magnitude(cfg);
+    r->d = d;
+    r->rho_p = rho_p;
+    if (!(g > 0.0) || cfg->run.gravity[0] != 0.0 || cfg->run.gravity[1] != 0.0) {
+        hf_diag_error(diag, "run.gravity = %g %g %g: the fluidised_bed case needs gravity along "
+                            "-z (give one magnitude > 0)",
+                      cfg->run.gravity[0], cfg->run.gravity[1], cfg->run.gravity[2]);
+        return HF_EINVAL;
+    }
+    if (!(rho_p > rho)) {
+        hf_diag_error(diag, "particles.density = %g kg/m^3 must exceed gas.density = %g kg/m^3 "
+                            "for a bed to form",
+                      rho_p, rho);
+        return HF_EINVAL;
+    }
+    /* the velocities */
+    const hf_real_list *vl = &cfg->fluidised_bed.velocities;
+    r->n_stages = vl->n > 0 ? vl->n : 1;
+    for (int i = 0; i < r->n_stages; i++) {
+        r->stages[i].U = vl->n > 0 ? vl->v[i] : cfg->gas.superficial_velocity;
+        r->stages[i].rising = i == 0 || r->stages[i].U > r->stages[i - 1].U;
+    }
+    r->ramp = vl->n > 1;
+    /* the column */
+    double h = hf_gascase_cell_size(cfg), H_target;
+    if (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) {
+        const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
+        r->n[0] = (int)fmax(1.0, floor(wx / h + 0.5));
+        h = wx / r->n[0];
+        r->n[1] = (int)fmax(1.0, floor(wy / h + 0.5));
+        H_target = cfg->box.hi[2] - cfg->box.lo[2];
+    } else {
+        r->n[0] = r->n[1] = 3;
+        H_target = 6.0 * h;
+    }
+    r->h = h;
+    if (h < d) {
+        hf_diag_error(diag, "fluidised_bed: gas cells of %g m are smaller than the particles "
+                            "(%g m)",
+                      h, d);
+        return HF_EINVAL;
+    }
+    const double W[2] = {r->n[0] * h, r->n[1] * h};
+    r->area = W[0] * W[1];
+    const double vp = M_PI / 6.0 * d * d * d;
+    const long np = (long)floor(cfg->fill.solid_fraction * r->area * H_target / vp + 0.5);
+    if (np < 1) {
+        hf_diag_error(diag, "fluidised_bed: the bed would hold no particle");
+        return HF_EINVAL;
+    }
+    const double ztop = np * vp / (0.3 * r->area) + d; /* the pour's placement height */
+    const double zcol = cfg->fluidised_bed.column_height > 0.0
+                            ? hf_config_length(cfg, cfg->fluidised_bed.column_height)
+                            : 3.0 * H_target;
+    if (zcol < ztop + d) {
+        hf_diag_error(diag, "fluidised_bed.column_height = %g m is below the pour's height %g m "
+                            "(%ld particles); give a taller column or leave it auto",
+                      zcol, ztop + d, np);
+        return HF_EINVAL;
+    }
+    r->column_height = zcol;
+
+    hf_dem s;
+    hf_dem_init(&s, 6);
+    hf_gas *gas = NULL;
+    hf_coupling *cpl = NULL;
+    hf_cfd_grid grid;
+    memset(&grid, 0, sizeof grid);
+    series ser;
+    memset(&ser, 0, sizeof ser);
+    hf_status st = hf_column_setup(cfg, &s, d, rho_p, W, ztop, zcol, &r->kn, diag);
+    if (st == HF_OK)
+        st = hf_column_pour(cfg, &s, np, d, rho_p, W, ztop, "fluidised_bed", &r->settle_time,
+                            diag);
+    if (st != HF_OK)
+        goto done;
+    r->particles = (long)s.p.n;
+    r->bed_weight = (rho_p - rho) * g * (double)r->particles * vp / r->area;
+    double zsum = 0.0;
+    for (size_t i = 0; i < s.p.n; i++)
+        zsum += s.p.x[3 * i + 2];
+    r->packed_height = 2.0 * zsum / (double)s.p.n;
+    r->packed_voidage = 1.0 - (double)s.p.n * vp / (r->area * r->packed_height);
+
+    /* the gas: 3 cells below the floor, 2 above the lid; inflow at the bottom, open top */
+    const int below = 3, above = 2;
+    r->n[2] = below + (int)ceil(zcol / h - 1e-9) + above;
+    const double lo[3] = {0.0, 0.0, -below * h};
+    hf_cfd_bc bc[6];
+    memset(bc, 0, sizeof bc);
+    for (int f = 0; f < 4; f++)
+        bc[f].type = cfg->fluidised_bed.gas_walls ? HF_CFD_BC_SLIP : HF_CFD_BC_WALL;
+    bc[4].type = HF_CFD_BC_INFLOW;
+    bc[4].p = r->stages[0].U;
+    bc[5].type = HF_CFD_BC_OPEN;
+    bc[5].p = cfg->gas.pressure;
+    st = hf_cfd_grid_init(&grid, r->n, lo, h, bc, NULL, NULL);
+    hf_gas_params gp;
+    hf_gascase_gas_params(cfg, &gp);
+    if (st == HF_OK)
+        st = hf_gas_init(&gas, &grid, &gp);
+    r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : cfg->run.dt_fraction * hf_dem_contact_time_min(&s);
+    hf_coupling_params cp;
+    hf_gascase_coupling_params(cfg, r->dt, &cp);
+    r->cd_model = cp.cd_model;
+    if (st == HF_OK)
+        st = hf_coupling_init(&cpl, &grid, &cp, NULL);
+    if (st != HF_OK) {
+        hf_diag_error(diag, "fluidised_bed: cannot set up the gas on %d x %d x %d cells (%s)",
+                      r->n[0], r->n[1], r->n[2], hf_status_message(st));
+        goto done;
+    }
+    hf_coupling_attach_gas(cpl, gas);
+    s.dt = r->dt;
+    s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
+    s.ready = 0; /* forces again, with the gas, at the run's dt */
+    r->k0 = 1;
+    r->k1 = r->n[2] - 1;
+    st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
+    if (st != HF_OK)
+        goto done;
+
+    const double t_stage = cfg->fluidised_bed.stage_time > 0.0
+                               ? cfg->fluidised_bed.stage_time
+                               : 40.0 * sqrt(r->packed_height / g);
+    r->stage_time = t_stage;
+    const double t_run0 = s.time;
+    for (int is = 0; is < r->n_stages && st == HF_OK; is++) {
+        hf_fluidised_stage *sg = &r->stages[is];
+        st = hf_gas_set_inflow(gas, HF_CFD_FACE_ZLO, sg->U);
+        if (st != HF_OK)
+            break;
+        const double vb = 2.0 * sg->U / r->packed_voidage + sqrt(g * h);
+        const long nst = hf_gascase_steps_per_gas_step(cfg, gas, r->dt, vb, 1000000000L);
+        sg->steps_per_gas_step = nst;
+        ser.n = 0;
+        const double t0 = s.time;
+        double next_check = t_stage;
+        hf_series_result sr;
+        memset(&sr, 0, sizeof sr);
+        int have = 0;
+        for (;;) {
+            st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
+            if (st == HF_OK)
+                st = hf_coupling_update_gas_forces(cpl, gas);
+            if (st == HF_OK)
+                st = hf_gascase_gas_advance(gas, (double)nst * r->dt, &r->gas_steps, NULL, NULL);
+            if (st != HF_OK) {
+                hf_diag_error(diag, "fluidised_bed: gas step %ld failed at t = %g s, U = %g m/s "
+                                    "(%s)",
+                              r->gas_steps, s.time, sg->U, hf_status_message(st));
+                break;
+            }
+            st = hf_dem_run(&s, nst, diag);
+            if (st == HF_OK && s.p.n != (size_t)r->particles) {
+                hf_diag_error(diag, "fluidised_bed: %ld particles left the column at U = %g m/s",
+                              r->particles - (long)s.p.n, sg->U);
+                st = HF_ECONVERGE;
+            }
+            if (st != HF_OK)
+                break;
+            /* one sample */
+            double fl[6];
+            hf_gas_boundary_flux(gas, fl);
+            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0;
+            const size_t n = s.p.n;
+            for (size_t i = 0; i < n; i++) {
+                zs += s.p.x[3 * i + 2];
+                for (int k = 0; k < 3; k++) {
+                    vm[k] += s.p.v[3 * i + k];
+                    v2 += s.p.v[3 * i + k] * s.p.v[3 * i + k];
+                }
+            }
+            for (int k = 0; k < 3; k++)
+                vm[k] /= (double)n;
+            const double sample[S_N] = {
+                layer_pressure(gas, r->k0, rho, cfg->run.gravity) -
+                    layer_pressure(gas, r->k1, rho, cfg->run.gravity),
+                fl[5] / r->area, 2.0 * zs / (double)n, vm[2],
+                sqrt(fmax(v2 / (double)n - vm[0] * vm[0] - vm[1] * vm[1] - vm[2] * vm[2], 0.0))};
+            if (series_push(&ser, sample)) {
+                st = HF_ENOMEM;
+                break;
+            }
+            if (r->ts_n == r->ts_cap) {
+                const size_t cap = r->ts_cap ? 2 * r->ts_cap : 8192;
+                double *p = realloc(r->ts, cap * HF_FB_TS_COLS * sizeof *p);
+                if (!p) {
+                    st = HF_ENOMEM;
+                    break;
+                }
+                r->ts = p;
+                r->ts_cap = cap;
+            }
+            double *row = r->ts + HF_FB_TS_COLS * r->ts_n++;
+            row[0] = s.time - t_run0;
+            row[1] = is;
+            memcpy(row + 2, sample, S_N * sizeof *sample);
+            const int it = hf_gas_get_stats(gas)->iterations;
+            r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
+            if (ctl && ctl->stop && *ctl->stop) {
+                st = HF_EINTERRUPTED;
+                break;
+            }
+            if (ctl && ctl->progress) {
+                hf_progress_info pi = {"fluidise", s.time - t_run0, NAN, 0.0, 0.0, s.step, n,
+                                       NAN, NAN};
+                pi.fraction_done = fmin(1.0, (is + fmin(1.0, (s.time - t0) / t_stage)) /
+                                                 (double)r->n_stages);
+                ctl->progress(ctl->user, &pi);
+            }
+            const double el = s.time - t0;
+            if (el < next_check)
+                continue;
+            next_check += 0.1 * t_stage;
+            have = hf_series_steady(ser.x[S_DP], ser.n, &sr) == HF_OK &&
+                   sr.end - sr.start >= HF_SERIES_MIN_WINDOW;
+            const double rel = have ? sr.stderr_ / fabs(sr.mean) : INFINITY;
+            if ((have && sr.stationary && rel < cfg->fluidised_bed.target_error) ||
+                el >= 4.0 * t_stage - 1e-12)
+                break;
+        }
+        if (st != HF_OK)
+            break;
+        if (!have) {
+            /* no window: the whole second half */
+            sr.start = ser.n / 2;
+            sr.end = ser.n;
+            double m, e;
+            int lev;
+            if (hf_series_mean_stderr(ser.x[S_DP] + sr.start, sr.end - sr.start, &m, &e, &lev) ==
+                HF_OK) {
+                sr.mean = m;
+                sr.stderr_ = e;
+            } else {
+                sr.mean = window_mean(ser.x[S_DP], sr.start, sr.end);
+                sr.stderr_ = NAN;
+            }
+            sr.stationary = 0;
+        }
+        sg->time = s.time - t0;
+        sg->samples = (long)ser.n;
+        sg->window = (long)(sr.end - sr.start);
+        sg->stationary = sr.stationary;
+        sg->converged = have && sr.stationary &&
+                        sr.stderr_ / fabs(sr.mean) < cfg->fluidised_bed.target_error;
+        sg->dp = sr.mean;
+        sg->dp_err = sr.stderr_;
+        sg->U_top = window_mean(ser.x[S_UTOP], sr.start, sr.end);
+        sg->bed_height = window_mean(ser.x[S_H], sr.start, sr.end);
+        sg->voidage = 1.0 - (double)r->particles * vp / (r->area * sg->bed_height);
+        sg->vz_mean = window_mean(ser.x[S_VZ], sr.start, sr.end);
+        sg->v_rms = window_mean(ser.x[S_VRMS], sr.start, sr.end);
+        /* the fixed-bed predictions at the stage's own voidage and height */
+        sg->dp_model = hf_drag_fixed_bed_dpdz(rho, eta, d, sg->voidage, sg->U, r->cd_model) *
+                       sg->bed_height;
+        sg->dp_ergun = hf_drag_ergun_dpdz(rho, eta, d, sg->voidage, sg->U) * sg->bed_height;
+        sg->voidage_expansion = hf_drag_expansion_voidage(rho, eta, d, rho_p, g, sg->U,
+                                                          r->cd_model);
+        r->stages_done = is + 1;
+        if (!sg->converged)
+            hf_diag_warning(diag,
+                            "fluidised_bed: U = %g m/s: the pressure drop's relative error is "
+                            "%.2g after %.3g s (fluidised_bed.target_error = %g%s); reported as "
+                            "it is",
+                            sg->U, sg->dp_err / fabs(sg->dp), sg->time,
+                            cfg->fluidised_bed.target_error,
+                            sg->stationary ? "" : "; the window did not pass the stationarity "
+                                                  "test");
+    }
+    r->run_time = s.time - t_run0;
+    r->steps = s.step;
+    const hf_coupling_stats *cs = hf_coupling_get_stats(cpl);
+    r->drag_neither = cs->particles > 0 ? (double)(cs->neither + cs->rot_neither) /
+                                              (double)cs->particles
+                                        : 0.0;
+    if (r->stages_done > 0) {
+        /* the correlations and the curve's U_mf */
+        r->umf_wen_yu = hf_drag_wen_yu_umf(rho, eta, d, rho_p, g);
+        r->umf_ergun = hf_drag_ergun_umf(rho, eta, d, rho_p, g, r->packed_voidage);
+        r->umf_model = hf_drag_model_umf(rho, eta, d, rho_p, g, r->packed_voidage, r->cd_model);
+        r->umf = r->ramp ? find_umf(r->stages, r->stages_done, r->bed_weight, &r->umf_branch)
+                         : NAN;
+        if (hf_drag_terminal_velocity(rho, eta, d, 1.0, rho_p, g, r->cd_model, &r->u_terminal) !=
+            HF_OK)
+            r->u_terminal = NAN;
+        r->re_terminal = rho * d * r->u_terminal / eta;
+        r->rz_exponent = hf_drag_rz_exponent(r->re_terminal);
+    }
+
+done:
+    for (int k = 0; k < S_N; k++)
+        free(ser.x[k]);
+    hf_gas_free(gas);
+    hf_coupling_free(cpl);
+    hf_cfd_grid_free(&grid);
+    r->bed = s.p; /* the last state, for the VTK file */
+    hf_particles_init(&s.p, 0);
+    hf_dem_free(&s);
+    return st;
+}
+
+static void stage_json(hf_json *j, const hf_fluidised_stage *sg, double W, double ut)
+{
+    hf_json_number(j, "superficial_velocity_target", sg->U);
+    hf_json_number(j, "superficial_velocity", sg->U_top);
+    hf_json_string(j, "branch", sg->rising ? "up" : "down");
+    hf_json_number(j, "pressure_drop", sg->dp);
+    hf_json_number(j, "pressure_drop_stderr", sg->dp_err);
+    hf_json_number(j, "pressure_drop_over_weight", sg->dp / W);
+    hf_json_number(j, "bed_height", sg->bed_height);
+    hf_json_number(j, "bed_voidage", sg->voidage);
+    hf_json_number(j, "voidage_expansion_model", sg->voidage_expansion);
+    hf_json_number(j, "expansion_exponent",
+                   sg->voidage < 1.0 ? log(sg->U / ut) / log(sg->voidage) : NAN);
+    hf_json_number(j, "pressure_drop_model", sg->dp_model);
+    hf_json_number(j, "pressure_drop_ergun", sg->dp_ergun);
+    hf_json_number(j, "particle_velocity_mean", sg->vz_mean);
+    hf_json_number(j, "particle_velocity_rms", sg->v_rms);
+    hf_json_number(j, "time", sg->time);
+    hf_json_int(j, "samples", sg->samples);
+    hf_json_int(j, "window", sg->window);
+    hf_json_bool(j, "stationary", sg->stationary);
+    hf_json_bool(j, "converged", sg->converged);
+}
+
+hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_result *r,
+                                 const char *dir, double wall_seconds, hf_diag *diag)
+{
+    char path[4200];
+    const double W = r->bed_weight, ut = r->u_terminal;
+    /* the curve */
+    snprintf(path, sizeof path, "%s/curve.csv", dir);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    fprintf(f, "U_target,U,branch,pressure_drop,pressure_drop_stderr,pressure_drop_over_weight,"
+               "bed_height,bed_voidage,voidage_expansion_model,pressure_drop_model,"
+               "pressure_drop_ergun,particle_velocity_mean,particle_velocity_rms,time,samples,"
+               "window,stationary,converged\n");
+    for (int i = 0; i < r->stages_done; i++) {
+        const hf_fluidised_stage *sg = &r->stages[i];
+        fprintf(f, "%.10g,%.10g,%s,%.10g,%.6g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.6g,%.6g,%.6g,%ld,"
+                   "%ld,%d,%d\n",
+                sg->U, sg->U_top, sg->rising ? "up" : "down", sg->dp, sg->dp_err, sg->dp / W,
+                sg->bed_height, sg->voidage, sg->voidage_expansion, sg->dp_model, sg->dp_ergun,
+                sg->vz_mean, sg->v_rms, sg->time, sg->samples, sg->window, sg->stationary,
+                sg->converged);
+    }
+    if (fclose(f)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    snprintf(path, sizeof path, "%s/timeseries.csv", dir);
+    f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    fprintf(f, "t,stage,pressure_drop,U_top,bed_height,particle_velocity_mean,"
+               "particle_velocity_rms\n");
+    for (size_t i = 0; i < r->ts_n; i++) {
+        const double *row = r->ts + HF_FB_TS_COLS * i;
+        fprintf(f, "%.9g,%d,%.9g,%.9g,%.9g,%.6g,%.6g\n", row[0], (int)row[1], row[2], row[3],
+                row[4], row[5], row[6]);
+    }
+    if (fclose(f)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    /* the summary: the fixed bed's keys for the last stage, then the curve's */
+    snprintf(path, sizeof path, "%s/summary.json", dir);
+    f = fopen(path, "w");
+    if (!f) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    hf_json j;
+    hf_json_init(&j, f);
+    hf_json_begin_object(&j, NULL);
+    hf_json_string(&j, "case", "fluidised_bed");
+    const hf_fluidised_stage *last = &r->stages[r->stages_done > 0 ? r->stages_done - 1 : 0];
+    stage_json(&j, last, W, ut);
+    hf_json_int(&j, "particles", r->particles);
+    hf_json_number(&j, "particle_diameter", r->d);
+    hf_json_number(&j, "particle_density", r->rho_p);
+    hf_json_number(&j, "gas_density", cfg->gas.density);
+    hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
+    hf_json_number(&j, "gravity", hf_config_gravity_magnitude(cfg));
+    hf_json_number(&j, "column_area", r->area);
+    hf_json_number(&j, "column_width", r->n[0] * r->h);
+    hf_json_number(&j, "column_height", r->column_height);
+    hf_json_string(&j, "gas_walls", cfg->fluidised_bed.gas_walls ? "slip" : "wall");
+    hf_json_number(&j, "bed_weight_per_area", W);
+    hf_json_number(&j, "packed_bed_height", r->packed_height);
+    hf_json_number(&j, "packed_bed_voidage", r->packed_voidage);
+    if (r->ramp)
+        hf_json_number(&j, "minimum_fluidisation_velocity", r->umf);
+    hf_json_string(&j, "minimum_fluidisation_branch", r->umf_branch ? "up" : "down");
+    hf_json_number(&j, "minimum_fluidisation_velocity_wen_yu", r->umf_wen_yu);
+    hf_json_number(&j, "minimum_fluidisation_velocity_ergun", r->umf_ergun);
+    hf_json_number(&j, "minimum_fluidisation_velocity_model", r->umf_model);
+    hf_json_number(&j, "archimedes", hf_drag_archimedes(cfg->gas.density, cfg->gas.viscosity,
+                                                          r->d, r->rho_p,
+                                                          hf_config_gravity_magnitude(cfg)));
+    hf_json_number(&j, "terminal_velocity_drag_law", ut);
+    hf_json_number(&j, "terminal_reynolds", r->re_terminal);
+    hf_json_number(&j, "richardson_zaki_exponent", r->rz_exponent);
+    hf_json_number(&j, "cell_size", r->h);
+    hf_json_begin_array(&j, "cells");
+    for (int k = 0; k < 3; k++)
+        hf_json_int(&j, NULL, r->n[k]);
+    hf_json_end_array(&j);
+    hf_json_number(&j, "stiffness", r->kn);
+    hf_json_number(&j, "dt", r->dt);
+    hf_json_number(&j, "stage_time", r->stage_time);
+    hf_json_number(&j, "packing_time", r->settle_time);
+    hf_json_number(&j, "simulated_time", r->run_time);
+    hf_json_int(&j, "steps", r->steps);
+    hf_json_int(&j, "gas_steps", r->gas_steps);
+    hf_json_int(&j, "pcg_iterations_max", r->pcg_max);
+    hf_json_number(&j, "drag_fraction_neither", r->drag_neither);
+    hf_json_begin_array(&j, "stages");
+    for (int i = 0; i < r->stages_done; i++) {
+        hf_json_begin_object(&j, NULL);
+        stage_json(&j, &r->stages[i], W, ut);
+        hf_json_end_object(&j);
+    }
+    hf_json_end_array(&j);
+    hf_json_number(&j, "wall_seconds", wall_seconds);
+    if (hf_json_finish(&j)) {
+        hf_diag_error(diag, "%s: cannot write", path);
+        return HF_EIO;
+    }
+    /* the bed at the end */
+    if (cfg->output.vtk && r->bed.n > 0) {
+        const size_t n = r->bed.n;
+        double *dia = malloc(n * sizeof *dia);
+        if (!dia)
+            return HF_ENOMEM;
+        for (size_t i = 0; i < n; i++)
+            dia[i] = 2.0 * r->bed.radius[i];
+        const hf_vtk_array arr[3] = {{"velocity", 3, r->bed.v, NULL},
+                                     {"diameter", 1, dia, NULL},
+                                     {"id", 1, NULL, r->bed.id}};
+        snprintf(path, sizeof path, "%s/bed.vtp", dir);
+        hf_status st = hf_vtk_write_points(path, n, r->bed.x, arr, 3, diag);
+        free(dia);
+        if (st != HF_OK)
+            return st;
+    }
+    return HF_OK;
+}
