@@ -50,7 +50,10 @@
  *    2 <z> (twice the particles' mean centre height: the height of a uniform bed with the
  *    same centroid, insensitive to the few particles thrown up); the mean voidage 1 - N V_p /
  *    (A H); the particles' mean vertical velocity and the rms of their velocity about the
- *    mean. Each stage reports the means over the pressure drop's steady window.
+ *    mean; the elastic load of the floor (less the lid's) per area, sum k_n overlap / A, so
+ *    that (pressure drop + floor load) / weight shows the momentum balance even where the
+ *    floor carries part of the bed. Each stage reports the means over the pressure drop's
+ *    steady window.
  *  - U_mf from the curve: the intersection of the fixed-bed branch with W: a least-squares
  *    a U + b U^2 (b >= 0; a U alone from one point) through the stages with dp < 0.85 W of
  *    the falling branch (the rising one when there is none), as the experiment reads it off
@@ -84,7 +87,7 @@ static double layer_pressure(const hf_gas *gas, int k, double rho, const double 
 }
 
 /* growable sample series of one stage */
-enum { S_DP, S_UTOP, S_H, S_VZ, S_VRMS, S_N };
+enum { S_DP, S_UTOP, S_H, S_VZ, S_VRMS, S_FLOOR, S_N };
 typedef struct series {
     double *x[S_N];
     size_t n, cap;
@@ -337,10 +340,14 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             /* one sample */
             double fl[6];
             hf_gas_boundary_flux(gas, fl);
-            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0;
+            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0, fw = 0.0;
             const size_t n = s.p.n;
             for (size_t i = 0; i < n; i++) {
                 zs += s.p.x[3 * i + 2];
+                /* the elastic part of the floor's push up and the lid's push down */
+                const double ov0 = s.p.radius[i] - s.p.x[3 * i + 2];
+                const double ov1 = s.p.x[3 * i + 2] + s.p.radius[i] - zcol;
+                fw += r->kn * (fmax(ov0, 0.0) - fmax(ov1, 0.0));
                 for (int k = 0; k < 3; k++) {
                     vm[k] += s.p.v[3 * i + k];
                     v2 += s.p.v[3 * i + k] * s.p.v[3 * i + k];
@@ -352,7 +359,8 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                 layer_pressure(gas, r->k0, rho, cfg->run.gravity) -
                     layer_pressure(gas, r->k1, rho, cfg->run.gravity),
                 fl[5] / r->area, 2.0 * zs / (double)n, vm[2],
-                sqrt(fmax(v2 / (double)n - vm[0] * vm[0] - vm[1] * vm[1] - vm[2] * vm[2], 0.0))};
+                sqrt(fmax(v2 / (double)n - vm[0] * vm[0] - vm[1] * vm[1] - vm[2] * vm[2], 0.0)),
+                fw / r->area};
             if (series_push(&ser, sample)) {
                 st = HF_ENOMEM;
                 break;
@@ -426,6 +434,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         sg->voidage = 1.0 - (double)r->particles * vp / (r->area * sg->bed_height);
         sg->vz_mean = window_mean(ser.x[S_VZ], sr.start, sr.end);
         sg->v_rms = window_mean(ser.x[S_VRMS], sr.start, sr.end);
+        sg->floor_load = window_mean(ser.x[S_FLOOR], sr.start, sr.end);
         /* the fixed-bed predictions at the stage's own voidage and height */
         sg->dp_model = hf_drag_fixed_bed_dpdz(rho, eta, d, sg->voidage, sg->U, r->cd_model) *
                        sg->bed_height;
@@ -492,6 +501,8 @@ static void stage_json(hf_json *j, const hf_fluidised_stage *sg, double W, doubl
     hf_json_number(j, "pressure_drop_ergun", sg->dp_ergun);
     hf_json_number(j, "particle_velocity_mean", sg->vz_mean);
     hf_json_number(j, "particle_velocity_rms", sg->v_rms);
+    hf_json_number(j, "floor_load_per_area", sg->floor_load);
+    hf_json_number(j, "momentum_balance", (sg->dp + sg->floor_load) / W);
     hf_json_number(j, "time", sg->time);
     hf_json_int(j, "samples", sg->samples);
     hf_json_int(j, "window", sg->window);
@@ -535,11 +546,11 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
         return HF_EIO;
     }
     fprintf(f, "t,stage,pressure_drop,U_top,bed_height,particle_velocity_mean,"
-               "particle_velocity_rms\n");
+               "particle_velocity_rms,floor_load_per_area\n");
     for (size_t i = 0; i < r->ts_n; i++) {
         const double *row = r->ts + HF_FB_TS_COLS * i;
-        fprintf(f, "%.9g,%d,%.9g,%.9g,%.9g,%.6g,%.6g\n", row[0], (int)row[1], row[2], row[3],
-                row[4], row[5], row[6]);
+        fprintf(f, "%.9g,%d,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g\n", row[0], (int)row[1], row[2],
+                row[3], row[4], row[5], row[6], row[7]);
     }
     if (fclose(f)) {
         hf_diag_error(diag, "%s: cannot write", path);

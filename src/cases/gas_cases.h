@@ -118,6 +118,7 @@ typedef struct hf_fluidised_stage {
     double voidage;         /* 1 - N V_p / (A bed_height) */
     double vz_mean;         /* mean vertical particle velocity, m/s */
     double v_rms;           /* rms particle velocity about the mean, m/s */
+    double floor_load;      /* elastic floor force less the lid's, per area, Pa */
     double dp_model;        /* the model's fixed-bed drop at (voidage, U) over bed_height, Pa */
     double dp_ergun;        /* Ergun's, the same, Pa */
     double voidage_expansion; /* the model's homogeneous expansion at U */
@@ -154,10 +155,10 @@ typedef struct hf_fluidised_bed_result {
     double drag_neither;      /* fraction of particle evaluations in the NEITHER regime */
     hf_particles bed;         /* the last state (owned; hf_fluidised_bed_free) */
     double *ts;               /* every sample: t, stage, dp, U_top, bed height, vz mean,
-                                 v rms (HF_FB_TS_COLS a row; owned) */
+                                 v rms, floor load (HF_FB_TS_COLS a row; owned) */
     size_t ts_n, ts_cap;      /* rows */
 } hf_fluidised_bed_result;
-#define HF_FB_TS_COLS 7
+#define HF_FB_TS_COLS 8
 
 /* Pour and fluidise; free r with hf_fluidised_bed_free (also on failure). ctl may be NULL. */
 hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,

@@ -16,11 +16,14 @@
  * component odd, tangential even; open: all components even (zero normal gradient); eps even;
  * p even at wall/slip faces and p_ghost = 2 p_face - p_inside at open faces (p = p_face on the
  * face, hydrostatic along it). Vertices on wall faces or touching a solid cell are held at
- * u' = 0; on slip faces the normal component is. Inflow faces: every vertex on the face holds
- * u' = u_in along the inward normal (the tangential components 0; on the face's edges with a
- * wall the inflow's normal value wins, so each boundary cell face carries exactly u_in h^2),
- * the ghosts odd about the face values (2 a_face - a_inside), p even, p' with zero normal
- * gradient: the pressure correction leaves the inflow fluxes as they are.
+ * u' = 0; on slip faces the normal component is. Inflow faces: the face's vertices hold u' = w
+ * along the inward normal (tangential 0), except those on a wall face or touching a solid
+ * cell, which hold 0 (no slip); w = u_in A / (the flux of a unit w), so that the face carries
+ * exactly u_in A (w = u_in, and u_in h^2 through every cell face, where the sides are slip or
+ * open). The ghosts are odd about the face values (2 a_face - a_inside), p even, p' with zero
+ * normal gradient: the pressure correction leaves the inflow fluxes as they are. (The
+ * inflow's normal value on the edge vertices shared with a no-slip wall gave no steady state:
+ * the pressure drifted by the same amount every step.)
  *
  * Spatial terms at a vertex, with w = u'/eps_v (eps_v: mean of the 8 surrounding cells):
  *   advection   (w.grad)u'_i: third-order upwind-biased differences (kappa = 1/3) along each
@@ -265,15 +268,16 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                 int idx[3] = {i, j, k};
                 unsigned char b = 0;
                 double uf[3] = {0.0, 0.0, 0.0};
+                int on_wall = 0;
                 for (int d = 0; d < 3; d++)
                     for (int hi = 0; hi < 2; hi++) {
                         if (idx[d] != (hi ? g->n[d] : 0)) continue;
                         hf_cfd_bc_type t = bc_of(g, d, hi);
-                        if (t == HF_CFD_BC_WALL) b |= 7;
+                        if (t == HF_CFD_BC_WALL) b |= 7, on_wall = 1;
                         else if (t == HF_CFD_BC_SLIP) b |= (unsigned char)(1u << d);
                         else if (t == HF_CFD_BC_INFLOW) {
                             b |= 7;
-                            uf[d] = hi ? -grid->bc[2 * d + hi].p : grid->bc[2 * d + hi].p;
+                            uf[d] = hi ? -1.0 : 1.0; /* times the face's scaled velocity */
                         }
                     }
                 int touches_solid = 0;
@@ -292,9 +296,14 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                 g->fix[VI(g, i, j, k)] = b;
                 for (int d = 0; d < 3; d++)
                     g->u[d][VI(g, i, j, k)] = g->ufix[d][VI(g, i, j, k)] =
-                        touches_solid ? 0.0 : uf[d];
-                g->inflow_free[VI(g, i, j, k)] = !touches_solid;
+                        (touches_solid || on_wall) ? 0.0 : uf[d];
+                g->inflow_free[VI(g, i, j, k)] = !touches_solid && !on_wall;
             }
+    for (int f = 0; f < 6; f++)
+        if (grid->bc[f].type == HF_CFD_BC_INFLOW) {
+            st = hf_gas_set_inflow(g, f, grid->bc[f].p);
+            if (st != HF_OK) { hf_gas_free(g); return st; }
+        }
     for (size_t c = 0; c < g->ncp; c++) g->eps[c] = g->eps_prev[c] = 1.0;
     /* hydrostatic start: p = p_ref + rho g.(x - x_ref), referenced to the first open face */
     g->p_ref = 0.0;
@@ -369,15 +378,38 @@ hf_status hf_gas_set_inflow(hf_gas *g, int face, double u_in)
     if (!g || face < 0 || face > 5 || g->grid.bc[face].type != HF_CFD_BC_INFLOW ||
         !isfinite(u_in))
         return HF_EINVAL;
-    const int d = face / 2, hi = face % 2;
+    const int d = face / 2, hi = face % 2, e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    const int fi = hi ? g->n[d] : 0;
+    /* The face's vertices that lie on no wall face and touch no solid cell hold the inflow,
+     * the others 0 (no slip): with a value w on the free ones, the face fluxes (means of
+     * their 4 vertices) sum to w h^2 sum_f (free share of f); w is chosen so that this is
+     * u_in times the area of the face's fluid cells. */
+    double share = 0.0, cells = 0.0;
+    for (int b = 0; b < g->n[e2]; b++)
+        for (int a = 0; a < g->n[e1]; a++) {
+            int ic[3];
+            ic[d] = hi ? g->n[d] - 1 : 0;
+            ic[e1] = a;
+            ic[e2] = b;
+            if (solid_at(g, ic[0], ic[1], ic[2])) continue;
+            cells += 1.0;
+            for (int bb = 0; bb < 2; bb++)
+                for (int aa = 0; aa < 2; aa++) {
+                    int v[3];
+                    v[d] = fi;
+                    v[e1] = a + aa;
+                    v[e2] = b + bb;
+                    share += 0.25 * g->inflow_free[VI(g, v[0], v[1], v[2])];
+                }
+        }
+    if (cells > 0.0 && !(share > 0.0)) return HF_EINVAL; /* no free vertex to carry it */
     g->grid.bc[face].p = u_in;
-    /* the face's vertices that touch no solid cell hold the inflow (as set up in init) */
-    const double un = hi ? -u_in : u_in;
+    const double w = share > 0.0 ? u_in * cells / share : 0.0, un = hi ? -w : w;
     for (int k = 0; k <= g->n[2]; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
                 const int idx[3] = {i, j, k};
-                if (idx[d] != (hi ? g->n[d] : 0)) continue;
+                if (idx[d] != fi) continue;
                 const size_t q = VI(g, i, j, k);
                 if (!g->inflow_free[q]) continue;
                 g->ufix[d][q] = un;

@@ -357,6 +357,49 @@ static void test_inflow(void **state)
     hf_gas_free(g);
     hf_cfd_grid_free(&grid);
 
+    /* (b2) no-slip sides and a stiff porous region (dt beta/rho = 5): a steady state, whose
+     * pressure drop does not move (with the inflow's value on the vertices it shares with the
+     * walls it drifted by the same amount every step, 2 % in 1000 steps; now it settles, by
+     * 6e-5 from step 2000 to 3000 and less after, a slow viscous mode) */
+    {
+        const int nz3 = 20;
+        const double h3 = 1.6e-3, U3 = 0.8, b3 = 2e4;
+        hf_gas_params p3;
+        hf_gas_params_default(&p3);
+        bc[5].type = HF_CFD_BC_OPEN;
+        bc[5].p = 0.0;
+        bc[4].p = U3;
+        int n3[3] = {3, 3, nz3};
+        g = make_gas(&grid, n3, lo, h3, bc, NULL, NULL, &p3);
+        double *be = calloc(grid.n_vertices, sizeof *be), *ep = calloc(grid.n_cells, sizeof *ep);
+        for (int k = 0; k <= nz3; k++)
+            for (int j = 0; j <= 3; j++)
+                for (int i = 0; i <= 3; i++)
+                    be[hf_cfd_vertex_index(&grid, i, j, k)] = (k >= 5 && k <= 10) ? b3 : 0.0;
+        for (int k = 0; k < nz3; k++)
+            for (int j = 0; j < 3; j++)
+                for (int i = 0; i < 3; i++)
+                    ep[hf_cfd_cell_index(&grid, i, j, k)] = (k >= 4 && k <= 10) ? 0.45 : 1.0;
+        assert_int_equal(hf_gas_set_forces(g, NULL, be), HF_OK);
+        assert_int_equal(hf_gas_set_voidage(g, ep, NULL), HF_OK);
+        double dp3[2] = {0.0, 0.0};
+        for (int st = 1; st <= 3000; st++) {
+            assert_int_equal(hf_gas_step(g, 5.0 * p3.rho / b3), HF_OK);
+            if (st == 2000 || st == 3000)
+                dp3[st / 1000 - 2] = hf_gas_cell_pressure(g, 1, 1, 1) -
+                                     hf_gas_cell_pressure(g, 1, 1, nz3 - 1);
+        }
+        hf_gas_boundary_flux(g, fl);
+        printf("inflow, no-slip walls, stiff bed: dp %.9g -> %.9g Pa over 1000 steps, flux in / "
+               "(U A) - 1 = %.1e\n", dp3[0], dp3[1], -fl[4] / (U3 * 9 * h3 * h3) - 1.0);
+        assert_true(fabs(dp3[1] / dp3[0] - 1.0) < 2e-4);
+        assert_true(fabs(-fl[4] / (U3 * 9 * h3 * h3) - 1.0) < 1e-13);
+        free(be);
+        free(ep);
+        hf_gas_free(g);
+        hf_cfd_grid_free(&grid);
+    }
+
     /* (c) no open face */
     bc[5].type = HF_CFD_BC_WALL;
     assert_int_equal(hf_cfd_grid_init(&grid, n, lo, h, bc, NULL, NULL), HF_EINVAL);
