@@ -173,8 +173,8 @@ typedef struct hf_config {
                                  default 0.005 */
         double column_height; /* height of the column (the lid) above the distributor, m
                                  (scaled by run.scale); 0 = auto (3 x the packed bed) */
-        int gas_walls;        /* the column's side faces for the gas: 0 wall (no slip,
-                                 default), 1 slip */
+        int gas_walls;        /* the column's side faces for the gas: 0 wall (no slip),
+                                 1 slip (default) */
     } fluidised_bed;
     struct {
         double scale;      /* s, multiplies every length (Table I), default 1 */

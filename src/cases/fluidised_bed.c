@@ -26,12 +26,23 @@
  *    times the packed bed), with [walls] friction and restitution. The number of particles is
  *    fill.solid_fraction times the volume of the target packed bed ([box] hi_z - lo_z, auto 6
  *    cells) over the particle volume; they are poured as in fixed_bed.c (hf_column_pour).
- *  - Gas: 3 cells below the floor to 2 cells above the lid. The bottom face is an inflow face
- *    (HF_CFD_BC_INFLOW): the superficial velocity U enters through every cell face of it
- *    exactly, whatever the bed does, and the gas volume balance makes the outflow through the
+ *  - Gas: from the floor to 2 cells above the lid. The floor is the gas's bottom face, an
+ *    inflow face (HF_CFD_BC_INFLOW): the distributor. (Not fixed_bed.c's open face 3 cells
+ *    below the floor: there the particles on the floor spread a third of their volume into
+ *    the empty cells below it and saw a voidage of about 0.65 and a gas velocity of a mean
+ *    of the plenum's and the bed's, so about a quarter of their drag; the bottom layers rested
+ *    on the floor, which carried 15 % of the bed at 2 U_mf. At a box face the kernel folds
+ *    back and u'/eps_v at the face takes the bed's voidage.) The superficial velocity U
+ *    enters through the face exactly, whatever the bed does, and the gas volume balance makes the outflow through the
  *    open top (at gas.pressure) U A minus the change of the gas volume, which averages to
- *    zero: no controller on a pressure is needed. The side faces are no-slip walls
- *    (fluidised_bed.gas_walls = wall, as a real column) or slip planes (a slice of a wide bed).
+ *    zero: no controller on a pressure is needed. The side faces are slip planes by default
+ *    (fluidised_bed.gas_walls = slip: a slice of a wide bed, as fixed_bed.c) or no-slip walls
+ *    (wall). Departure from the issue's no-slip column: the vertices on a no-slip face are
+ *    held at u' = 0, so the wall takes the gas momentum of their control volumes, 4 n / (n +
+ *    1)^2 of the cross-section at n cells across (5/9 at 3); the gas then runs through the
+ *    middle at about 9/4 U, the particles by the walls get little drag, and the measured
+ *    pressure drop plus the floor's load came to 1.23 of the weight on a 3 x 3-cell column
+ *    (0.97 with slip faces, docs/validation.md): no-slip walls need many cells across.
  *  - Coupling: through hf_gascase_coupling_params (so the [gas] drag options apply), hooks on
  *    the DEM, a gas step every N DEM steps (hf_gascase_steps_per_gas_step with a particle
  *    speed bound 2 U / eps_packed + sqrt(g h), fixed for a stage so that the samples are
@@ -44,9 +55,10 @@
  *    (src/core/series.c: MSER-5, a stationarity test, blocking standard error) has a relative
  *    error below fluidised_bed.target_error, at most 4 stage_time; or gas.superficial_velocity
  *    alone.
- *  - Measured, every gas step: the pressure drop, the layer mean of p - rho_g g.x in the
- *    second cell layer below the floor minus that in the top layer (above the lid, so above
- *    the bed whatever its expansion); U at the top (outflow over the area); the bed height
+ *  - Measured, every gas step: the pressure drop, the dynamic pressure p - rho_g g.x at the
+ *    distributor (the layer means of the two lowest cell layers extrapolated linearly to the
+ *    face) minus its layer mean in the top layer (above the lid, so above the bed whatever
+ *    its expansion); U at the top (outflow over the area); the bed height
  *    2 <z> (twice the particles' mean centre height: the height of a uniform bed with the
  *    same centroid, insensitive to the few particles thrown up); the mean voidage 1 - N V_p /
  *    (A H); the particles' mean vertical velocity and the rms of their velocity about the
@@ -70,6 +82,14 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 /* Layer mean of the dynamic pressure p - rho g.x over the cells of layer k. */
 static double layer_pressure(const hf_gas *gas, int k, double rho, const double grav[3])
@@ -260,10 +280,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     r->packed_height = 2.0 * zsum / (double)s.p.n;
     r->packed_voidage = 1.0 - (double)s.p.n * vp / (r->area * r->packed_height);
 
-    /* the gas: 3 cells below the floor, 2 above the lid; inflow at the bottom, open top */
-    const int below = 3, above = 2;
-    r->n[2] = below + (int)ceil(zcol / h - 1e-9) + above;
-    const double lo[3] = {0.0, 0.0, -below * h};
+    /* the gas: from the floor (the inflow face: the distributor) to 2 cells above the lid */
+    const int above = 2;
+    r->n[2] = (int)ceil(zcol / h - 1e-9) + above;
+    const double lo[3] = {0.0, 0.0, 0.0};
     hf_cfd_bc bc[6];
     memset(bc, 0, sizeof bc);
     for (int f = 0; f < 4; f++)
@@ -292,7 +312,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     s.dt = r->dt;
     s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
     s.ready = 0; /* forces again, with the gas, at the run's dt */
-    r->k0 = 1;
+    r->k0 = 0;
     r->k1 = r->n[2] - 1;
     st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
     if (st != HF_OK)
@@ -302,7 +322,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                                ? cfg->fluidised_bed.stage_time
                                : 40.0 * sqrt(r->packed_height / g);
     r->stage_time = t_stage;
-    const double t_run0 = s.time;
+    const double t_run0 = s.time, w0 = wall_now();
     for (int is = 0; is < r->n_stages && st == HF_OK; is++) {
         hf_fluidised_stage *sg = &r->stages[is];
         st = hf_gas_set_inflow(gas, HF_CFD_FACE_ZLO, sg->U);
@@ -355,9 +375,11 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             }
             for (int k = 0; k < 3; k++)
                 vm[k] /= (double)n;
+            /* at the distributor: the two lowest layers extrapolated to the face */
+            const double p_dist = 1.5 * layer_pressure(gas, 0, rho, cfg->run.gravity) -
+                                  0.5 * layer_pressure(gas, 1, rho, cfg->run.gravity);
             const double sample[S_N] = {
-                layer_pressure(gas, r->k0, rho, cfg->run.gravity) -
-                    layer_pressure(gas, r->k1, rho, cfg->run.gravity),
+                p_dist - layer_pressure(gas, r->k1, rho, cfg->run.gravity),
                 fl[5] / r->area, 2.0 * zs / (double)n, vm[2],
                 sqrt(fmax(v2 / (double)n - vm[0] * vm[0] - vm[1] * vm[1] - vm[2] * vm[2], 0.0)),
                 fw / r->area};
@@ -386,8 +408,8 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                 break;
             }
             if (ctl && ctl->progress) {
-                hf_progress_info pi = {"fluidise", s.time - t_run0, NAN, 0.0, 0.0, s.step, n,
-                                       NAN, NAN};
+                hf_progress_info pi = {"fluidise", s.time - t_run0, NAN, 0.0, wall_now() - w0,
+                                       s.step, n, NAN, NAN};
                 pi.fraction_done = fmin(1.0, (is + fmin(1.0, (s.time - t0) / t_stage)) /
                                                  (double)r->n_stages);
                 ctl->progress(ctl->user, &pi);

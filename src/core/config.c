@@ -155,8 +155,9 @@ const hf_cfg_key hf_cfg_keys[] = {
     {"fluidised_bed", "column_height", HF_CFG_REAL_AUTO, F(fluidised_bed.column_height), "auto",
      "m", POS, HF_CFG_LENGTH, "height of the column's lid above the distributor, or auto "
      "(3 x the packed bed height)", NULL},
-    {"fluidised_bed", "gas_walls", HF_CFG_ENUM, F(fluidised_bed.gas_walls), "wall", "", ANY, 0,
-     "the column's side faces for the gas: wall (no slip) or slip (a slice of a wide bed)",
+    {"fluidised_bed", "gas_walls", HF_CFG_ENUM, F(fluidised_bed.gas_walls), "slip", "", ANY, 0,
+     "the column's side faces for the gas: slip (a slice of a wide bed) or wall (no slip; "
+     "needs many cells across, docs/coupling.md)",
      "wall slip"},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
      "scale factor s multiplying every length (Table I)", NULL},
