@@ -430,7 +430,8 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     const double t0 = wall_now();
     hf_status st = hf_fluidised_bed_run(cfg, r, &ctl, &diag);
     const double wall_s = wall_now() - t0;
-    fprintf(stderr, "\n");
+    if (r->stages_done > 0 || st != HF_EINVAL)
+        fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     if (st == HF_EINTERRUPTED)
         hf_diag_error(&diag, "interrupted: the velocities done so far are written");

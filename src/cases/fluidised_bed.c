@@ -106,8 +106,20 @@ static double layer_pressure(const hf_gas *gas, int k, double rho, const double 
     return sum / (double)(g->n[0] * g->n[1]);
 }
 
+/* The elastic part of the floor's push up less the lid's push down on the particles, N:
+ * k_n times each overlap (the dashpot's part integrates to zero over a whole contact). */
+static double wall_load(const hf_dem *s, double zlid, double kn)
+{
+    double fw = 0.0;
+    for (size_t i = 0; i < s->p.n; i++) {
+        const double z = s->p.x[3 * i + 2], r = s->p.radius[i];
+        fw += kn * (fmax(r - z, 0.0) - fmax(z + r - zlid, 0.0));
+    }
+    return fw;
+}
+
 /* growable sample series of one stage */
-enum { S_DP, S_UTOP, S_H, S_VZ, S_VRMS, S_FLOOR, S_N };
+enum { S_DP, S_UTOP, S_H, S_VZ, S_VRMS, S_FLOOR, S_BAL, S_N };
 typedef struct series {
     double *x[S_N];
     size_t n, cap;
@@ -137,6 +149,23 @@ static double window_mean(const double *x, size_t a, size_t b)
     for (size_t i = a; i < b; i++)
         s += x[i];
     return b > a ? s / (double)(b - a) : NAN;
+}
+
+/* A stage's pressure drop is steady enough when its window's relative error is below the
+ * target and the window either passed the stationarity test or drifts by less than the
+ * target (the mean of its last quarter against its first): a fixed bed creeping by 1e-5 fails
+ * the test on its tiny fluctuations and is as steady as it needs to be. */
+static int steady_enough(const double *x, const hf_series_result *sr, double target)
+{
+    const double rel = sr->stderr_ / fabs(sr->mean);
+    if (!(rel < target))
+        return 0;
+    if (sr->stationary)
+        return 1;
+    const size_t q = (sr->end - sr->start) / 4;
+    const double a = window_mean(x, sr->start, sr->start + q), b = window_mean(x, sr->end - q,
+                                                                                sr->end);
+    return fabs(b - a) < target * fabs(sr->mean);
 }
 
 /* U_mf: the fixed-bed branch (dp < 0.85 W) fitted by a U + b U^2, b >= 0, meeting W. */
@@ -349,7 +378,14 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                               r->gas_steps, s.time, sg->U, hf_status_message(st));
                 break;
             }
-            st = hf_dem_run(&s, nst, diag);
+            /* the DEM steps one at a time: the floor's load is an impulse train, so it is
+             * averaged over every step (sampled once a gas step it would alias) */
+            double fw = 0.0;
+            for (long k = 0; k < nst && st == HF_OK; k++) {
+                st = hf_dem_run(&s, 1, diag);
+                fw += wall_load(&s, zcol, r->kn);
+            }
+            fw /= (double)nst;
             if (st == HF_OK && s.p.n != (size_t)r->particles) {
                 hf_diag_error(diag, "fluidised_bed: %ld particles left the column at U = %g m/s",
                               r->particles - (long)s.p.n, sg->U);
@@ -360,14 +396,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             /* one sample */
             double fl[6];
             hf_gas_boundary_flux(gas, fl);
-            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0, fw = 0.0;
+            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0;
             const size_t n = s.p.n;
             for (size_t i = 0; i < n; i++) {
                 zs += s.p.x[3 * i + 2];
-                /* the elastic part of the floor's push up and the lid's push down */
-                const double ov0 = s.p.radius[i] - s.p.x[3 * i + 2];
-                const double ov1 = s.p.x[3 * i + 2] + s.p.radius[i] - zcol;
-                fw += r->kn * (fmax(ov0, 0.0) - fmax(ov1, 0.0));
                 for (int k = 0; k < 3; k++) {
                     vm[k] += s.p.v[3 * i + k];
                     v2 += s.p.v[3 * i + k] * s.p.v[3 * i + k];
@@ -378,11 +410,12 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             /* at the distributor: the two lowest layers extrapolated to the face */
             const double p_dist = 1.5 * layer_pressure(gas, 0, rho, cfg->run.gravity) -
                                   0.5 * layer_pressure(gas, 1, rho, cfg->run.gravity);
-            const double sample[S_N] = {
+            double sample[S_N] = {
                 p_dist - layer_pressure(gas, r->k1, rho, cfg->run.gravity),
                 fl[5] / r->area, 2.0 * zs / (double)n, vm[2],
                 sqrt(fmax(v2 / (double)n - vm[0] * vm[0] - vm[1] * vm[1] - vm[2] * vm[2], 0.0)),
-                fw / r->area};
+                fw / r->area, 0.0};
+            sample[S_BAL] = (sample[S_DP] + sample[S_FLOOR]) / r->bed_weight;
             if (series_push(&ser, sample)) {
                 st = HF_ENOMEM;
                 break;
@@ -420,8 +453,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             next_check += 0.1 * t_stage;
             have = hf_series_steady(ser.x[S_DP], ser.n, &sr) == HF_OK &&
                    sr.end - sr.start >= HF_SERIES_MIN_WINDOW;
-            const double rel = have ? sr.stderr_ / fabs(sr.mean) : INFINITY;
-            if ((have && sr.stationary && rel < cfg->fluidised_bed.target_error) ||
+            if ((have && steady_enough(ser.x[S_DP], &sr, cfg->fluidised_bed.target_error)) ||
                 el >= 4.0 * t_stage - 1e-12)
                 break;
         }
@@ -447,8 +479,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         sg->samples = (long)ser.n;
         sg->window = (long)(sr.end - sr.start);
         sg->stationary = sr.stationary;
-        sg->converged = have && sr.stationary &&
-                        sr.stderr_ / fabs(sr.mean) < cfg->fluidised_bed.target_error;
+        sg->converged = have && steady_enough(ser.x[S_DP], &sr, cfg->fluidised_bed.target_error);
         sg->dp = sr.mean;
         sg->dp_err = sr.stderr_;
         sg->U_top = window_mean(ser.x[S_UTOP], sr.start, sr.end);
@@ -457,6 +488,15 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         sg->vz_mean = window_mean(ser.x[S_VZ], sr.start, sr.end);
         sg->v_rms = window_mean(ser.x[S_VRMS], sr.start, sr.end);
         sg->floor_load = window_mean(ser.x[S_FLOOR], sr.start, sr.end);
+        {
+            double m, e;
+            int lev;
+            sg->balance = window_mean(ser.x[S_BAL], sr.start, sr.end);
+            sg->balance_err = hf_series_mean_stderr(ser.x[S_BAL] + sr.start, sr.end - sr.start,
+                                                    &m, &e, &lev) == HF_OK
+                                  ? e
+                                  : NAN;
+        }
         /* the fixed-bed predictions at the stage's own voidage and height */
         sg->dp_model = hf_drag_fixed_bed_dpdz(rho, eta, d, sg->voidage, sg->U, r->cd_model) *
                        sg->bed_height;
@@ -524,7 +564,8 @@ static void stage_json(hf_json *j, const hf_fluidised_stage *sg, double W, doubl
     hf_json_number(j, "particle_velocity_mean", sg->vz_mean);
     hf_json_number(j, "particle_velocity_rms", sg->v_rms);
     hf_json_number(j, "floor_load_per_area", sg->floor_load);
-    hf_json_number(j, "momentum_balance", (sg->dp + sg->floor_load) / W);
+    hf_json_number(j, "momentum_balance", sg->balance);
+    hf_json_number(j, "momentum_balance_stderr", sg->balance_err);
     hf_json_number(j, "time", sg->time);
     hf_json_int(j, "samples", sg->samples);
     hf_json_int(j, "window", sg->window);
@@ -546,16 +587,17 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     }
     fprintf(f, "U_target,U,branch,pressure_drop,pressure_drop_stderr,pressure_drop_over_weight,"
                "bed_height,bed_voidage,voidage_expansion_model,pressure_drop_model,"
-               "pressure_drop_ergun,particle_velocity_mean,particle_velocity_rms,time,samples,"
+               "pressure_drop_ergun,particle_velocity_mean,particle_velocity_rms,"
+               "floor_load_per_area,momentum_balance,momentum_balance_stderr,time,samples,"
                "window,stationary,converged\n");
     for (int i = 0; i < r->stages_done; i++) {
         const hf_fluidised_stage *sg = &r->stages[i];
-        fprintf(f, "%.10g,%.10g,%s,%.10g,%.6g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.6g,%.6g,%.6g,%ld,"
-                   "%ld,%d,%d\n",
+        fprintf(f, "%.10g,%.10g,%s,%.10g,%.6g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.6g,%.6g,%.6g,%.8g,"
+                   "%.6g,%.6g,%ld,%ld,%d,%d\n",
                 sg->U, sg->U_top, sg->rising ? "up" : "down", sg->dp, sg->dp_err, sg->dp / W,
                 sg->bed_height, sg->voidage, sg->voidage_expansion, sg->dp_model, sg->dp_ergun,
-                sg->vz_mean, sg->v_rms, sg->time, sg->samples, sg->window, sg->stationary,
-                sg->converged);
+                sg->vz_mean, sg->v_rms, sg->floor_load, sg->balance, sg->balance_err, sg->time,
+                sg->samples, sg->window, sg->stationary, sg->converged);
     }
     if (fclose(f)) {
         hf_diag_error(diag, "%s: cannot write", path);

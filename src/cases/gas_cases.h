@@ -119,6 +119,8 @@ typedef struct hf_fluidised_stage {
     double vz_mean;         /* mean vertical particle velocity, m/s */
     double v_rms;           /* rms particle velocity about the mean, m/s */
     double floor_load;      /* elastic floor force less the lid's, per area, Pa */
+    double balance, balance_err; /* (dp + floor_load) / weight: the momentum balance of the
+                                    column, and its standard error */
     double dp_model;        /* the model's fixed-bed drop at (voidage, U) over bed_height, Pa */
     double dp_ergun;        /* Ergun's, the same, Pa */
     double voidage_expansion; /* the model's homogeneous expansion at U */

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# `hopperflow run` with [case] type = fluidised_bed: a small bed of 0.5 mm sand in air held
+# above minimum fluidisation. The plateau: the pressure drop across the bed equals the bed's
+# buoyant weight per area, (rho_p - rho_g) g N V_p / A, within 2 % (computed here from
+# summary.json's particles, diameter, densities, gravity and column area, not from the
+# case's own bed_weight_per_area); the gas leaves through the top at the inflow's U. Then
+# bad input: exit 2 with a message naming the key.
+set -u
+HF=${1:?usage: test_run_fluidised_bed.sh path/to/hopperflow}
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fails=0; passes=0
+ok() { passes=$((passes + 1)); }
+bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
+PY=/usr/bin/python3
+common=(--set case.type=fluidised_bed --set particles.diameter=5e-4 --set particles.density=2650
+        --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0
+        --set output.plots=no --threads 1)
+
+# 1. the plateau (PLATEAU_SETTINGS)
+"$HF" run "${common[@]}" PLATEAU_ARGS --out "$tmp/p" >"$tmp/p.log" 2>&1 \
+  && ok || bad "plateau run failed: $(tail -5 "$tmp/p.log")"
+"$PY" - "$tmp/p" <<'PY' && ok || bad "plateau"
+import json, math, sys
+s = json.load(open(f"{sys.argv[1]}/summary.json"))
+for k in ["pressure_drop", "bed_height", "bed_voidage", "superficial_velocity", "particles",
+          "particle_diameter", "particle_density", "column_area", "bed_weight_per_area"]:
+    assert k in s, k
+d, n = s["particle_diameter"], s["particles"]
+W = (s["particle_density"] - s["gas_density"]) * s["gravity"] * n * math.pi * d**3 / 6 / s["column_area"]
+r, e = s["pressure_drop"] / W, s["pressure_drop_stderr"] / W
+print(f"plateau: {n} particles, dp = {s['pressure_drop']:.5g} +- {s['pressure_drop_stderr']:.2g} Pa, "
+      f"weight {W:.5g} Pa/m^2: ratio {r:.4f} +- {e:.4f}; bed {s['bed_height']*1e3:.3g} mm, "
+      f"voidage {s['bed_voidage']:.4f} (packed {s['packed_bed_voidage']:.4f}), "
+      f"v_rms {s['particle_velocity_rms']:.3g} m/s")
+assert abs(W / s["bed_weight_per_area"] - 1) < 1e-12
+assert abs(s["superficial_velocity"] / s["superficial_velocity_target"] - 1) < 1e-6
+# fluidised: the bed moves and has expanded
+assert s["bed_voidage"] > s["packed_bed_voidage"] + 0.01 and s["particle_velocity_rms"] > 1e-3
+assert e < 0.01, e          # an error bar that can resolve the 2 %
+assert abs(r - 1) < 0.02, r
+PY
+
+# 2. bad input
+expect2() {  # name, grep pattern, args...
+  local name=$1 pat=$2; shift 2
+  out=$("$HF" run "${common[@]}" "$@" --out "$tmp/x" 2>&1); rc=$?
+  [[ $rc -eq 2 ]] && grep -q -- "$pat" <<<"$out" && ok || bad "$name: rc=$rc $out"
+}
+expect2 "velocities not numbers" "fluidised_bed.velocities = '0.3 fast'" \
+  --set fluidised_bed.velocities="0.3 fast"
+expect2 "velocity negative" "fluidised_bed.velocities = 0.3 -0.1 is out of range" \
+  --set fluidised_bed.velocities="0.3 -0.1"
+expect2 "ramp rises again" "fluidised_bed.velocities = 0.3 0.5 0.4 0.6: value 4" \
+  --set fluidised_bed.velocities="0.3 0.5 0.4 0.6"
+expect2 "ramp repeats" "repeats the one before" --set fluidised_bed.velocities="0.3 0.3"
+expect2 "short column" "fluidised_bed.column_height = 0.001 m" \
+  --set fluidised_bed.column_height=0.001
+expect2 "small cells" "smaller than the particles" --set gas.cell_size=1e-4
+expect2 "gas walls" "fluidised_bed.gas_walls = 'sticky'" --set fluidised_bed.gas_walls=sticky
+# the American spelling is the same case
+"$HF" config --set case.type=fluidized_bed | grep -q "^type = fluidised_bed" && ok \
+  || bad "fluidized_bed not read as fluidised_bed"
+echo "$passes passed, $fails failed"
+[[ $fails -eq 0 ]]
