@@ -419,7 +419,6 @@ static int draw_fluidised(const char *out)
 
 static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
 {
-    (void)threads;
     hf_diag diag;
     hf_diag_init(&diag);
     hf_fluidised_bed_result *r = calloc(1, sizeof *r);
@@ -428,7 +427,7 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     hf_cli_progress_state pst = {0.0};
     hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
     const double t0 = wall_now();
-    hf_status st = hf_fluidised_bed_run(cfg, r, &ctl, &diag);
+    hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
     const double wall_s = wall_now() - t0;
     if (r->stages_done > 0 || st != HF_EINVAL)
         fprintf(stderr, "\n");

@@ -58,7 +58,11 @@
  *  - Measured, every gas step: the pressure drop, the dynamic pressure p - rho_g g.x at the
  *    distributor (the layer means of the two lowest cell layers extrapolated linearly to the
  *    face) minus its layer mean in the top layer (above the lid, so above the bed whatever
- *    its expansion); U at the top (outflow over the area); the bed height
+ *    its expansion). The half cell between the face and the first centres is where this
+ *    reading is least sure: the face's vertices are held, so the drag on their control
+ *    volumes goes to the distributor; reading it from that drag instead (p_0 + sum_v A_v
+ *    (h/2) f_z,v / eps_v / A) gave 1 to 2 % less on beds at rest than the weight less the
+ *    floor's load, the extrapolation 0 to 0.8 % more (docs/validation.md); U at the top (outflow over the area); the bed height
  *    2 <z> (twice the particles' mean centre height: the height of a uniform bed with the
  *    same centroid, insensitive to the few particles thrown up); the mean voidage 1 - N V_p /
  *    (A H); the particles' mean vertical velocity and the rms of their velocity about the
@@ -218,7 +222,7 @@ void hf_fluidised_bed_free(hf_fluidised_bed_result *r)
     memset(&r->bed, 0, sizeof r->bed);
 }
 
-hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
+hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r, int threads,
                                const hf_run_control *ctl, hf_diag *diag)
 {
     memset(r, 0, sizeof *r);
@@ -289,6 +293,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
 
     hf_dem s;
     hf_dem_init(&s, 6);
+    s.threads = threads;
     hf_gas *gas = NULL;
     hf_coupling *cpl = NULL;
     hf_cfd_grid grid;
@@ -329,6 +334,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : cfg->run.dt_fraction * hf_dem_contact_time_min(&s);
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, r->dt, &cp);
+    cp.threads = threads;
     r->cd_model = cp.cd_model;
     if (st == HF_OK)
         st = hf_coupling_init(&cpl, &grid, &cp, NULL);

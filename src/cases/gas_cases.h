@@ -162,8 +162,9 @@ typedef struct hf_fluidised_bed_result {
 } hf_fluidised_bed_result;
 #define HF_FB_TS_COLS 8
 
-/* Pour and fluidise; free r with hf_fluidised_bed_free (also on failure). ctl may be NULL. */
-hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
+/* Pour and fluidise on `threads` OpenMP threads (0: the OpenMP default); free r with
+ * hf_fluidised_bed_free (also on failure). ctl may be NULL. */
+hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r, int threads,
                                const hf_run_control *ctl, hf_diag *diag);
 void hf_fluidised_bed_free(hf_fluidised_bed_result *r);
 /* DIR/summary.json, DIR/curve.csv, DIR/timeseries.csv, DIR/bed.vtp (output.vtk). */
