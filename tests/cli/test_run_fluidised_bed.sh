@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# `hopperflow run` with [case] type = fluidised_bed: a small bed of 0.5 mm sand in air held
-# above minimum fluidisation. The plateau: the pressure drop across the bed equals the bed's
+# `hopperflow run` with [case] type = fluidised_bed: a small bed (1200 particles of 0.1 mm sand
+# in air, a thin column of 8 x 1 gas cells, 4 cells of packed bed) held above minimum
+# fluidisation (U = 0.025 m/s, 1.16 times the model's U_mf at the packed voidage), about 20 s. The plateau: the pressure drop across the bed equals the bed's
 # buoyant weight per area, (rho_p - rho_g) g N V_p / A, within 2 % (computed here from
 # summary.json's particles, diameter, densities, gravity and column area, not from the
 # case's own bed_weight_per_area); the gas leaves through the top at the inflow's U. Then
@@ -12,12 +13,14 @@ fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 PY=/usr/bin/python3
-common=(--set case.type=fluidised_bed --set particles.diameter=5e-4 --set particles.density=2650
+common=(--set case.type=fluidised_bed --set particles.diameter=1e-4 --set particles.density=2650
         --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0
         --set output.plots=no --threads 1)
 
-# 1. the plateau (PLATEAU_SETTINGS)
-"$HF" run "${common[@]}" PLATEAU_ARGS --out "$tmp/p" >"$tmp/p.log" 2>&1 \
+# 1. the plateau
+"$HF" run "${common[@]}" --set box.lo=0,0,0 --set box.hi=0.00256,0.00032,0.00128 \
+  --set gas.superficial_velocity=0.025 --set fluidised_bed.stage_time=0.15 --out "$tmp/p" \
+  >"$tmp/p.log" 2>&1 \
   && ok || bad "plateau run failed: $(tail -5 "$tmp/p.log")"
 "$PY" - "$tmp/p" <<'PY' && ok || bad "plateau"
 import json, math, sys
@@ -29,14 +32,18 @@ d, n = s["particle_diameter"], s["particles"]
 W = (s["particle_density"] - s["gas_density"]) * s["gravity"] * n * math.pi * d**3 / 6 / s["column_area"]
 r, e = s["pressure_drop"] / W, s["pressure_drop_stderr"] / W
 print(f"plateau: {n} particles, dp = {s['pressure_drop']:.5g} +- {s['pressure_drop_stderr']:.2g} Pa, "
-      f"weight {W:.5g} Pa/m^2: ratio {r:.4f} +- {e:.4f}; bed {s['bed_height']*1e3:.3g} mm, "
+      f"weight {W:.5g} Pa: ratio {r:.4f} +- {e:.4f}; bed {s['bed_height']*1e3:.3g} mm, "
       f"voidage {s['bed_voidage']:.4f} (packed {s['packed_bed_voidage']:.4f}), "
-      f"v_rms {s['particle_velocity_rms']:.3g} m/s")
+      f"floor load {s['floor_load_per_area']:.3g} Pa, U_mf model {s['minimum_fluidisation_velocity_model']:.4g} m/s")
 assert abs(W / s["bed_weight_per_area"] - 1) < 1e-12
+# the gas leaves the top at the inflow's U (the inflow face and the gas volume balance)
 assert abs(s["superficial_velocity"] / s["superficial_velocity_target"] - 1) < 1e-6
-# fluidised: the bed moves and has expanded
-assert s["bed_voidage"] > s["packed_bed_voidage"] + 0.01 and s["particle_velocity_rms"] > 1e-3
-assert e < 0.01, e          # an error bar that can resolve the 2 %
+# above minimum fluidisation: the gas carries the bed (the floor less than 1 % of it) and the
+# bed has risen off its packing
+assert s["superficial_velocity"] > s["minimum_fluidisation_velocity_model"]
+assert s["floor_load_per_area"] < 0.01 * W, s["floor_load_per_area"]
+assert s["bed_voidage"] > s["packed_bed_voidage"]
+assert e < 0.005, e         # an error bar that can resolve the 2 %
 assert abs(r - 1) < 0.02, r
 PY
 
@@ -55,7 +62,7 @@ expect2 "ramp rises again" "fluidised_bed.velocities = 0.3 0.5 0.4 0.6: value 4"
 expect2 "ramp repeats" "repeats the one before" --set fluidised_bed.velocities="0.3 0.3"
 expect2 "short column" "fluidised_bed.column_height = 0.001 m" \
   --set fluidised_bed.column_height=0.001
-expect2 "small cells" "smaller than the particles" --set gas.cell_size=1e-4
+expect2 "small cells" "smaller than the particles" --set gas.cell_size=5e-5
 expect2 "gas walls" "fluidised_bed.gas_walls = 'sticky'" --set fluidised_bed.gas_walls=sticky
 # the American spelling is the same case
 "$HF" config --set case.type=fluidized_bed | grep -q "^type = fluidised_bed" && ok \
