@@ -76,10 +76,13 @@ def main():
         if b:
             bx.plot([float(r["U"]) for r in b], [float(r["bed_voidage"]) for r in b], mk,
                     color=col, ms=4, label=f"simulation, U {branch}")
-    ue = sorted(float(r["U"]) for r in rows)
-    bx.plot(ue, [float(r["voidage_expansion_model"]) for r in
-                 sorted(rows, key=lambda r: float(r["U"]))], "k:",
-            label="drag law's homogeneous expansion (Richardson-Zaki form)")
+    # the homogeneous expansion holds above minimum fluidisation only
+    umf = s.get("minimum_fluidisation_velocity_model")
+    ex = sorted((float(r["U"]), float(r["voidage_expansion_model"])) for r in rows
+                if umf is None or float(r["U"]) >= umf)
+    if ex:
+        bx.plot([e[0] for e in ex], [e[1] for e in ex], "k:",
+                label="drag law's homogeneous expansion above its U_mf (Richardson-Zaki form)")
     bx.set_xlabel("superficial velocity U (m/s)")
     bx.set_ylabel("bed voidage 1 - N V_p / (A H)")
     bx.legend(fontsize=7)

@@ -30,8 +30,8 @@
 
 const hf_cfg_key hf_cfg_keys[] = {
     {"case", "type", HF_CFG_ENUM, F(case_.type), "hopper", "", ANY, 0,
-     "what `hopperflow run` simulates: hopper, box (a DEM box), settling, fixed_bed or "
-     "fluidised_bed (gas checks; fluidized_bed is read as fluidised_bed)",
+     "what `hopperflow run` simulates: hopper, box, or the gas checks settling, fixed_bed, "
+     "fluidised_bed",
      "hopper box settling fixed_bed fluidised_bed"},
     {"box", "lo", HF_CFG_VEC3, F(box.lo), "0 0 0", "m", ANY, 0, "lower corner x y z of the box",
      NULL},
@@ -133,8 +133,7 @@ const hf_cfg_key hf_cfg_keys[] = {
      "the drag relaxation and cell-crossing times)",
      NULL},
     {"gas", "superficial_velocity", HF_CFG_REAL, F(gas.superficial_velocity), "0.01", "m/s",
-     POS, 0, "fixed_bed, fluidised_bed: superficial gas velocity U driven up through the bed",
-     NULL},
+     POS, 0, "fixed_bed, fluidised_bed: superficial gas velocity U up through the bed", NULL},
     {"gas", "pressure", HF_CFG_REAL, F(gas.pressure), "0", "Pa", ANY, 0,
      "gauge pressure at the open boundary (incompressible gas: only differences act)", NULL},
     {"gas", "depth_below", HF_CFG_REAL_AUTO, F(gas.depth_below), "auto", "m", POS,
@@ -144,20 +143,19 @@ const hf_cfg_key hf_cfg_keys[] = {
     {"gas", "solver_tolerance", HF_CFG_REAL, F(gas.solver_tolerance), "1e-8", "", OPEN01, 0,
      "pressure solve: relative residual |b - A p| / |b| reached every gas step", NULL},
     {"fluidised_bed", "velocities", HF_CFG_LIST, F(fluidised_bed.velocities), "", "m/s", POS,
-     0, "superficial velocities of a ramp, rising then falling (each held until the pressure "
-     "drop is steady); empty: gas.superficial_velocity alone", NULL},
+     0, "a ramp of superficial velocities, rising then falling; empty: "
+     "gas.superficial_velocity alone", NULL},
     {"fluidised_bed", "stage_time", HF_CFG_REAL_AUTO, F(fluidised_bed.stage_time), "auto", "s",
-     POS, 0, "shortest simulated time at each velocity, or auto (40 sqrt(H/g), H the packed "
-     "bed)", NULL},
+     POS, 0, "shortest time at each velocity, or auto (40 sqrt(H/g), H the packed bed)",
+     NULL},
     {"fluidised_bed", "target_error", HF_CFG_REAL, F(fluidised_bed.target_error), "0.005", "",
-     OPEN01, 0, "a velocity is held (up to 4 stage_time) until the pressure drop's relative "
-     "standard error is below this", NULL},
+     OPEN01, 0, "hold a velocity (up to 4 stage_time) until the pressure drop's relative "
+     "error is below this", NULL},
     {"fluidised_bed", "column_height", HF_CFG_REAL_AUTO, F(fluidised_bed.column_height), "auto",
-     "m", POS, HF_CFG_LENGTH, "height of the column's lid above the distributor, or auto "
-     "(3 x the packed bed height)", NULL},
+     "m", POS, HF_CFG_LENGTH, "height of the column's lid, or auto (3 x the packed bed)",
+     NULL},
     {"fluidised_bed", "gas_walls", HF_CFG_ENUM, F(fluidised_bed.gas_walls), "slip", "", ANY, 0,
-     "the column's side faces for the gas: slip (a slice of a wide bed) or wall (no slip; "
-     "needs many cells across, docs/coupling.md)",
+     "the column's side faces for the gas: slip, or wall (no slip: many cells across)",
      "wall slip"},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
      "scale factor s multiplying every length (Table I)", NULL},
@@ -987,18 +985,26 @@ void hf_config_print(const hf_config *cfg, void *stdio_file)
         const int unset = (k->type == HF_CFG_REAL || k->type == HF_CFG_REAL_AUTO) &&
                           isnan(*(const double *)((const char *)cfg + k->offset));
         snprintf(line, sizeof line, "%s%s = %s", unset ? "; " : "", k->key, val);
-        fprintf(out, "%-34s ; %s%s%s", line, k->unit[0] ? k->unit : "-", ", ", k->doc);
-        if (where[0])
-            fprintf(out, " [%s]", where);
-        else if (!k->def)
-            fprintf(out, " [derived]");
-        if ((k->flags & HF_CFG_LENGTH) && cfg->run.scale != 1.0 && k->type == HF_CFG_REAL) {
+        char note[2 * HF_CONFIG_STR + 512];
+        size_t nl = (size_t)snprintf(note, sizeof note, "%s%s%s", k->unit[0] ? k->unit : "-",
+                                     ", ", k->doc);
+        if (where[0] && nl < sizeof note)
+            nl += (size_t)snprintf(note + nl, sizeof note - nl, " [%s]", where);
+        else if (!k->def && nl < sizeof note)
+            nl += (size_t)snprintf(note + nl, sizeof note - nl, " [derived]");
+        if ((k->flags & HF_CFG_LENGTH) && cfg->run.scale != 1.0 && k->type == HF_CFG_REAL &&
+            nl < sizeof note) {
             char eff[40];
             hf_cfg_format_real(hf_config_length(cfg, *(const double *)((const char *)cfg +
                                                                         k->offset)),
                                eff, sizeof eff);
-            fprintf(out, " (effective %s m)", eff);
+            snprintf(note + nl, sizeof note - nl, " (effective %s m)", eff);
         }
-        fputc('\n', out);
+        /* every line within the INI reader's limit (inih: 200 with its newline): a long
+         * value (a list) gets its comment on the line before, cut to fit */
+        if (strlen(line) + 37 + strlen(note) < 199)
+            fprintf(out, "%-34s ; %s\n", line, note);
+        else
+            fprintf(out, "; %.195s\n%s\n", note, line);
     }
 }
