@@ -33,11 +33,11 @@
  *    of the plenum's and the bed's, so about a quarter of their drag; the bottom layers rested
  *    on the floor, which carried 15 % of the bed at 2 U_mf. At a box face the kernel folds
  *    back and u'/eps_v at the face takes the bed's voidage.) The superficial velocity U
- *    enters through the face exactly, whatever the bed does, and the gas volume balance makes the outflow through the
- *    open top (at gas.pressure) U A minus the change of the gas volume, which averages to
- *    zero: no controller on a pressure is needed. The side faces are slip planes by default
- *    (fluidised_bed.gas_walls = slip: a slice of a wide bed, as fixed_bed.c) or no-slip walls
- *    (wall). Departure from the issue's no-slip column: the vertices on a no-slip face are
+ *    enters through the face exactly, whatever the bed does, and the gas volume balance
+ *    makes the outflow through the open top (at gas.pressure) U A minus the change of the
+ *    gas volume, which averages to zero: no controller on a pressure is needed. The side
+ *    faces are slip planes by default (fluidised_bed.gas_walls = slip: a slice of a wide
+ *    bed, as fixed_bed.c) or no-slip walls (wall). Departure from the issue's no-slip column: the vertices on a no-slip face are
  *    held at u' = 0, so the wall takes the gas momentum of their control volumes, 4 n / (n +
  *    1)^2 of the cross-section at n cells across (5/9 at 3); the gas then runs through the
  *    middle at about 9/4 U, the particles by the walls get little drag, and the measured
@@ -53,8 +53,8 @@
  *  - Velocities: fluidised_bed.velocities, each held for at least fluidised_bed.stage_time
  *    (auto 40 sqrt(H/g), H the packed bed) and then until the pressure drop's steady window
  *    (src/core/series.c: MSER-5, a stationarity test, blocking standard error) has a relative
- *    error below fluidised_bed.target_error, at most 4 stage_time; or gas.superficial_velocity
- *    alone.
+ *    error below fluidised_bed.target_error and passes the test or drifts by less than that
+ *    (steady_enough), at most 4 stage_time; or gas.superficial_velocity alone.
  *  - Measured, every gas step: the pressure drop, the dynamic pressure p - rho_g g.x at the
  *    distributor (the layer means of the two lowest cell layers extrapolated linearly to the
  *    face) minus its layer mean in the top layer (above the lid, so above the bed whatever
@@ -62,13 +62,17 @@
  *    reading is least sure: the face's vertices are held, so the drag on their control
  *    volumes goes to the distributor; reading it from that drag instead (p_0 + sum_v A_v
  *    (h/2) f_z,v / eps_v / A) gave 1 to 2 % less on beds at rest than the weight less the
- *    floor's load, the extrapolation 0 to 0.8 % more (docs/validation.md); U at the top (outflow over the area); the bed height
+ *    floor's load, the extrapolation 0 to 0.8 % more (docs/validation.md). The dynamic
+ *    pressure difference leaves out the gas's momentum flux, rho_g U^2 (1/eps - 1) (the gas
+ *    enters the bed at U/eps and leaves it at U): 1.2 % of W for 2 mm glass at 1.8 m/s.
+ *    Also: U at the top (outflow over the area); the bed height
  *    2 <z> (twice the particles' mean centre height: the height of a uniform bed with the
  *    same centroid, insensitive to the few particles thrown up); the mean voidage 1 - N V_p /
  *    (A H); the particles' mean vertical velocity and the rms of their velocity about the
- *    mean; the elastic load of the floor (less the lid's) per area, sum k_n overlap / A, so
- *    that (pressure drop + floor load) / weight shows the momentum balance even where the
- *    floor carries part of the bed. Each stage reports the means over the pressure drop's
+ *    mean; the elastic load of the floor (less the lid's) per area, sum k_n overlap / A,
+ *    averaged over every DEM step (the DEM steps one at a time), so that (pressure drop +
+ *    floor load) / weight shows the momentum balance even where the floor carries part of
+ *    the bed. Each stage reports the means over the pressure drop's
  *    steady window.
  *  - U_mf from the curve: the intersection of the fixed-bed branch with W: a least-squares
  *    a U + b U^2 (b >= 0; a U alone from one point) through the stages with dp < 0.85 W of
