@@ -37,8 +37,8 @@
  *    makes the outflow through the open top (at gas.pressure) U A minus the change of the
  *    gas volume, which averages to zero: no controller on a pressure is needed. The side
  *    faces are slip planes by default (fluidised_bed.gas_walls = slip: a slice of a wide
- *    bed, as fixed_bed.c) or no-slip walls (wall). Departure from the issue's no-slip column: the vertices on a no-slip face are
- *    held at u' = 0, so the wall takes the gas momentum of their control volumes, 4 n / (n +
+ *    bed, as fixed_bed.c) or no-slip walls (wall). Departure from the issue's no-slip
+ *    column: the vertices on a no-slip face are held at u' = 0, so the wall takes the gas momentum of their control volumes, 4 n / (n +
  *    1)^2 of the cross-section at n cells across (5/9 at 3); the gas then runs through the
  *    middle at about 9/4 U, the particles by the walls get little drag, and the measured
  *    pressure drop plus the floor's load came to 1.23 of the weight on a 3 x 3-cell column
