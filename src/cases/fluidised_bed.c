@@ -37,12 +37,13 @@
  *    makes the outflow through the open top (at gas.pressure) U A minus the change of the
  *    gas volume, which averages to zero: no controller on a pressure is needed. The side
  *    faces are slip planes by default (fluidised_bed.gas_walls = slip: a slice of a wide
- *    bed, as fixed_bed.c) or no-slip walls (wall). Departure from the issue's no-slip
- *    column: the vertices on a no-slip face are held at u' = 0, so the wall takes the gas momentum of their control volumes, 4 n / (n +
- *    1)^2 of the cross-section at n cells across (5/9 at 3); the gas then runs through the
- *    middle at about 9/4 U, the particles by the walls get little drag, and the measured
- *    pressure drop plus the floor's load came to 1.23 of the weight on a 3 x 3-cell column
- *    (0.97 with slip faces, docs/validation.md): no-slip walls need many cells across.
+ *    bed, as fixed_bed.c) or no-slip walls (wall). Departure from the issue's no-slip column:
+ *    the vertices on a no-slip face are held at u' = 0, so the wall takes the gas momentum of
+ *    their control volumes, 4 n / (n + 1)^2 of the cross-section at n cells across (5/9 at 3);
+ *    the gas then runs through the middle at about 9/4 U, the particles by the walls get
+ *    little drag, and the measured pressure drop plus the floor's load came to 1.23 of the
+ *    weight on a 3 x 3-cell column (0.97 with slip faces, docs/validation.md): no-slip walls
+ *    need many cells across.
  *  - Coupling: through hf_gascase_coupling_params (so the [gas] drag options apply), hooks on
  *    the DEM, a gas step every N DEM steps (hf_gascase_steps_per_gas_step with a particle
  *    speed bound 2 U / eps_packed + sqrt(g h), fixed for a stage so that the samples are
