@@ -1000,9 +1000,9 @@ void hf_config_print(const hf_config *cfg, void *stdio_file)
                                eff, sizeof eff);
             snprintf(note + nl, sizeof note - nl, " (effective %s m)", eff);
         }
-        /* every line within the INI reader's limit (inih: 200 with its newline): a long
-         * value (a list) gets its comment on the line before, cut to fit */
-        if (strlen(line) + 37 + strlen(note) < 199)
+        /* a long value (a list) that would take its line past the INI reader's limit
+         * (inih: 200 with its newline) gets its comment on the line before, cut to fit */
+        if (strlen(line) <= 34 || strlen(line) + 37 + strlen(note) < 199)
             fprintf(out, "%-34s ; %s\n", line, note);
         else
             fprintf(out, "; %.195s\n%s\n", note, line);
