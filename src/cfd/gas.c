@@ -16,7 +16,14 @@
  * component odd, tangential even; open: all components even (zero normal gradient); eps even;
  * p even at wall/slip faces and p_ghost = 2 p_face - p_inside at open faces (p = p_face on the
  * face, hydrostatic along it). Vertices on wall faces or touching a solid cell are held at
- * u' = 0; on slip faces the normal component is.
+ * u' = 0; on slip faces the normal component is. Inflow faces: the face's vertices hold u' = w
+ * along the inward normal (tangential 0), except those on a wall face or touching a solid
+ * cell, which hold 0 (no slip); w = u_in A / (the flux of a unit w), so that the face carries
+ * exactly u_in A (w = u_in, and u_in h^2 through every cell face, where the sides are slip or
+ * open). The ghosts are odd about the face values (2 a_face - a_inside), p even, p' with zero
+ * normal gradient: the pressure correction leaves the inflow fluxes as they are. (The
+ * inflow's normal value on the edge vertices shared with a no-slip wall gave no steady state:
+ * the pressure drifted by the same amount every step.)
  *
  * Spatial terms at a vertex, with w = u'/eps_v (eps_v: mean of the 8 surrounding cells):
  *   advection   (w.grad)u'_i: third-order upwind-biased differences (kappa = 1/3) along each
@@ -90,10 +97,10 @@ void hf_gas_free(hf_gas *g)
     for (int d = 0; d < 3; d++) {
         free(g->u[d]); free(g->ua[d]); free(g->us[d]); free(g->un[d]); free(g->R0[d]);
         free(g->R1[d]); free(g->w[d]); free(g->fex[d]); free(g->F[d]); free(g->Fs[d]);
-        free(g->kf[d]);
+        free(g->kf[d]); free(g->ufix[d]);
     }
     for (int s = 0; s < 6; s++) free(g->sig[s]);
-    free(g->fix); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
+    free(g->fix); free(g->inflow_free); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
     free(g->p); free(g->pc); free(g->rhs); free(g->sol); free(g->s_new); free(g->s_used);
     free(g->csum); free(g->cabs);
     hf_poisson_free(g->ps);
@@ -114,6 +121,7 @@ static void fill_vertex_ghosts(const hf_gas *g, double *a[3])
         int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
         for (int hi = 0; hi < 2; hi++) {
             hf_cfd_bc_type t = bc_of(g, d, hi);
+            const int inflow = t == HF_CFD_BC_INFLOW;
             double sgn[3];
             for (int c = 0; c < 3; c++)
                 sgn[c] = t == HF_CFD_BC_WALL ? -1.0 : (t == HF_CFD_BC_SLIP && c == d) ? -1.0 : 1.0;
@@ -128,6 +136,14 @@ static void fill_vertex_ghosts(const hf_gas *g, double *a[3])
                         if (is[d] < 0) is[d] = 0;
                         if (is[d] > g->n[d]) is[d] = g->n[d];
                         size_t vg = VI(g, ig[0], ig[1], ig[2]), vs = VI(g, is[0], is[1], is[2]);
+                        if (inflow) {
+                            /* odd about the values held on the face */
+                            int iface[3] = {ig[0], ig[1], ig[2]};
+                            iface[d] = hi ? g->n[d] : 0;
+                            size_t vf = VI(g, iface[0], iface[1], iface[2]);
+                            for (int c = 0; c < 3; c++) a[c][vg] = 2.0 * a[c][vf] - a[c][vs];
+                            continue;
+                        }
                         for (int c = 0; c < 3; c++) a[c][vg] = sgn[c] * a[c][vs];
                     }
         }
@@ -222,9 +238,11 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         ok &= (g->F[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->Fs[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->kf[d] = calloc(nf[d], sizeof(double))) != NULL;
+        ok &= (g->ufix[d] = calloc(g->nvp, sizeof(double))) != NULL;
     }
     for (int s = 0; s < 6; s++) ok &= (g->sig[s] = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->fix = calloc(g->nvp, 1)) != NULL;
+    ok &= (g->inflow_free = calloc(g->nvp, 1)) != NULL;
     ok &= (g->beta = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv_prev = calloc(g->nvp, sizeof(double))) != NULL;
@@ -249,13 +267,20 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
             for (int i = 0; i <= g->n[0]; i++) {
                 int idx[3] = {i, j, k};
                 unsigned char b = 0;
+                double uf[3] = {0.0, 0.0, 0.0};
+                int on_wall = 0;
                 for (int d = 0; d < 3; d++)
                     for (int hi = 0; hi < 2; hi++) {
                         if (idx[d] != (hi ? g->n[d] : 0)) continue;
                         hf_cfd_bc_type t = bc_of(g, d, hi);
-                        if (t == HF_CFD_BC_WALL) b |= 7;
+                        if (t == HF_CFD_BC_WALL) b |= 7, on_wall = 1;
                         else if (t == HF_CFD_BC_SLIP) b |= (unsigned char)(1u << d);
+                        else if (t == HF_CFD_BC_INFLOW) {
+                            b |= 7;
+                            uf[d] = hi ? -1.0 : 1.0; /* times the face's scaled velocity */
+                        }
                     }
+                int touches_solid = 0;
                 for (int c = 0; c < 2 && b != 7; c++)
                     for (int bb = 0; bb < 2; bb++)
                         for (int a = 0; a < 2; a++) {
@@ -266,10 +291,19 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                             if (ci >= g->n[0]) ci = g->n[0] - 1;
                             if (cj >= g->n[1]) cj = g->n[1] - 1;
                             if (ck >= g->n[2]) ck = g->n[2] - 1;
-                            if (solid_at(g, ci, cj, ck)) b = 7;
+                            if (solid_at(g, ci, cj, ck)) b = 7, touches_solid = 1;
                         }
                 g->fix[VI(g, i, j, k)] = b;
+                for (int d = 0; d < 3; d++)
+                    g->u[d][VI(g, i, j, k)] = g->ufix[d][VI(g, i, j, k)] =
+                        (touches_solid || on_wall) ? 0.0 : uf[d];
+                g->inflow_free[VI(g, i, j, k)] = !touches_solid && !on_wall;
             }
+    for (int f = 0; f < 6; f++)
+        if (grid->bc[f].type == HF_CFD_BC_INFLOW) {
+            st = hf_gas_set_inflow(g, f, grid->bc[f].p);
+            if (st != HF_OK) { hf_gas_free(g); return st; }
+        }
     for (size_t c = 0; c < g->ncp; c++) g->eps[c] = g->eps_prev[c] = 1.0;
     /* hydrostatic start: p = p_ref + rho g.(x - x_ref), referenced to the first open face */
     g->p_ref = 0.0;
@@ -339,6 +373,51 @@ hf_status hf_gas_set_forces(hf_gas *g, const double *f, const double *beta)
     return HF_OK;
 }
 
+hf_status hf_gas_set_inflow(hf_gas *g, int face, double u_in)
+{
+    if (!g || face < 0 || face > 5 || g->grid.bc[face].type != HF_CFD_BC_INFLOW ||
+        !isfinite(u_in))
+        return HF_EINVAL;
+    const int d = face / 2, hi = face % 2, e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    const int fi = hi ? g->n[d] : 0;
+    /* The face's vertices that lie on no wall face and touch no solid cell hold the inflow,
+     * the others 0 (no slip): with a value w on the free ones, the face fluxes (means of
+     * their 4 vertices) sum to w h^2 sum_f (free share of f); w is chosen so that this is
+     * u_in times the area of the face's fluid cells. */
+    double share = 0.0, cells = 0.0;
+    for (int b = 0; b < g->n[e2]; b++)
+        for (int a = 0; a < g->n[e1]; a++) {
+            int ic[3];
+            ic[d] = hi ? g->n[d] - 1 : 0;
+            ic[e1] = a;
+            ic[e2] = b;
+            if (solid_at(g, ic[0], ic[1], ic[2])) continue;
+            cells += 1.0;
+            for (int bb = 0; bb < 2; bb++)
+                for (int aa = 0; aa < 2; aa++) {
+                    int v[3];
+                    v[d] = fi;
+                    v[e1] = a + aa;
+                    v[e2] = b + bb;
+                    share += 0.25 * g->inflow_free[VI(g, v[0], v[1], v[2])];
+                }
+        }
+    if (cells > 0.0 && !(share > 0.0)) return HF_EINVAL; /* no free vertex to carry it */
+    g->grid.bc[face].p = u_in;
+    const double w = share > 0.0 ? u_in * cells / share : 0.0, un = hi ? -w : w;
+    for (int k = 0; k <= g->n[2]; k++)
+        for (int j = 0; j <= g->n[1]; j++)
+            for (int i = 0; i <= g->n[0]; i++) {
+                const int idx[3] = {i, j, k};
+                if (idx[d] != fi) continue;
+                const size_t q = VI(g, i, j, k);
+                if (!g->inflow_free[q]) continue;
+                g->ufix[d][q] = un;
+                g->u[d][q] = un;
+            }
+    return HF_OK;
+}
+
 hf_status hf_gas_set_velocity(hf_gas *g, const double *u)
 {
     if (!g || !u) return HF_EINVAL;
@@ -347,7 +426,7 @@ hf_status hf_gas_set_velocity(hf_gas *g, const double *u)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t v = hf_cfd_vertex_index(&g->grid, i, j, k), q = VI(g, i, j, k);
-                for (int d = 0; d < 3; d++) g->u[d][q] = (g->fix[q] >> d & 1) ? 0.0 : u[3 * v + d];
+                for (int d = 0; d < 3; d++) g->u[d][q] = (g->fix[q] >> d & 1) ? g->ufix[d][q] : u[3 * v + d];
             }
     return HF_OK;
 }
@@ -411,7 +490,8 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t q = VI(g, i, j, k);
                 double ie = 1.0 / epsv[q];
-                for (int d = 0; d < 3; d++) g->w[d][q] = g->fix[q] >> d & 1 ? 0.0 : u[d][q] * ie;
+                for (int d = 0; d < 3; d++)
+                    g->w[d][q] = (g->fix[q] >> d & 1 ? g->ufix[d][q] : u[d][q]) * ie;
             }
     fill_vertex_ghosts(g, g->w);
     if (nu > 0.0) {
@@ -651,7 +731,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                 size_t q = VI(g, i, j, k);
                 double cf = (dt / rho) * g->epsv[q] / (1.0 + dt * (g->beta[q] / rho + g->dvis)) * (0.25 / h);
                 for (int c = 0; c < 3; c++) {
-                    double v = (g->fix[q] >> c & 1) ? 0.0 : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
+                    double v = (g->fix[q] >> c & 1) ? g->ufix[c][q] : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
                     if (!isfinite(v)) return HF_ENONFINITE;
                     uo[c][q] = v;
                 }
@@ -689,7 +769,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                 double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
                     g->ua[c][q] = (g->fix[q] >> c & 1)
-                                      ? 0.0
+                                      ? g->ufix[c][q]
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] + dt * g->R0[c][q]) / den;
             }
     if (g->par.project_stages) {
@@ -705,7 +785,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                 double den = 1.0 + dt * (g->beta[q] / rho + g->dvis);
                 for (int c = 0; c < 3; c++)
                     g->us[c][q] = (g->fix[q] >> c & 1)
-                                      ? 0.0
+                                      ? g->ufix[c][q]
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] +
                                          0.5 * dt * (g->R0[c][q] + g->R1[c][q])) / den;
             }
