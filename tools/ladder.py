@@ -22,11 +22,13 @@ fig7_ladder.png (Q_vacuum/Q_gas against St per rung, with Eq. 14/Eq. 25) and
 fig3_ladder.png (the outlet profiles of each rung at one scale against Eq. 24).
 """
 import argparse
+import atexit
 import json
 import math
 import os
 import subprocess
 import sys
+import tempfile
 
 from plot_sweep import lambert_v, rows_of, theory_curves
 from results_table import base_value
@@ -76,9 +78,27 @@ def load(top):
     return gas, vac
 
 
+_clean = {}
+
+
+def base_of(run):
+    """The run's sweep configuration (DIR/base.ini) without its comments, in a temporary file:
+    a base.ini written by another version may carry comment lines this one's reader refuses
+    as too long."""
+    path = os.path.join(os.path.dirname(run["dir"]), "base.ini")
+    if path not in _clean:
+        f = tempfile.NamedTemporaryFile("w", suffix=".ini", delete=False)
+        for line in open(path):
+            f.write(line.split(";", 1)[0].rstrip() + "\n")
+        f.close()
+        atexit.register(os.unlink, f.name)
+        _clean[path] = f.name
+    return _clean[path]
+
+
 def theory_at(hf, run, alpha, viscosity=None):
     """Eq. (25) for a run's scale and hemisphere density at the given alpha (and viscosity)."""
-    cmd = [hf, "theory", os.path.join(os.path.dirname(run["dir"]), "base.ini"),
+    cmd = [hf, "theory", base_of(run),
            "--scale", f"{run['scale']:.9g}", "--json",
            "--set", f"theory.bulk_density={run['bulk_density_hemisphere']:.9g}",
            "--set", f"theory.voidage={run['hemisphere_voidage']:.9g}",
@@ -179,7 +199,7 @@ def main():
               f"{g.get('steps_discharge', 0):.3g} | {g.get('stop_reason', '')} |")
 
     # theory curves over the scales, with the mean hemisphere density of the gas runs
-    base = os.path.join(os.path.dirname(gas[0]["dir"]), "base.ini")
+    base = base_of(gas[0])
     rhos = [g["bulk_density_hemisphere"] for g in gas if g.get("bulk_density_hemisphere")]
     rho_b = sum(rhos) / len(rhos)
     smin, smax = min(g["scale"] for g in gas), max(g["scale"] for g in gas)

@@ -642,6 +642,8 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     hf_json_init(&j, f);
     hf_json_begin_object(&j, NULL);
     hf_json_string(&j, "case", "fluidised_bed");
+    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
+    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
     const hf_fluidised_stage *last = &r->stages[r->stages_done > 0 ? r->stages_done - 1 : 0];
     stage_json(&j, last, W, ut);
     hf_json_int(&j, "particles", r->particles);
