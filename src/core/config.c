@@ -847,6 +847,19 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
                       nfi, origin_of(cfg, "gas", "force_interval"));
         bad = 1;
     }
+    /* the drag settings need a gas: the box case has none (refused when not the defaults,
+     * which a printed configuration read back lists) */
+    static const char *const gas_only[] = {"drag", "solve"};
+    const int not_default[] = {cfg->gas.drag != 0 /* difelice */, !cfg->gas.solve};
+    for (size_t k = 0; k < sizeof gas_only / sizeof gas_only[0]; k++)
+        if (cfg->case_.type == HF_CASE_BOX && not_default[k]) {
+            hf_diag_error(diag,
+                          "gas.%s (%s) cannot apply to case.type = box, which has no gas (it "
+                          "applies to the hopper with gas.enabled = yes, settling, fixed_bed and "
+                          "fluidised_bed)",
+                          gas_only[k], origin_of(cfg, "gas", gas_only[k]));
+            bad = 1;
+        }
     /* a gas held at rest has no pressure gradient to push the particles */
     if (!cfg->gas.solve) {
         if (cfg->case_.type == HF_CASE_FIXED_BED || cfg->case_.type == HF_CASE_FLUIDISED_BED) {

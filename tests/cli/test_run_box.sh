@@ -29,5 +29,7 @@ out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set box.wals=xlo -
 [[ $rc -eq 2 ]] && grep -q "did you mean box.walls" <<<"$out" && ok || bad "typo: rc=$rc $out"
 out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set run.duration=auto --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "the box case has no natural end" <<<"$out" && ok || bad "box without duration: rc=$rc"
+out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set gas.drag=stokes --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "gas.drag (--set gas.drag=stokes) cannot apply to case.type = box" <<<"$out" && ok || bad "gas.drag in the box: rc=$rc $out"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
