@@ -220,17 +220,8 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
                       cfg->run.gravity[0], cfg->run.gravity[1], cfg->run.gravity[2]);
         return HF_EINVAL;
     }
-    double h = hf_gascase_cell_size(cfg), H_target;
-    if (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) {
-        const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
-        r->n[0] = (int)fmax(1.0, floor(wx / h + 0.5));
-        h = wx / r->n[0];
-        r->n[1] = (int)fmax(1.0, floor(wy / h + 0.5));
-        H_target = cfg->box.hi[2] - cfg->box.lo[2];
-    } else {
-        r->n[0] = r->n[1] = 3;
-        H_target = 5.0 * h;
-    }
+    double h;
+    const double H_target = hf_gascase_column(cfg, 5.0, r->n, &h);
     r->h = h;
     if (h < r->d) {
         hf_diag_error(diag, "fixed_bed: gas cells of %g m are smaller than the spheres (%g m)", h,
@@ -378,9 +369,7 @@ hf_status hf_fixed_bed_write(const hf_config *cfg, const hf_fixed_bed_result *r,
     hf_json_init(&j, f);
     hf_json_begin_object(&j, NULL);
     hf_json_string(&j, "case", "fixed_bed");
-    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
-    hf_json_bool(&j, "gas_solve", cfg->gas.solve);
-    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
+    hf_gascase_json_drag(cfg, &j);
     hf_json_number(&j, "pressure_drop", r->pressure_drop);
     hf_json_number(&j, "bed_height", r->bed_height);
     hf_json_number(&j, "bed_voidage", r->bed_voidage);

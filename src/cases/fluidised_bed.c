@@ -258,17 +258,8 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     }
     r->ramp = vl->n > 1;
     /* the column */
-    double h = hf_gascase_cell_size(cfg), H_target;
-    if (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) {
-        const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
-        r->n[0] = (int)fmax(1.0, floor(wx / h + 0.5));
-        h = wx / r->n[0];
-        r->n[1] = (int)fmax(1.0, floor(wy / h + 0.5));
-        H_target = cfg->box.hi[2] - cfg->box.lo[2];
-    } else {
-        r->n[0] = r->n[1] = 3;
-        H_target = 6.0 * h;
-    }
+    double h;
+    const double H_target = hf_gascase_column(cfg, 6.0, r->n, &h);
     r->h = h;
     if (h < d) {
         hf_diag_error(diag, "fluidised_bed: gas cells of %g m are smaller than the particles "
@@ -642,8 +633,7 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     hf_json_init(&j, f);
     hf_json_begin_object(&j, NULL);
     hf_json_string(&j, "case", "fluidised_bed");
-    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
-    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
+    hf_gascase_json_drag(cfg, &j);
     const hf_fluidised_stage *last = &r->stages[r->stages_done > 0 ? r->stages_done - 1 : 0];
     stage_json(&j, last, W, ut);
     hf_json_int(&j, "particles", r->particles);

@@ -28,6 +28,16 @@ hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps,
                                  void (*after)(void *ctx, const hf_gas *gas, double dt),
                                  void *ctx);
 
+/* The drag settings a gas run reports in summary.json: gas_drag, gas_solve,
+ * pressure_gradient_force. */
+struct hf_json;
+void hf_gascase_json_drag(const hf_config *cfg, struct hf_json *j);
+/* The square column of the fixed and fluidised beds: with [box] lo/hi set, n[0] x n[1] cells
+ * (the x width in whole cells, the cell side h adjusted to it, y rounded to that h) and the
+ * box's height as the target bed height; else 3 x 3 cells of hf_gascase_cell_size and
+ * auto_cells_high cells. Sets n[0], n[1], *h; returns the target bed height, m. */
+double hf_gascase_column(const hf_config *cfg, double auto_cells_high, int n[2], double *h);
+
 /* ---- settling: one sphere falling from rest in still gas in a closed box ---------------- */
 typedef struct hf_settling_result {
     double d, rho_p;             /* particle, m and kg/m^3 */

@@ -11,6 +11,8 @@
  */
 #include "cases/gas_cases.h"
 
+#include "io/json.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -78,4 +80,25 @@ hf_status hf_gascase_gas_advance(hf_gas *gas, double T, long *substeps,
             after(ctx, gas, T / (double)m);
     }
     return HF_OK;
+}
+
+void hf_gascase_json_drag(const hf_config *cfg, hf_json *j)
+{
+    hf_json_string(j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
+    hf_json_bool(j, "gas_solve", cfg->gas.solve);
+    hf_json_bool(j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
+}
+
+double hf_gascase_column(const hf_config *cfg, double auto_cells_high, int n[2], double *h)
+{
+    *h = hf_gascase_cell_size(cfg);
+    if (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) {
+        const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
+        n[0] = (int)fmax(1.0, floor(wx / *h + 0.5));
+        *h = wx / n[0];
+        n[1] = (int)fmax(1.0, floor(wy / *h + 0.5));
+        return cfg->box.hi[2] - cfg->box.lo[2];
+    }
+    n[0] = n[1] = 3;
+    return auto_cells_high * *h;
 }

@@ -38,6 +38,7 @@
  */
 #include "cases/hopper.h"
 
+#include "cases/gas_cases.h"
 #include "cases/hopper_gas.h"
 #include "cases/measure.h"
 #include "cases/packing.h"
@@ -1184,9 +1185,7 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
         hf_json_number(&j, "pressure_headspace", gm.p_head);
         hf_json_number(&j, "pressure_outlet", gm.p_outlet);
         hf_json_number(&j, "bed_pressure_drop", gm.bed_pressure_drop);
-        hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)h->cfg.gas.drag));
-        hf_json_bool(&j, "gas_solve", h->cfg.gas.solve);
-        hf_json_bool(&j, "pressure_gradient_force", h->cfg.gas.pressure_gradient_force);
+        hf_gascase_json_drag(&h->cfg, &j);
         /* inside the free-fall hemisphere: what Eqs. (16)-(17) assume (up positive) */
         const double eps_h = 1.0 - h->phi_hemi, vzh = gm.hemi[HF_HEMI_VZ];
         const double alpha_th = tok ? (h->cfg.gas.solve ? h->cfg.theory.alpha : 0.0) : NAN;

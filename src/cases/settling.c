@@ -394,9 +394,7 @@ hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, c
     hf_json_number(&j, "particle_density", r->rho_p);
     hf_json_number(&j, "gas_density", cfg->gas.density);
     hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
-    hf_json_string(&j, "gas_drag", hf_drag_law_name((hf_drag_law)cfg->gas.drag));
-    hf_json_bool(&j, "gas_solve", cfg->gas.solve);
-    hf_json_bool(&j, "pressure_gradient_force", cfg->gas.pressure_gradient_force);
+    hf_gascase_json_drag(cfg, &j);
     hf_json_number(&j, "terminal_velocity", r->vt);
     hf_json_number(&j, "relaxation_time", r->tau_fit);
     hf_json_number(&j, "relaxation_time_63", r->tau_63);
