@@ -16,6 +16,9 @@ find_package(PkgConfig REQUIRED)
 find_package(GSL REQUIRED)
 pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 find_package(OpenMP COMPONENTS C)
+# MPI (Open MPI from Debian): the decomposition over ranks (src/par). A plain run does not
+# start it (src/par/par.h).
+find_package(MPI REQUIRED COMPONENTS C)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes)
 # Math functions need not set errno (nothing reads it): sqrt compiles to one instruction
@@ -40,7 +43,7 @@ add_library(hopperflow_lib STATIC ${HF_LIB_SOURCES})
 set_target_properties(hopperflow_lib PROPERTIES OUTPUT_NAME hopperflow)
 target_include_directories(hopperflow_lib PUBLIC ${PROJECT_SOURCE_DIR}/include
                                           PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(hopperflow_lib PUBLIC GSL::gsl PkgConfig::INIH m)
+target_link_libraries(hopperflow_lib PUBLIC GSL::gsl PkgConfig::INIH MPI::MPI_C m)
 if(OpenMP_C_FOUND)
   target_link_libraries(hopperflow_lib PUBLIC OpenMP::OpenMP_C)
 endif()

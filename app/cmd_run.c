@@ -25,6 +25,8 @@
 #include "cases/hopper_gas.h"
 #include "io/csv.h"
 #include "io/json.h"
+#include "par/domain.h"
+#include "par/par.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -86,8 +88,38 @@ static void flush_diag(hf_diag *d)
     hf_diag_init(d);
 }
 
+/* What the box case reports, summed over the ranks. */
+typedef struct box_totals {
+    long removed, removed_face[6], left;
+    double max_overlap, kinetic_energy;
+    hf_domain_stats dom;
+} box_totals;
+
+static box_totals box_totals_get(const hf_dem *s)
+{
+    box_totals t;
+    memset(&t, 0, sizeof t);
+    long c[8] = {s->removed, 0, 0, 0, 0, 0, 0, (long)s->p.n};
+    for (int k = 0; k < 6; k++)
+        c[1 + k] = s->removed_face[k];
+    hf_par_sum_long(c, 8);
+    t.removed = c[0];
+    for (int k = 0; k < 6; k++)
+        t.removed_face[k] = c[1 + k];
+    t.left = c[7];
+    t.max_overlap = s->max_overlap;
+    hf_par_max(&t.max_overlap, 1);
+    t.kinetic_energy = hf_dem_kinetic_energy(s);
+    hf_par_sum(&t.kinetic_energy, 1);
+    if (s->dom)
+        t.dom = hf_domain_stats_get(s->dom);
+    else
+        t.dom.ranks = 1, t.dom.imbalance = t.dom.imbalance_max = 1.0;
+    return t;
+}
+
 static int write_summary(const char *path, const hf_config *cfg, const hf_box_info *info,
-                         const hf_dem *s, double wall_s, const char *status)
+                         const hf_dem *s, const box_totals *t, double wall_s, const char *status)
 {
     FILE *f = fopen(path, "w");
     if (!f)
@@ -108,19 +140,26 @@ static int write_summary(const char *path, const hf_config *cfg, const hf_box_in
     hf_json_number(&j, "restitution", cfg->particles.restitution);
     hf_json_number(&j, "friction", cfg->particles.friction);
     hf_json_int(&j, "particles_in", info->n_in);
-    hf_json_int(&j, "particles_out", s->removed);
-    hf_json_int(&j, "particles_left", (long long)s->p.n);
+    hf_json_int(&j, "particles_out", t->removed);
+    hf_json_int(&j, "particles_left", t->left);
     hf_json_begin_object(&j, "particles_out_by_face");
     static const char *const faces[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
     for (int k = 0; k < 6; k++)
-        hf_json_int(&j, faces[k], s->removed_face[k]);
+        hf_json_int(&j, faces[k], t->removed_face[k]);
     hf_json_end_object(&j);
-    hf_json_number(&j, "max_overlap_fraction", s->max_overlap);
-    hf_json_number(&j, "kinetic_energy", hf_dem_kinetic_energy(s));
+    hf_json_number(&j, "max_overlap_fraction", t->max_overlap);
+    hf_json_number(&j, "kinetic_energy", t->kinetic_energy);
     hf_json_number(&j, "wall_seconds", wall_s);
     const double ps = (double)info->n_in * (double)s->step;
     hf_json_number(&j, "particle_steps_per_second", wall_s > 0.0 ? ps / wall_s : 0.0);
     hf_json_int(&j, "neighbour_builds", s->nl.builds);
+    hf_json_int(&j, "ranks", t->dom.ranks);
+    hf_json_int(&j, "threads", hf_dem_threads(s));
+    hf_json_number(&j, "imbalance", t->dom.imbalance);
+    hf_json_number(&j, "imbalance_max", t->dom.imbalance_max);
+    hf_json_number(&j, "ghosts_per_rank", t->dom.ghosts);
+    hf_json_int(&j, "migrated", t->dom.migrated);
+    hf_json_number(&j, "communication_seconds", t->dom.comm_seconds);
     return hf_json_finish(&j);
 }
 
@@ -130,42 +169,71 @@ static int run_box(const hf_config *cfg, const char *out, int threads)
     hf_diag_init(&diag);
     hf_dem s;
     hf_box_info info;
+    const int root = hf_par_rank() == 0;
+    /* every rank reads the same file and sets up the same engine; the first build keeps
+     * each rank's own particles */
     hf_status st = hf_box_setup(cfg, &s, &info, &diag);
-    flush_diag(&diag);
+    if (root)
+        flush_diag(&diag);
     if (st != HF_OK) {
         hf_dem_free(&s);
         return st == HF_EINVAL || st == HF_EIO ? 2 : 1;
     }
+    hf_diag_free(&diag);
+    hf_diag_init(&diag);
     s.threads = threads;
+    hf_domain *dom = NULL;
+    if (hf_par_size() > 1) {
+        if (!(dom = hf_domain_new())) {
+            hf_dem_free(&s);
+            return 1;
+        }
+        hf_domain_attach(dom, &s, 1);
+    }
     char path[4200];
-    fprintf(stderr,
-            "run: %ld particles, k_n = %g N/m%s, dt = %g s%s (t_c = %g s), %ld steps\n",
-            info.n_in, info.kn, info.kn_auto ? " (auto)" : "", info.dt,
-            info.dt_auto ? " (auto)" : "", info.tc, info.steps);
+    if (root)
+        fprintf(stderr,
+                "run: %ld particles, k_n = %g N/m%s, dt = %g s%s (t_c = %g s), %ld steps%s\n",
+                info.n_in, info.kn, info.kn_auto ? " (auto)" : "", info.dt,
+                info.dt_auto ? " (auto)" : "", info.tc, info.steps,
+                dom ? ", on several MPI ranks" : "");
     const double t0 = wall_now();
     st = hf_dem_run(&s, info.steps, &diag);
-    const double wall_s = wall_now() - t0;
-    int rc = 0;
-    if (st != HF_OK) {
-        snprintf(path, sizeof path, "%s/checkpoint.csv", out);
-        hf_csv_write_particles(path, &s.p, 1, &diag);
-        hf_diag_error(&diag, "the last state is in %s", path);
-        rc = 1;
+    double wall_s = wall_now() - t0;
+    hf_par_max(&wall_s, 1);
+    int rc = st != HF_OK;
+    if (rc || !root)
+        flush_diag(&diag);
+    hf_particles all;
+    const hf_status gst = hf_domain_gather(&s, &all, 0);
+    const box_totals t = box_totals_get(&s);
+    if (root) {
+        if (rc) {
+            snprintf(path, sizeof path, "%s/checkpoint.csv", out);
+            if (gst == HF_OK)
+                hf_csv_write_particles(path, &all, 1, &diag);
+            hf_diag_error(&diag, "the last state is in %s", path);
+        }
+        snprintf(path, sizeof path, "%s/final.csv", out);
+        if (rc == 0 && (gst != HF_OK || hf_csv_write_particles(path, &all, 0, &diag) != HF_OK))
+            rc = 1;
+        snprintf(path, sizeof path, "%s/summary.json", out);
+        if (write_summary(path, cfg, &info, &s, &t, wall_s, rc ? "failed" : "ok")) {
+            hf_diag_error(&diag, "%s: cannot write", path);
+            rc = 1;
+        }
+        flush_diag(&diag);
+        if (rc == 0)
+            fprintf(stderr,
+                    "run: %ld steps in %.3g s, %ld particles left, %ld out, largest overlap "
+                    "%.3g d\n",
+                    s.step, wall_s, t.left, t.removed, t.max_overlap);
     }
-    snprintf(path, sizeof path, "%s/final.csv", out);
-    if (rc == 0 && hf_csv_write_particles(path, &s.p, 0, &diag) != HF_OK)
-        rc = 1;
-    snprintf(path, sizeof path, "%s/summary.json", out);
-    if (write_summary(path, cfg, &info, &s, wall_s, rc ? "failed" : "ok")) {
-        hf_diag_error(&diag, "%s: cannot write", path);
-        rc = 1;
-    }
-    flush_diag(&diag);
-    if (rc == 0)
-        fprintf(stderr,
-                "run: %ld steps in %.3g s, %ld particles left, %ld out, largest overlap %.3g d\n",
-                s.step, wall_s, (long)s.p.n, s.removed, s.max_overlap);
+    hf_diag_free(&diag);
+    hf_particles_free(&all);
     hf_dem_free(&s);
+    hf_domain_free(dom);
+    rc = hf_par_any(rc);
     return rc;
 }
 
@@ -540,6 +608,15 @@ int hf_cmd_run(int argc, char **argv)
     }
     if (restart && bed) {
         fprintf(stderr, "error: give --restart or --bed, not both\n");
+        return 2;
+    }
+    static const char *const case_names[] = {"hopper", "box", "settling", "fixed_bed",
+                                             "fluidised_bed"};
+    if (hf_par_size() > 1 && cfg.case_.type != HF_CASE_BOX) {
+        if (hf_par_rank() == 0)
+            fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank only so far (the "
+                            "box case runs on several); run it without mpirun or with -np 1\n",
+                    cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
         return 2;
     }
     switch (cfg.case_.type) {

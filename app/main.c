@@ -5,6 +5,7 @@
 #include "hopperflow.h"
 #include "commands.h"
 #include "io/json.h"
+#include "par/par.h"
 
 #include <gsl/gsl_errno.h>
 #include <math.h>
@@ -400,9 +401,19 @@ static void print_main_help(FILE *f)
     fprintf(f, main_help, list);
 }
 
+static int dispatch(int argc, char **argv);
+
 int main(int argc, char **argv)
 {
     gsl_set_error_handler_off(); /* the library reports through hf_status, never aborts */
+    hf_par_init(&argc, &argv);   /* MPI, only when launched by mpirun or srun */
+    const int rc = dispatch(argc, argv);
+    hf_par_finalize();
+    return rc;
+}
+
+static int dispatch(int argc, char **argv)
+{
     if (argc < 2) {
         /* no arguments: the default case (until the hopper case exists, the theory calculator
          * for the paper's base case) */

@@ -11,6 +11,8 @@
  * symplectic, so an elastic gas keeps its energy to O(dt^2) without drift.
  */
 #include "dem/dem.h"
+#include "par/domain.h"
+#include "par/par.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -96,6 +98,8 @@ long hf_dem_find(const hf_dem *s, int64_t id)
     return -1;
 }
 
+static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag);
+
 hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag)
 {
     if (s->ready)
@@ -106,22 +110,32 @@ hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag)
                       s->dt, s->skin, s->law.kn);
         return HF_EINVAL;
     }
+    hf_particles *p = &s->p;
+    if (p->n) { /* before the build, which sends them to the ghosts */
+        memcpy(p->vp, p->v, 3 * p->n * sizeof(double));
+        memcpy(p->wp, p->omega, 3 * p->n * sizeof(double));
+    }
     double t0 = now();
-    hf_status st = hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s));
+    hf_status st = s->dom ? hf_domain_rebuild(s->dom, s)
+                          : hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s));
     s->t.neigh += now() - t0;
+    if (st == HF_ENONFINITE)
+        return report_nonfinite(s, s->step, diag);
     if (st != HF_OK) {
         hf_diag_error(diag, "DEM: out of memory building the neighbour list");
         return st;
-    }
-    hf_particles *p = &s->p;
-    if (p->n) {
-        memcpy(p->vp, p->v, 3 * p->n * sizeof(double));
-        memcpy(p->wp, p->omega, 3 * p->n * sizeof(double));
     }
     double v2max = 0.0;
     for (size_t i = 0; i < p->n; i++) {
         const double v2 = hf_contact_dot3(p->v + 3 * i, p->v + 3 * i);
         v2max = v2 > v2max ? v2 : v2max;
+    }
+    if (s->dom) {
+        double d2 = 0.0;
+        int inv = 0, bad = 0;
+        hf_domain_reduce_step(s->dom, &v2max, &d2, &inv, &bad);
+        if (bad)
+            return report_nonfinite(s, s->step, diag);
     }
     s->vmax = sqrt(v2max);
     st = hf_dem_forces(s);
@@ -150,7 +164,11 @@ static hf_status report_nonfinite(hf_dem *s, long step, hf_diag *diag)
             return HF_ENONFINITE;
         }
     }
-    hf_diag_error(diag, "non-finite state at step %ld", step);
+    if (s->dom)
+        hf_diag_error(diag, "another MPI rank found a non-finite state at step %ld (its "
+                            "message names the particle)", step);
+    else
+        hf_diag_error(diag, "non-finite state at step %ld", step);
     return HF_ENONFINITE;
 }
 
@@ -382,6 +400,16 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                     track_speed_and_move(p, i, &v2max, &d2max);
             }
         }
+        int rebuild = 0;
+        if (s->dom) { /* the same vmax, displacement and decision on every rank */
+            int bad = !isfinite(v2max);
+            rebuild = !s->nl.start || s->nl.n_built != n;
+            hf_domain_reduce_step(s->dom, &v2max, &d2max, &rebuild, &bad);
+            if (bad) {
+                free(keep);
+                return report_nonfinite(s, s->step + 1, diag);
+            }
+        }
         s->vmax = sqrt(v2max);
         if (!isfinite(v2max)) {
             free(keep);
@@ -397,8 +425,10 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                                 "there are", s->nl.n_built, p->n);
             return st;
         }
-        if (hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
-            st = hf_neigh_build(&s->nl, p, s->skin, nthr);
+        if (out && s->dom)
+            hf_domain_removed(s->dom, s->nl.perm, n);
+        if (rebuild || hf_neigh_needs_build(&s->nl, p->n, s->skin, dt * s->vmax, d2max)) {
+            st = s->dom ? hf_domain_rebuild(s->dom, s) : hf_neigh_build(&s->nl, p, s->skin, nthr);
             if (st == HF_ENONFINITE) {
                 free(keep);
                 return report_nonfinite(s, s->step + 1, diag);
@@ -408,6 +438,10 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                 hf_diag_error(diag, "DEM: out of memory building the neighbour list");
                 return st;
             }
+        } else if (s->dom && (st = hf_domain_forward(s->dom, s)) != HF_OK) {
+            free(keep);
+            hf_diag_error(diag, "DEM: out of memory for the ghost exchange");
+            return st;
         }
         double t2 = now();
         s->t.neigh += t2 - t1;
@@ -464,7 +498,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         s->step++;
         s->time += dt;
         s->t.integrate += now() - t3;
-        if (!isfinite(sum)) {
+        if (s->dom ? hf_par_any(!isfinite(sum)) : !isfinite(sum)) {
             free(keep);
             return report_nonfinite(s, s->step, diag);
         }

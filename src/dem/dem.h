@@ -68,6 +68,15 @@ typedef struct hf_neigh {
     size_t *win_end;
     int win_nt;
     int wreach_ok; /* hf_dem.wreach computed for this list (forces.c); 0 after a build */
+    /* ghosts (hf_particles g0, ng): the list also holds the pairs (i, ghost) of every owned
+     * particle i with the ghosts in reach, under i; never a pair of two ghosts. gidx: the
+     * ghosts by cell, gcs[c] .. gcs[c + 1] - 1 those of cell c. */
+    size_t *gidx, *gcs;
+    size_t cap_gidx, cap_gcs;
+    /* Set by the caller for one build (src/par/domain.c), else NULL: pre[k] is the index in
+     * the list before the build of the particle at k now (k < n; ghost g0 + m at n + m), or
+     * SIZE_MAX for one the list did not hold. NULL: particle k was particle k (one rank). */
+    const size_t *pre;
 } hf_neigh;
 
 typedef struct hf_dem_timers {
@@ -100,6 +109,8 @@ typedef struct hf_dem {
     hf_wall wreach_walls[HF_DEM_MAX_WALLS];
     int wreach_nw;
     int ready;               /* list built and forces of the current state computed */
+    struct hf_domain *dom;   /* the decomposition over MPI ranks (src/par/domain.h); NULL:
+                              * one rank, no ghosts */
     long step;               /* steps taken */
     double time;             /* simulated time, s */
     long removed;            /* particles removed through the faces of the kill box */
@@ -158,6 +169,9 @@ hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *k
  * over the particles.) */
 int hf_neigh_needs_build(const hf_neigh *nl, size_t n, double skin, double margin,
                          double d2max);
+/* Set the history of the listed pair of particles a, b (current indices; a ghost's too) to
+ * h as the spring force on a (h[3]: F_n, no orientation); 0 if the pair is not listed. */
+int hf_neigh_set_history(hf_neigh *nl, size_t a, size_t b, const double h[4]);
 /* History of the pair of global ids (a, b) as the spring force on a; 0 if none. */
 int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,
                      double h[3]);

@@ -131,6 +131,7 @@ static void batch_add(const pair_batch *restrict b, const hf_particles *restrict
                       double *restrict tt)
 {
     pair_sums u = *sums; /* a local copy the compiler can keep in registers */
+    double sink[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     for (int c = 0; c < b->nc; c++) {
         const size_t i = b->i[c], j = b->j[c];
         if (i != u.i) {
@@ -146,18 +147,20 @@ static void batch_add(const pair_batch *restrict b, const hf_particles *restrict
         for (int k = 0; k < HF_CONTACT_HIST; k++)
             hist[HF_CONTACT_HIST * b->q[c] + (size_t)k] = b->hist[k][c];
         const double f[3] = {b->f[0][c], b->f[1][c], b->f[2][c]};
-        const size_t jw = 3 * (j - i0);
+        /* a ghost's reaction goes to the sink: its own rank computes the pair too */
+        double *fj = j < p->n ? ft + 3 * (j - i0) : sink, *tj = j < p->n ? tt + 3 * (j - i0)
+                                                                         : sink + 3;
         for (int k = 0; k < 3; k++) {
             u.fi[k] += f[k];
             u.ti[k] += b->ti[k][c];
-            ft[jw + (size_t)k] -= f[k];
-            tt[jw + (size_t)k] += b->tj[k][c];
+            fj[k] -= f[k];
+            tj[k] += b->tj[k][c];
         }
         if (law->mu_r > 0.0) {
             const double nrm[3] = {b->nrm[0][c], b->nrm[1][c], b->nrm[2][c]};
             hf_contact_rolling(law->mu_r, nrm, f, p->wp + 3 * i, p->wp + 3 * j,
                                ri * rj / b->rs[c], p->inv_inertia[i] + p->inv_inertia[j], dt,
-                               u.ti, tt + jw);
+                               u.ti, tj);
         }
     }
     *sums = u;
@@ -478,7 +481,8 @@ static hf_status pair_windows(hf_dem *s, int nt)
         const size_t i0 = hf_dem_range_lo(n, t, nt), i1 = hf_dem_range_lo(n, t + 1, nt);
         size_t e = i1;
         for (size_t q = nl->start[i0]; q < nl->start[i1]; q++)
-            e = nl->j[q] + 1 > e ? nl->j[q] + 1 : e;
+            if (nl->j[q] < n) /* not a ghost */
+                e = nl->j[q] + 1 > e ? nl->j[q] + 1 : e;
         we[t] = e;
         we[nt + t] = extra;
         extra += e - i1;

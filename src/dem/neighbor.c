@@ -38,6 +38,8 @@ void hf_neigh_free(hf_neigh *nl)
     free(nl->kept);
     free(nl->kstart);
     free(nl->win_end);
+    free(nl->gidx);
+    free(nl->gcs);
     hf_neigh_init(nl);
 }
 
@@ -61,7 +63,8 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
     nl->n_kept = 0;
     if (!nl->start)
         return HF_OK;
-    const size_t nb = nl->n_built < p->n ? nl->n_built : p->n;
+    /* with pre (the domain moved particles before the build) every row the list holds */
+    const size_t nb = nl->pre || nl->n_built < p->n ? nl->n_built : p->n;
     size_t cnt = 0;
     for (size_t q = 0; q < nl->start[nb]; q++) {
         const double *h = nl->hist + HF_CONTACT_HIST * q;
@@ -101,7 +104,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
         return st;
     /* the histories are found again through each particle's index before the build, perm */
     const size_t n_old = nl->start ? nl->n_built : 0;
-    const size_t n = p->n;
+    const size_t n = p->n, ng = p->ng, g0 = p->g0;
     const int nthr = threads > 1 ? threads : 1;
     nl->n_built = n;
     nl->n_pairs = 0;
@@ -132,10 +135,11 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     if (n == 0)
         return HF_OK;
 
-    /* grid over the bounding box */
+    /* grid over the bounding box (of the owned particles and the ghosts) */
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     double rmax = 0.0;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t m = 0; m < n + ng; m++) {
+        const size_t i = m < n ? m : g0 + (m - n);
         for (int k = 0; k < 3; k++) {
             const double xk = p->x[3 * i + k];
             lo[k] = xk < lo[k] ? xk : lo[k];
@@ -154,7 +158,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
             nc[k] = floor((hi[k] - lo[k]) / cell) + 1.0;
             total *= nc[k];
         }
-        if (total <= 2.0 * (double)n + 1000.0)
+        if (total <= 2.0 * (double)(n + ng) + 1000.0)
             break;
         cell *= 1.25; /* sparse system: fewer, larger cells */
     }
@@ -197,6 +201,29 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
         for (size_t k = cs[c]; k < cs[c + 1]; k++)
             nl->cell_of[k] = c;
     memcpy(p->x0, p->x, 3 * n * sizeof(double));
+    /* the ghosts by cell (their data stay where the domain put them) */
+    if (!grow((void **)&nl->gcs, &nl->cap_gcs, ncell + 1, sizeof(size_t)) ||
+        !grow((void **)&nl->gidx, &nl->cap_gidx, 2 * ng + 1, sizeof(size_t)))
+        return HF_ENOMEM;
+    size_t *gcs = nl->gcs, *gcell = nl->gidx + ng;
+    memset(gcs, 0, (ncell + 1) * sizeof *gcs);
+    for (size_t m = 0; m < ng; m++) {
+        int c[3];
+        for (int k = 0; k < 3; k++) {
+            c[k] = (int)((p->x[3 * (g0 + m) + k] - lo[k]) / cell);
+            if (c[k] >= nl->nc[k])
+                c[k] = nl->nc[k] - 1;
+        }
+        gcell[m] = ((size_t)c[2] * (size_t)ny + (size_t)c[1]) * (size_t)nx + (size_t)c[0];
+        gcs[gcell[m] + 1]++;
+    }
+    for (size_t c = 0; c < ncell; c++)
+        gcs[c + 1] += gcs[c];
+    for (size_t m = 0; m < ng; m++)
+        nl->gidx[gcs[gcell[m]]++] = g0 + m;
+    for (size_t c = ncell; c > 0; c--)
+        gcs[c] = gcs[c - 1];
+    gcs[0] = 0;
 
     /* two passes over the 27 neighbouring cells: count, then fill */
     size_t *cnt = nl->start + 1;
@@ -212,7 +239,7 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
             nl->cap_pairs = capj < caph ? capj : caph;
         }
         const double *x = p->x, *rad = p->radius;
-        const size_t *cstart = cs;
+        const size_t *cstart = cs, *gstart = gcs, *gidx = nl->gidx;
         uint32_t *jl = nl->j;
         const size_t *st0 = nl->start;
         const int np = pass;
@@ -238,11 +265,21 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
                         const size_t cc = ((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx +
                                           (size_t)xx;
                         size_t k0 = cstart[cc], k1 = cstart[cc + 1];
-                        if (k1 <= i + 1)
-                            continue;
                         if (k0 <= i)
                             k0 = i + 1;
                         for (size_t k = k0; k < k1; k++) {
+                            const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi,
+                                         ez = x[3 * k + 2] - zi;
+                            const double rc = ri + rad[k] + skin;
+                            if (ex * ex + ey * ey + ez * ez < rc * rc) {
+                                if (np)
+                                    jl[w++] = (uint32_t)k;
+                                else
+                                    m++;
+                            }
+                        }
+                        for (size_t gq = gstart[cc]; gq < gstart[cc + 1]; gq++) {
+                            const size_t k = gidx[gq];
                             const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi,
                                          ez = x[3 * k + 2] - zi;
                             const double rc = ri + rad[k] + skin;
@@ -263,14 +300,17 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
     /* carry the history over: for the pair (i, j) now, the particles' indices a, b before
      * the build; the pair was listed under the smaller one, in the saved order */
     if (nl->n_kept) {
+        const size_t *pre = nl->pre;
         for (size_t i = 0; i < n; i++) {
-            const size_t a = nl->perm[i];
+            const size_t a = pre ? pre[nl->perm[i]] : nl->perm[i];
             for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
                 double *h = nl->hist + HF_CONTACT_HIST * q;
-                const size_t b = nl->perm[nl->j[q]];
+                const size_t jq = nl->j[q];
+                const size_t b = jq >= n ? pre[n + (jq - g0)] : pre ? pre[nl->perm[jq]]
+                                                                     : nl->perm[jq];
                 const size_t own = a < b ? a : b, other = a < b ? b : a;
                 h[0] = h[1] = h[2] = h[3] = 0.0;
-                if (own >= n_old)
+                if (own >= n_old) /* also a particle the list did not hold (SIZE_MAX) */
                     continue;
                 for (size_t k = nl->kstart[own]; k < nl->kstart[own + 1]; k++) {
                     if (nl->kept[k].partner != other)
@@ -311,9 +351,9 @@ hf_status hf_neigh_compact(hf_neigh *nl, hf_particles *p, const unsigned char *k
         nl->cell_of[new_of[a]] = nl->cell_of[a];
         for (size_t q = q0; q < q1; q++) {
             const size_t j = nl->j[q];
-            if (!keep[j])
+            if (j < nb && !keep[j])
                 continue;
-            nl->j[w] = (uint32_t)new_of[j];
+            nl->j[w] = (uint32_t)(j < nb ? new_of[j] : j); /* a ghost stays where it is */
             if (w != q)
                 memcpy(nl->hist + HF_CONTACT_HIST * w, nl->hist + HF_CONTACT_HIST * q,
                        HF_CONTACT_HIST * sizeof(double));
@@ -341,6 +381,27 @@ int hf_neigh_needs_build(const hf_neigh *nl, size_t n, double skin, double margi
     if (half <= 0.0)
         return 1;
     return d2max > half * half;
+}
+
+int hf_neigh_set_history(hf_neigh *nl, size_t a, size_t b, const double h[4])
+{
+    const size_t n = nl->n_built;
+    for (int side = 0; side < 2; side++) {
+        const size_t i = side ? b : a, j = side ? a : b;
+        if (i >= n)
+            continue;
+        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+            if (nl->j[q] != j)
+                continue;
+            double *hq = nl->hist + HF_CONTACT_HIST * q;
+            const double sgn = side ? -1.0 : 1.0;
+            for (int c = 0; c < 3; c++)
+                hq[c] = sgn * h[c];
+            hq[3] = h[3];
+            return 1;
+        }
+    }
+    return 0;
 }
 
 int hf_neigh_history(const hf_neigh *nl, const hf_particles *p, int64_t a, int64_t b,

@@ -151,6 +151,76 @@ size_t hf_particles_compact(hf_particles *p, const unsigned char *keep)
     return removed;
 }
 
+size_t hf_particles_record_len(const hf_particles *p)
+{
+    return 8 * 3 + 4 + 1 + HF_CONTACT_HIST * p->n_wall_hist;
+}
+
+void hf_particles_pack(const hf_particles *p, size_t i, double *rec)
+{
+#define PKV(a) memcpy(rec, p->a + 3 * i, 3 * sizeof(double)), rec += 3;
+#define PKS(a) *rec++ = p->a[i];
+    VEC_FIELDS(PKV)
+    SCALAR_FIELDS(PKS)
+#undef PKV
+#undef PKS
+    memcpy(rec++, p->id + i, sizeof(double));
+    const size_t nh = HF_CONTACT_HIST * p->n_wall_hist;
+    memcpy(rec, p->whist + nh * i, nh * sizeof(double));
+}
+
+hf_status hf_particles_unpack(hf_particles *p, const double *rec)
+{
+    if (p->n == p->cap) {
+        hf_status s = hf_particles_reserve(p, p->cap ? 2 * p->cap : 64);
+        if (s != HF_OK)
+            return s;
+    }
+    const size_t i = p->n++;
+#define UKV(a) memcpy(p->a + 3 * i, rec, 3 * sizeof(double)), rec += 3;
+#define UKS(a) p->a[i] = *rec++;
+    VEC_FIELDS(UKV)
+    SCALAR_FIELDS(UKS)
+#undef UKV
+#undef UKS
+    memcpy(p->id + i, rec++, sizeof(double));
+    const size_t nh = HF_CONTACT_HIST * p->n_wall_hist;
+    memcpy(p->whist + nh * i, rec, nh * sizeof(double));
+    return HF_OK;
+}
+
+void hf_particles_pack_ghost(const hf_particles *p, size_t i, double *rec, int full)
+{
+    memcpy(rec, p->x + 3 * i, 3 * sizeof(double));
+    memcpy(rec + 3, p->v + 3 * i, 3 * sizeof(double));
+    memcpy(rec + 6, p->omega + 3 * i, 3 * sizeof(double));
+    memcpy(rec + 9, p->vp + 3 * i, 3 * sizeof(double));
+    memcpy(rec + 12, p->wp + 3 * i, 3 * sizeof(double));
+    if (!full)
+        return;
+    rec[15] = p->radius[i];
+    rec[16] = p->mass[i];
+    rec[17] = p->inv_mass[i];
+    rec[18] = p->inv_inertia[i];
+    memcpy(rec + 19, p->id + i, sizeof(double));
+}
+
+void hf_particles_unpack_ghost(hf_particles *p, size_t k, const double *rec, int full)
+{
+    memcpy(p->x + 3 * k, rec, 3 * sizeof(double));
+    memcpy(p->v + 3 * k, rec + 3, 3 * sizeof(double));
+    memcpy(p->omega + 3 * k, rec + 6, 3 * sizeof(double));
+    memcpy(p->vp + 3 * k, rec + 9, 3 * sizeof(double));
+    memcpy(p->wp + 3 * k, rec + 12, 3 * sizeof(double));
+    if (!full)
+        return;
+    p->radius[k] = rec[15];
+    p->mass[k] = rec[16];
+    p->inv_mass[k] = rec[17];
+    p->inv_inertia[k] = rec[18];
+    memcpy(p->id + k, rec + 19, sizeof(double));
+}
+
 size_t hf_particles_bytes_per_particle(const hf_particles *p)
 {
     return 8 * 3 * sizeof(double) + 4 * sizeof(double) + sizeof(int64_t) +

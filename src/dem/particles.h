@@ -30,6 +30,11 @@ typedef struct hf_particles {
     int64_t *id;          /* global id, fixed for the life of the particle */
     double *whist;        /* wall contact history (HF_CONTACT_HIST doubles per wall) */
     int64_t next_id;      /* id the next added particle gets */
+    /* ghosts (copies of other ranks' particles within reach, src/par/domain.c): ng of them at
+     * indices g0 .. g0 + ng - 1, g0 >= n. Only x, v, omega, vp, wp, radius, mass, inv_mass,
+     * inv_inertia and id are set; every loop over "the particles" runs over 0 .. n - 1 and
+     * never sees them. ng = 0 on one rank. */
+    size_t g0, ng;
 } hf_particles;
 
 /* Empty set with room for n_wall_hist wall histories per particle. */
@@ -43,6 +48,18 @@ hf_status hf_particles_add(hf_particles *p, const double x[3], const double v[3]
 void hf_particles_permute(hf_particles *p, const size_t *perm, double *tmp);
 /* Keep particles with keep[i] != 0, in their order; returns how many were removed. */
 size_t hf_particles_compact(hf_particles *p, const unsigned char *keep);
+/* A particle's complete state as doubles (the id by its bits), for moving it to another
+ * rank: hf_particles_record_len doubles. pack writes particle i; unpack appends one. */
+size_t hf_particles_record_len(const hf_particles *p);
+void hf_particles_pack(const hf_particles *p, size_t i, double *rec);
+hf_status hf_particles_unpack(hf_particles *p, const double *rec);
+/* A ghost's state (HF_GHOST_LEN doubles: x, v, omega, vp, wp, radius, mass, inv_mass,
+ * inv_inertia, id) and its per-step part (HF_GHOST_STEP_LEN: x, v, omega, vp, wp). */
+#define HF_GHOST_LEN 20
+#define HF_GHOST_STEP_LEN 15
+void hf_particles_pack_ghost(const hf_particles *p, size_t i, double *rec, int full);
+void hf_particles_unpack_ghost(hf_particles *p, size_t k, const double *rec, int full);
+
 /* Bytes held per allocated particle by these arrays. */
 size_t hf_particles_bytes_per_particle(const hf_particles *p);
 

@@ -1,0 +1,172 @@
+/*
+ * The MPI layer (see par.h).
+ */
+#include "par/par.h"
+
+#include <mpi.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static int started, rank_, size_ = 1;
+static double comm_s;
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void hf_par_init(int *argc, char ***argv)
+{
+    static const char *const launched[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK",
+                                           "PMI_RANK", "MPI_LOCALNRANKS", "SLURM_STEP_ID"};
+    int want = 0;
+    for (size_t k = 0; k < sizeof launched / sizeof *launched; k++)
+        want |= getenv(launched[k]) != NULL;
+    const char *e = getenv("HF_MPI");
+    if (e)
+        want = strcmp(e, "0") != 0;
+    int already = 0;
+    MPI_Initialized(&already);
+    if (!want || already || started)
+        return;
+    if (MPI_Init(argc, argv) != MPI_SUCCESS)
+        return;
+    started = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+void hf_par_finalize(void)
+{
+    if (started) {
+        MPI_Finalize();
+        started = 0;
+    }
+}
+
+void hf_par_abort(int status)
+{
+    fflush(stdout);
+    fflush(stderr);
+    if (started && size_ > 1)
+        MPI_Abort(MPI_COMM_WORLD, status);
+    exit(status);
+}
+
+int hf_par_rank(void) { return rank_; }
+int hf_par_size(void) { return size_; }
+int hf_par_active(void) { return started; }
+double hf_par_comm_seconds(void) { return comm_s; }
+void hf_par_add_comm_seconds(double s) { comm_s += s; }
+
+void hf_par_sum(double *v, int n)
+{
+    if (size_ == 1 || n <= 0)
+        return;
+    const double t0 = now();
+    double stack[64 * 4], *all = (size_t)n * (size_t)size_ <= sizeof stack / sizeof *stack
+                                     ? stack
+                                     : malloc((size_t)n * (size_t)size_ * sizeof *all);
+    if (!all)
+        hf_par_abort(1);
+    MPI_Allgather(v, n, MPI_DOUBLE, all, n, MPI_DOUBLE, MPI_COMM_WORLD);
+    for (int k = 0; k < n; k++) {
+        double s = 0.0;
+        for (int r = 0; r < size_; r++)
+            s += all[(size_t)r * (size_t)n + (size_t)k];
+        v[k] = s;
+    }
+    if (all != stack)
+        free(all);
+    comm_s += now() - t0;
+}
+
+static void reduce(void *v, int n, MPI_Datatype t, MPI_Op op)
+{
+    if (size_ == 1 || n <= 0)
+        return;
+    const double t0 = now();
+    MPI_Allreduce(MPI_IN_PLACE, v, n, t, op, MPI_COMM_WORLD);
+    comm_s += now() - t0;
+}
+
+void hf_par_max(double *v, int n) { reduce(v, n, MPI_DOUBLE, MPI_MAX); }
+void hf_par_min(double *v, int n) { reduce(v, n, MPI_DOUBLE, MPI_MIN); }
+void hf_par_sum_long(long *v, int n) { reduce(v, n, MPI_LONG, MPI_SUM); }
+
+int hf_par_any(int flag)
+{
+    int f = flag != 0;
+    reduce(&f, 1, MPI_INT, MPI_LOR);
+    return f;
+}
+
+void hf_par_bcast(void *buf, size_t bytes, int root)
+{
+    if (size_ == 1 || bytes == 0)
+        return;
+    const double t0 = now();
+    unsigned char *b = buf;
+    while (bytes) { /* counts are ints */
+        const int m = bytes > (size_t)1 << 30 ? 1 << 30 : (int)bytes;
+        MPI_Bcast(b, m, MPI_BYTE, root, MPI_COMM_WORLD);
+        b += m;
+        bytes -= (size_t)m;
+    }
+    comm_s += now() - t0;
+}
+
+size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
+{
+    *out = NULL;
+    if (size_ == 1) {
+        void *o = malloc(bytes ? bytes : 1);
+        if (!o)
+            return (size_t)-1;
+        memcpy(o, buf, bytes);
+        *out = o;
+        return bytes;
+    }
+    const double t0 = now();
+    long long mine = (long long)bytes;
+    long long *all = rank_ == root ? malloc((size_t)size_ * sizeof *all) : NULL;
+    MPI_Gather(&mine, 1, MPI_LONG_LONG, all, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+    size_t total = 0;
+    int *cnt = NULL, *dsp = NULL;
+    unsigned char *o = NULL;
+    if (rank_ == root) {
+        cnt = malloc((size_t)size_ * sizeof *cnt);
+        dsp = malloc((size_t)size_ * sizeof *dsp);
+        for (int r = 0; r < size_; r++)
+            total += (size_t)all[r];
+        o = malloc(total ? total : 1);
+        if (!all || !cnt || !dsp || !o || total > (size_t)INT32_MAX)
+            hf_par_abort(1); /* more than 2 GB in one gather: not yet supported */
+        size_t at = 0;
+        for (int r = 0; r < size_; r++) {
+            cnt[r] = (int)all[r];
+            dsp[r] = (int)at;
+            at += (size_t)all[r];
+        }
+    }
+    MPI_Gatherv(buf, (int)bytes, MPI_BYTE, o, cnt, dsp, MPI_BYTE, root, MPI_COMM_WORLD);
+    free(all);
+    free(cnt);
+    free(dsp);
+    comm_s += now() - t0;
+    if (rank_ != root)
+        return 0;
+    *out = o;
+    return total;
+}
+
+void hf_par_barrier(void)
+{
+    if (size_ > 1)
+        MPI_Barrier(MPI_COMM_WORLD);
+}

@@ -1,0 +1,49 @@
+/*
+ * Internal: the MPI layer (src/par/par.c). Everything hopperflow does with MPI outside the
+ * decomposition (domain.c) goes through these calls: the cases see global sums, never MPI.
+ *
+ * MPI is started only when the program was launched by mpirun or srun (their environment
+ * variables say so) or HF_MPI=1 is set: `hopperflow run` alone stays a plain process, with
+ * no MPI start-up cost. Without MPI every call below is the one-rank identity.
+ *
+ * Sums are deterministic: the ranks' parts are gathered and added in rank order on every
+ * rank, so the same input on the same rank count gives bitwise the same sums everywhere
+ * (MPI_Allreduce's order is the library's choice). Maxima, minima and integer sums are exact
+ * in any order and use MPI_Allreduce.
+ */
+#ifndef HF_PAR_PAR_H
+#define HF_PAR_PAR_H
+
+#include <stddef.h>
+
+/* Start MPI when launched under mpirun/srun (see above); harmless to call once. */
+void hf_par_init(int *argc, char ***argv);
+/* End MPI if it was started. */
+void hf_par_finalize(void);
+/* Abort every rank with the exit status (after a message on this rank). */
+void hf_par_abort(int status);
+int hf_par_rank(void);
+int hf_par_size(void);
+/* 1 when MPI was started (even on one rank). */
+int hf_par_active(void);
+
+/* In place over all ranks: v[0..n) summed in rank order, maxima, minima, integer sums. */
+void hf_par_sum(double *v, int n);
+void hf_par_max(double *v, int n);
+void hf_par_min(double *v, int n);
+void hf_par_sum_long(long *v, int n);
+/* 1 on every rank when flag is non-zero on any. */
+int hf_par_any(int flag);
+/* bytes of buf from root to all. */
+void hf_par_bcast(void *buf, size_t bytes, int root);
+/* Gather variable-length byte blocks on root: *out (malloc'd, NULL elsewhere) holds the
+ * ranks' blocks in rank order; returns its length on root, 0 elsewhere; (size_t)-1 when out
+ * of memory (on root). */
+size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root);
+/* Wait for all ranks. */
+void hf_par_barrier(void);
+/* Seconds spent in communication (these calls and the decomposition's), this rank. */
+double hf_par_comm_seconds(void);
+void hf_par_add_comm_seconds(double s);
+
+#endif
