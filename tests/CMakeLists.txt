@@ -24,3 +24,14 @@ endforeach()
 
 # Validation tests of the DEM: tests/validation (label "validation").
 add_subdirectory(validation)
+
+# MPI tests: programs in tests/mpi run under mpirun on several ranks (label "mpi"); the
+# ranks oversubscribe the cores (CI has two). --allow-run-as-root: CI runs as root.
+set(HF_MPIRUN ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe)
+add_executable(test_straddle ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_straddle.c)
+target_include_directories(test_straddle PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(test_straddle PRIVATE hopperflow_lib)
+foreach(np 2 3)
+  add_test(NAME mpi_straddle_np${np} COMMAND ${HF_MPIRUN} -np ${np} $<TARGET_FILE:test_straddle>)
+  set_tests_properties(mpi_straddle_np${np} PROPERTIES LABELS mpi ENVIRONMENT "OMP_NUM_THREADS=1")
+endforeach()
