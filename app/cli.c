@@ -1,5 +1,6 @@
 /* Option handling shared by the commands (declared in app/commands.h). */
 #include "commands.h"
+#include "par/par.h"
 
 #include <errno.h>
 #include <math.h>
@@ -89,7 +90,8 @@ int hf_cli_load_case(const hf_cli_config *cc, hf_config *cfg, const char *no_fil
     }
     if (!diag.n_errors)
         hf_config_validate(cfg, &diag);
-    if (diag.text)
+    /* on several MPI ranks every rank reads the same input: rank 0 speaks for all */
+    if (diag.text && hf_par_rank() == 0)
         fputs(diag.text, stderr);
     int bad = diag.n_errors > 0;
     hf_diag_free(&diag);

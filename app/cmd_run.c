@@ -265,14 +265,24 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     hf_hopper *h = calloc(1, sizeof *h);
     if (!h)
         return 1;
+    const int root = hf_par_rank() == 0;
     hf_status st = hf_hopper_setup(cfg, h, &diag);
-    flush_diag(&diag);
+    if (root || st != HF_OK)
+        flush_diag(&diag);
     if (st != HF_OK) {
         hf_hopper_free(h);
         free(h);
         return st == HF_EINVAL ? 2 : 1;
     }
     h->dem.threads = threads;
+    /* a test hook: stop as on SIGINT at this sample of the discharge, on every rank at once */
+    const char *stop_at = getenv("HF_STOP_AT_SAMPLE");
+    h->stop_at_sample = stop_at ? strtol(stop_at, NULL, 10) : 0;
+    if (hf_par_size() > 1 && !(h->dom = hf_domain_new())) {
+        hf_hopper_free(h);
+        free(h);
+        return 1;
+    }
     snprintf(h->out, sizeof h->out, "%s", out);
     char vtkdir[3100];
     snprintf(vtkdir, sizeof vtkdir, "%s/vtk", out);
@@ -283,46 +293,56 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
         return 2;
     }
     const hf_hopper_geom *g = &h->geo;
-    fprintf(stderr,
+    if (root)
+        fprintf(stderr,
             "run: hopper D0 = %g m, D = %g m, H = %g m, d = %g m; k_n = %.4g N/m%s, dt = %.4g s "
             "(t_c/%.0f), sampling every %.3g s\n",
             g->D0, g->D, g->H, g->d, h->kn, h->kn_auto ? " (auto)" : "", h->dem.dt,
             h->tc / h->dem.dt, h->sample_dt);
+    if (root && h->dom)
+        fprintf(stderr, "run: on %d MPI ranks of %d thread%s\n", hf_par_size(),
+                threads ? threads : hf_dem_threads(&h->dem), threads == 1 ? "" : "s");
     hf_cli_progress_state pst = {0.0};
-    hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
+    hf_run_control ctl = {hf_cli_install_signals(), root ? hf_cli_progress : NULL, &pst, 1.0};
     char path[3300];
     if (restart) {
         st = hf_hopper_restart(h, restart, &diag);
-        flush_diag(&diag);
+        if (root || st != HF_OK)
+            flush_diag(&diag);
         if (st != HF_OK) {
             hf_hopper_free(h);
             free(h);
             return 2;
         }
-        fprintf(stderr, "run: resuming %s (%s)\n", restart,
-                h->phase < 3 ? "filling" : "discharging");
+        if (root)
+            fprintf(stderr, "run: resuming %s (%s)\n", restart,
+                    h->phase < 3 ? "filling" : "discharging");
     } else if (bed) {
         st = hf_hopper_load_bed(h, bed, &ctl, &diag);
-        flush_diag(&diag);
+        if (root || st != HF_OK)
+            flush_diag(&diag);
         if (st != HF_OK) {
             hf_hopper_free(h);
             free(h);
             return st == HF_EINVAL || st == HF_EIO || st == HF_ECORRUPT ? 2 : 1;
         }
-        fprintf(stderr, "run: bed %s: %ld particles\n", bed, h->n_initial);
+        if (root)
+            fprintf(stderr, "run: bed %s: %ld particles\n", bed, h->n_initial);
     }
     /* a run resumed while filling finishes the fill here, and saves the bed as well */
     const int filling = h->phase < 3;
     st = filling ? hf_hopper_fill(h, &ctl, &diag) : HF_OK;
     if (st == HF_OK && filling && !bed) {
-        fprintf(stderr, "\nrun: filled: %ld particles, bed solid fraction %.4f, %.3g s simulated\n",
+        if (root)
+            fprintf(stderr, "\nrun: filled: %ld particles, bed solid fraction %.4f, %.3g s simulated\n",
                 h->n_initial, h->bed_solid_fraction, h->fill_sim_time);
         snprintf(path, sizeof path, "%s/bed.chk", out);
         st = hf_hopper_save_bed(h, path, &diag);
     }
     if (st == HF_OK && fill_only) {
         flush_diag(&diag);
-        printf("bed              %ld particles, solid fraction %.4f, in %s/bed.chk\n",
+        if (root)
+            printf("bed              %ld particles, solid fraction %.4f, in %s/bed.chk\n",
                h->n_initial, h->bed_solid_fraction, out);
         hf_hopper_free(h);
         free(h);
@@ -341,10 +361,12 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
             len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --scale %s", cc->scale);
         if (threads && len < sizeof cmd)
             len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --threads %d", threads);
-        flush_diag(&diag);
-        fprintf(stderr, "\nrun: interrupted; the state is saved in %s/checkpoint.chk.\n"
-                        "run: resume with: %s --restart %s/checkpoint.chk --out %s\n",
-                out, cmd, out, out);
+        if (root)
+            flush_diag(&diag);
+        if (root)
+            fprintf(stderr, "\nrun: interrupted; the state is saved in %s/checkpoint.chk.\n"
+                            "run: resume with: %s%s --restart %s/checkpoint.chk --out %s\n",
+                    out, h->dom ? "mpirun -np N " : "", cmd, out, out);
         hf_hopper_free(h);
         free(h);
         return 0;
@@ -353,9 +375,16 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     }
     if (h->ns > 0 && hf_hopper_write_results(h, &diag) != HF_OK)
         rc = 1;
-    flush_diag(&diag);
-    const int pictures = h->ns > 0 && cfg->output.plots && draw_pictures(out);
-    if (rc == 0 && h->ns > 0) {
+    if (root || rc)
+        flush_diag(&diag);
+    /* the counts over all ranks */
+    long cnt[2] = {h->dem.removed_face[4], (long)h->dem.p.n};
+    hf_par_sum_long(cnt, 2);
+    double ov = h->discharge_max_overlap;
+    hf_par_max(&ov, 1);
+    rc = hf_par_any(rc);
+    const int pictures = root && h->ns > 0 && cfg->output.plots && draw_pictures(out);
+    if (root && rc == 0 && h->ns > 0) {
         const double rho_b = h->phi_hemi * g->rho_p;
         const double norm = hf_theory_beverloo(1.0, rho_b, g->g, g->DB);
         fprintf(stderr, "\n");
@@ -394,9 +423,9 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
             printf("flow rate        no steady window found (%zu samples): %s\n", h->ns,
                    h->stop_reason);
         }
-        printf("particles        %ld initial, %ld discharged, %zu remaining; largest overlap "
+        printf("particles        %ld initial, %ld discharged, %ld remaining; largest overlap "
                "%.3g %% of d\n",
-               h->n_initial, h->dem.removed_face[4], h->dem.p.n, 100.0 * h->discharge_max_overlap);
+               h->n_initial, cnt[0], cnt[1], 100.0 * ov);
         printf("stopped          %s after %.3g s of discharge; %.0f s of wall time\n",
                h->stop_reason, h->t[h->ns - 1], h->wall_seconds);
         printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,
@@ -612,10 +641,12 @@ int hf_cmd_run(int argc, char **argv)
     }
     static const char *const case_names[] = {"hopper", "box", "settling", "fixed_bed",
                                              "fluidised_bed"};
-    if (hf_par_size() > 1 && cfg.case_.type != HF_CASE_BOX) {
+    if (hf_par_size() > 1 && cfg.case_.type != HF_CASE_BOX &&
+        !(cfg.case_.type == HF_CASE_HOPPER && !cfg.gas.enabled)) {
         if (hf_par_rank() == 0)
             fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank only so far (the "
-                            "box case runs on several); run it without mpirun or with -np 1\n",
+                            "box case and the hopper in vacuum run on several); run it without "
+                            "mpirun or with -np 1\n",
                     cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
         return 2;
     }

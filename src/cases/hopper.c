@@ -37,6 +37,8 @@
  * bound is checked in docs/validation.md.
  */
 #include "cases/hopper.h"
+#include "par/domain.h"
+#include "par/par.h"
 
 #include "cases/gas_cases.h"
 #include "cases/hopper_gas.h"
@@ -203,12 +205,24 @@ static void report(const hf_run_control *ctl, const char *phase, const hf_hopper
     hf_progress_info info = {phase,    sim_time,
                              end_time, fraction,
                              h->wall_seconds + (wall_now() - t_wall0),
-                             h->dem.step, h->dem.p.n,
+                             h->dem.step, h->dom ? (size_t)h->n_now : h->dem.p.n,
                              q,        rel};
     ctl->progress(ctl->user, &info);
 }
 
-static int stop_requested(const hf_run_control *ctl) { return ctl && ctl->stop && *ctl->stop; }
+/* (on several ranks: on any, so that all stop at the same sample) */
+static int stop_requested(const hf_hopper *h, const hf_run_control *ctl)
+{
+    const int stop = ctl && ctl->stop && *ctl->stop;
+    return h->dom ? hf_par_any(stop) : stop;
+}
+
+long hf_hopper_particles(const hf_hopper *h)
+{
+    long n = (long)h->dem.p.n;
+    hf_par_sum_long(&n, 1);
+    return n;
+}
 
 static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
                                   hf_diag *diag);
@@ -277,7 +291,10 @@ static hf_status settle(hf_hopper *h, double max_time, const hf_run_control *ctl
         st = hf_dem_run(&h->dem, chunk, diag);
         if (st != HF_OK)
             return st;
-        const double ke = hf_dem_kinetic_energy(&h->dem) / (double)(h->dem.p.n ? h->dem.p.n : 1);
+        double ke_n[2] = {hf_dem_kinetic_energy(&h->dem), (double)h->dem.p.n};
+        hf_par_sum(ke_n, 2); /* over the ranks */
+        const double ke = ke_n[0] / (ke_n[1] > 0.0 ? ke_n[1] : 1.0);
+        h->n_now = (long)ke_n[1];
         /* progress for the ETA: the pour ends about 1.4 times the top particle's fall time
          * after the start (the default bed: 1.17 s against 0.83 s), then the energy decays */
         const double poured = h->settle_min > 0.0
@@ -303,14 +320,18 @@ static void finish_fill(hf_hopper *h)
     const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
     h->dem.dt = h->dt;
     h->dem.ready = 0; /* forces and predictions again with the discharge's step */
-    h->n_initial = (long)h->dem.p.n;
+    h->n_initial = hf_hopper_particles(h);
     h->bed_solid_fraction = h->n_initial * vp / (M_PI * R * R * g->H);
     h->fill_sim_time = h->dem.time;
     h->fill_steps = h->dem.step;
-    h->fill_max_overlap = fmax(h->fill_max_overlap, h->dem.max_overlap);
+    double ov = h->dem.max_overlap;
+    hf_par_max(&ov, 1);
+    h->fill_max_overlap = fmax(h->fill_max_overlap, ov);
     /* the counters of the discharge start here */
     h->dem.removed = 0;
     memset(h->dem.removed_face, 0, sizeof h->dem.removed_face);
+    memset(h->dem.removed_mass, 0, sizeof h->dem.removed_mass);
+    memset(h->dem.removed_volume, 0, sizeof h->dem.removed_volume);
     h->dem.max_overlap = 0.0;
     h->phase = 3;
 }
@@ -329,6 +350,8 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
         st = place_particles(h, n, diag);
         if (st != HF_OK)
             return st;
+        if (h->dom) /* every rank placed the same bed: each keeps its own */
+            hf_domain_attach(h->dom, &h->dem, 1);
         /* the fill only makes the bed: a longer step, then the discharge's own */
         h->dem.dt = h->fill_dt;
         /* settle at least the time the highest particle needs to fall to the base */
@@ -351,15 +374,17 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
         h->dem.walls[0].zhi = g->lid;
         if (st != HF_OK)
             goto out;
-        if (h->dem.p.n == 0 || (double)h->dem.p.n < 0.8 * n / 1.08) {
+        const long left = hf_hopper_particles(h);
+        if (left == 0 || (double)left < 0.8 * n / 1.08) {
             hf_diag_error(diag,
-                          "fill: only %zu particles lie below H = %g m (expected about %.0f): "
+                          "fill: only %ld particles lie below H = %g m (expected about %.0f): "
                           "the bed is much looser than fill.solid_fraction = %g",
-                          h->dem.p.n, g->H, n / 1.08, h->cfg.fill.solid_fraction);
+                          left, g->H, n / 1.08, h->cfg.fill.solid_fraction);
             st = HF_ECONVERGE;
             goto out;
         }
         h->fill_max_overlap = h->dem.max_overlap;
+        hf_par_max(&h->fill_max_overlap, 1);
         h->settle_t0 = h->dem.time;
         h->settle_min = 0.0;
         h->phase = 2;
@@ -377,6 +402,11 @@ out:
 
 /* ------------------------------------------------------------------------------------------ */
 /* Discharge                                                                                  */
+
+/* The sums of a sample (sample()): mass and count below the plane, volume below the outlet,
+ * volume in the hemisphere, particles above the base, particles; then the profile's 3 nbins
+ * sums. */
+#define SAMPLE_SCALARS 6
 
 static int grow_samples(hf_hopper *h)
 {
@@ -397,6 +427,9 @@ static int grow_samples(hf_hopper *h)
             return 0;
         *prof[a] = p;
     }
+    if (!h->sample_acc &&
+        !(h->sample_acc = malloc((SAMPLE_SCALARS + 3 * (size_t)h->nbins) * sizeof(double))))
+        return 0;
     h->cap = cap;
     return 1;
 }
@@ -408,46 +441,28 @@ static hf_status sample(hf_hopper *h)
     const hf_hopper_geom *g = &h->geo;
     if (!grow_samples(h))
         return HF_ENOMEM;
-    /* plane and outlet crossings, by global id; ids of removed particles keep their flags */
-    for (size_t i = 0; i < p->n; i++) {
-        const size_t id = (size_t)p->id[i];
-        const double z = p->x[3 * i + 2];
-        const unsigned char flags = (unsigned char)((z < g->plane_z) | (z < 0.0) << 1);
-        const unsigned char changed = flags ^ h->below[id];
-        if (changed & 1) {
-            h->mass_through += (flags & 1) ? p->mass[i] : -p->mass[i];
-            h->n_through += (flags & 1) ? 1 : -1;
-        }
-        if (changed & 2) {
-            const double a = p->radius[i], v = 4.0 / 3.0 * M_PI * a * a * a;
-            h->volume_out += (flags & 2) ? v : -v;
-        }
-        h->below[id] = flags;
-    }
     const size_t k = h->ns;
-    h->t[k] = h->dem.time - h->t_open;
-    h->m[k] = h->mass_through;
-    h->q[k] = k ? (h->m[k] - h->m[k - 1]) / (h->t[k] - h->t[k - 1]) : 0.0;
-    h->vout[k] = h->volume_out;
-    if (h->gas) {
-        hf_status st = hf_hopper_gas_sample(h->gas, k, p);
-        if (st != HF_OK)
-            return st;
-    }
-    /* hemisphere, outlet slab, bed height */
+    /* The mass through the plane and the volume through the outlet from the state: what lies
+     * below now plus what left through the bottom of the removal box (which is below both;
+     * at the opening nothing is below). Summed over the ranks with the hemisphere, the
+     * outlet slab and the bed height, in one reduction. */
+    const int nb = h->nbins;
+    double *acc = h->sample_acc;
+    memset(acc, 0, (size_t)(SAMPLE_SCALARS + 3 * nb) * sizeof *acc);
     const double c[3] = {0.0, 0.0, 0.0}, R0 = 0.5 * g->D0, half = 0.5 * g->d;
-    double vol = 0.0;
-    long n_in = 0;
-    double *ps = h->prof_sum + k * (size_t)h->nbins, *ps2 = h->prof_sum2 + k * (size_t)h->nbins;
-    double *pn = h->prof_n + k * (size_t)h->nbins;
-    for (int b = 0; b < h->nbins; b++)
-        ps[b] = ps2[b] = pn[b] = 0.0;
+    double *ps = acc + SAMPLE_SCALARS, *ps2 = ps + nb, *pn = ps2 + nb;
     for (size_t i = 0; i < p->n; i++) {
         const double *x = p->x + 3 * i, a = p->radius[i];
-        n_in += x[2] > 0.0;
+        if (x[2] < g->plane_z) {
+            acc[0] += p->mass[i];
+            acc[1] += 1.0;
+        }
+        if (x[2] < 0.0)
+            acc[2] += 4.0 / 3.0 * M_PI * a * a * a;
+        acc[4] += x[2] > 0.0;
         const double r = sqrt(x[0] * x[0] + x[1] * x[1]);
         if (x[2] > -a && x[2] < g->RB + a && r < g->RB + a)
-            vol += hf_measure_sphere_in_hemisphere(x, a, c, g->RB);
+            acc[3] += hf_measure_sphere_in_hemisphere(x, a, c, g->RB);
         if (fabs(x[2]) < half && r < R0) {
             int b = (int)(r / R0 * h->nbins);
             b = b < h->nbins ? b : h->nbins - 1;
@@ -457,8 +472,29 @@ static hf_status sample(hf_hopper *h)
             pn[b] += 1.0;
         }
     }
-    h->phi[k] = vol / (2.0 / 3.0 * M_PI * g->RB * g->RB * g->RB);
-    h->bed[k] = g->H * (double)n_in / (double)h->n_initial;
+    acc[5] = (double)p->n;
+    acc[0] += h->dem.removed_mass[4];
+    acc[1] += (double)h->dem.removed_face[4];
+    acc[2] += h->dem.removed_volume[4];
+    hf_par_sum(acc, SAMPLE_SCALARS + 3 * nb);
+    h->mass_through = acc[0];
+    h->n_through = (long)acc[1];
+    h->volume_out = acc[2];
+    h->t[k] = h->dem.time - h->t_open;
+    h->m[k] = h->mass_through;
+    h->q[k] = k ? (h->m[k] - h->m[k - 1]) / (h->t[k] - h->t[k - 1]) : 0.0;
+    h->vout[k] = h->volume_out;
+    if (h->gas) {
+        hf_status st = hf_hopper_gas_sample(h->gas, k, p);
+        if (st != HF_OK)
+            return st;
+    }
+    memcpy(h->prof_sum + k * (size_t)nb, ps, (size_t)nb * sizeof *ps);
+    memcpy(h->prof_sum2 + k * (size_t)nb, ps2, (size_t)nb * sizeof *ps2);
+    memcpy(h->prof_n + k * (size_t)nb, pn, (size_t)nb * sizeof *pn);
+    h->n_now = (long)acc[5];
+    h->phi[k] = acc[3] / (2.0 / 3.0 * M_PI * g->RB * g->RB * g->RB);
+    h->bed[k] = g->H * acc[4] / (double)h->n_initial;
     h->ns++;
     return HF_OK;
 }
@@ -560,9 +596,13 @@ static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag);
 static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
                                   hf_diag *diag)
 {
-    const int stop = stop_requested(ctl);
+    const int stop = stop_requested(h, ctl) ||
+                     (h->stop_at_sample > 0 && h->phase == 3 && (long)h->ns >= h->stop_at_sample);
     const double now = h->wall_seconds + (wall_now() - t_wall0);
-    if (!stop && (now < h->next_checkpoint || !h->out[0]))
+    int due = now >= h->next_checkpoint;
+    if (h->dom) /* rank 0's clock decides for all */
+        hf_par_bcast(&due, sizeof due, 0);
+    if (!stop && (!due || !h->out[0]))
         return HF_OK;
     h->next_checkpoint = now + h->cfg.output.checkpoint_interval;
     if (h->out[0]) {
@@ -579,7 +619,6 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
 {
     const double t_wall0 = wall_now();
     const hf_hopper_geom *g = &h->geo;
-    const hf_particles *p = &h->dem.p;
     /* run.duration, or auto: three times the Beverloo estimate of the time to drain */
     const double vp = M_PI / 6.0 * g->d * g->d * g->d, M0 = h->n_initial * vp * g->rho_p;
     /* (in gas: divided by Eq. 25's slow-down, and twice as long again, because the simulated
@@ -590,11 +629,6 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     const double vtk_dt = auto_or(h->cfg.output.vtk_interval, 10.0 * h->sample_dt);
     hf_status st = HF_OK;
     if (!h->resumed || h->ns == 0) {
-        h->n_ids = (size_t)p->next_id;
-        free(h->below);
-        h->below = calloc(h->n_ids ? h->n_ids : 1, 1);
-        if (!h->below)
-            return HF_ENOMEM;
         hf_dem_set_plug(&h->dem, 0);
         h->t_open = h->dem.time;
         h->discharge_steps = 0;
@@ -691,7 +725,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
 /* ------------------------------------------------------------------------------------------ */
 /* Checkpoint, restart and bed files                                                          */
 
-#define HOPPER_CKPT_LAYOUT 3
+#define HOPPER_CKPT_LAYOUT 4 /* 4: the mass through the plane from the state (MPI) */
 
 /* Scalars of the case, in one record. */
 typedef struct hopper_state {
@@ -701,7 +735,7 @@ typedef struct hopper_state {
     long n_placed, n_initial, fill_steps, discharge_steps, n_frames, n_through;
     double fill_sim_time, fill_max_overlap, bed_solid_fraction, t_open, mass_through;
     double discharge_max_overlap, next_vtk, wall_seconds, volume_out;
-    uint64_t n_ids, ns, n_entries;
+    uint64_t ns, n_entries;
     int gas;
     long steps_per_sample;
 } hopper_state;
@@ -725,6 +759,55 @@ static void config_fingerprint(const hf_config *cfg, char *buf, size_t n)
     }
 }
 
+/* On several ranks: record "ranks" (int64 R) and "rank.<r>" for each rank, the image of its
+ * engine and decomposition (hf_dem_save, hf_domain_save), on rank 0's image c (collective). */
+static hf_status save_ranks(const hf_hopper *h, hf_ckpt *c)
+{
+    hf_ckpt *mine = hf_ckpt_create();
+    hf_status st = mine ? hf_dem_save(&h->dem, mine) : HF_ENOMEM;
+    if (st == HF_OK)
+        st = hf_domain_save(h->dom, &h->dem, mine);
+    size_t bytes = 0;
+    unsigned char *img = st == HF_OK ? hf_ckpt_serialize(mine, &bytes) : NULL;
+    hf_ckpt_free(mine);
+    /* each block: its length (u64), then the image */
+    unsigned char *blk = malloc(bytes + 8);
+    if (!blk || !img)
+        st = HF_ENOMEM;
+    const uint64_t len = st == HF_OK ? bytes : 0;
+    if (blk) {
+        memcpy(blk, &len, 8);
+        if (len)
+            memcpy(blk + 8, img, len);
+    }
+    free(img);
+    void *all = NULL;
+    const size_t total = hf_par_gather_bytes(blk, blk ? 8 + len : 0, &all, 0);
+    free(blk);
+    if (hf_par_rank() == 0) {
+        const int64_t R = hf_par_size();
+        if (total == (size_t)-1 || !all)
+            st = HF_ENOMEM;
+        if (st == HF_OK)
+            st = hf_ckpt_put(c, "ranks", &R, sizeof R);
+        size_t at = 0;
+        for (int r = 0; r < R && st == HF_OK; r++) {
+            uint64_t n;
+            char name[HF_CKPT_NAME_MAX];
+            if (at + 8 > total) {
+                st = HF_ENOMEM; /* a rank had no memory for its image */
+                break;
+            }
+            memcpy(&n, (unsigned char *)all + at, 8);
+            snprintf(name, sizeof name, "rank.%d", r);
+            st = n ? hf_ckpt_put(c, name, (unsigned char *)all + at + 8, n) : HF_ENOMEM;
+            at += 8 + n;
+        }
+    }
+    free(all);
+    return st;
+}
+
 hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *diag)
 {
     hf_ckpt *c = hf_ckpt_create();
@@ -736,21 +819,25 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
                       h->n_through, h->fill_sim_time, h->fill_max_overlap,
                       h->bed_solid_fraction, h->t_open, h->mass_through,
                       h->discharge_max_overlap, h->next_vtk, h->wall_seconds, h->volume_out,
-                      h->n_ids, h->ns, h->n_entries, h->gas != NULL, h->steps_per_sample};
+                      h->ns, h->n_entries, h->gas != NULL, h->steps_per_sample};
     static char fp[32768];
     config_fingerprint(&h->cfg, fp, sizeof fp);
     const size_t nb = h->ns * (size_t)h->nbins;
     hf_status st = hf_ckpt_put(c, "hopper.config", fp, strlen(fp) + 1);
     if (st == HF_OK)
         st = hf_ckpt_put(c, "hopper.state", &s, sizeof s);
-    if (st == HF_OK)
+    if (st == HF_OK && !h->dom)
         st = hf_dem_save(&h->dem, c);
+    if (h->dom) { /* each rank's engine in an image of its own, gathered on rank 0 */
+        hf_status sr = save_ranks(h, c);
+        if (st == HF_OK)
+            st = sr;
+    }
     const struct {
         const char *name;
         const void *p;
         size_t bytes;
-    } arrays[] = {{"hopper.below", h->below, h->n_ids},
-                  {"hopper.t", h->t, h->ns * sizeof(double)},
+    } arrays[] = {{"hopper.t", h->t, h->ns * sizeof(double)},
                   {"hopper.m", h->m, h->ns * sizeof(double)},
                   {"hopper.q", h->q, h->ns * sizeof(double)},
                   {"hopper.phi", h->phi, h->ns * sizeof(double)},
@@ -764,9 +851,11 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
         st = hf_ckpt_put(c, arrays[a].name, arrays[a].p, arrays[a].bytes);
     if (st == HF_OK && h->gas)
         st = hf_hopper_gas_save(h->gas, h->ns, c);
-    if (st == HF_OK)
+    if (st == HF_OK && hf_par_rank() == 0)
         st = hf_ckpt_write(c, path, diag);
     hf_ckpt_free(c);
+    if (h->dom && hf_par_any(st != HF_OK) && st == HF_OK)
+        st = HF_EIO; /* rank 0 could not write it: its message says why */
     return st;
 }
 
@@ -778,6 +867,59 @@ static hf_status get_array(const hf_ckpt *c, const char *name, double **dst, siz
     if (!*dst)
         return HF_ENOMEM;
     return hf_ckpt_get_exact(c, name, *dst, n * sizeof(double), diag);
+}
+
+/* The engine from a checkpoint: written on as many ranks as this run has, each rank takes
+ * its own image (bitwise the run that wrote it); else every image is merged and the set
+ * decomposed afresh (hf_domain_load_merged: the same flow within its error, not bitwise). */
+static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, hf_diag *diag)
+{
+    int64_t R = 1;
+    const void *raw;
+    size_t bytes;
+    const int multi = hf_ckpt_get(c, "ranks", &raw, &bytes) == HF_OK;
+    if (multi && (bytes != sizeof R || (memcpy(&R, raw, sizeof R), R < 1 || R > 1 << 24))) {
+        hf_diag_error(diag, "%s: the record 'ranks' is corrupt", path);
+        return HF_ECORRUPT;
+    }
+    if (!multi && !h->dom)
+        return hf_dem_load(&h->dem, c, diag);
+    hf_ckpt **img = calloc((size_t)R, sizeof *img);
+    if (!img)
+        return HF_ENOMEM;
+    hf_status st = HF_OK;
+    const int mine_only = multi && R == hf_par_size();
+    for (int r = 0; r < R && st == HF_OK; r++) {
+        if (!multi || (mine_only && r != hf_par_rank()))
+            continue;
+        char name[HF_CKPT_NAME_MAX], label[4200];
+        snprintf(name, sizeof name, "rank.%d", r);
+        snprintf(label, sizeof label, "%s (rank %d)", path, r);
+        st = hf_ckpt_get(c, name, &raw, &bytes);
+        if (st != HF_OK)
+            hf_diag_error(diag, "%s: the image of rank %d of %lld is missing", path, r,
+                          (long long)R);
+        else
+            st = hf_ckpt_from_memory(raw, bytes, label, &img[r], diag);
+    }
+    if (st == HF_OK && mine_only) {
+        st = hf_dem_load(&h->dem, img[hf_par_rank()], diag);
+        if (st == HF_OK)
+            st = hf_domain_load(h->dom, &h->dem, img[hf_par_rank()], diag);
+    } else if (st == HF_OK) {
+        const hf_ckpt *one = c;
+        st = hf_domain_load_merged(&h->dem, multi ? (const hf_ckpt *const *)img : &one,
+                                   multi ? (int)R : 1, h->dom, diag);
+        if (st == HF_OK && hf_par_rank() == 0)
+            hf_diag_warning(diag, "%s: written on %lld rank%s, resumed on %d: the particles "
+                                  "are decomposed afresh (the same flow within its error, not "
+                                  "bitwise the run that wrote it)",
+                            path, (long long)R, R == 1 ? "" : "s", hf_par_size());
+    }
+    for (int r = 0; r < R; r++)
+        hf_ckpt_free(img[r]);
+    free(img);
+    return hf_par_any(st != HF_OK) && st == HF_OK ? HF_ECORRUPT : st;
 }
 
 hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
@@ -823,7 +965,7 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->dem.walls[2].p[2] = s.lid_z;
         h->dem.walls[0].zhi = s.cyl_zhi;
         h->dem.kill_hi[2] = s.kill_hi_z;
-        st = hf_dem_load(&h->dem, c, diag);
+        st = load_engine(h, c, path, diag);
     }
     if (st == HF_OK) {
         h->phase = s.phase;
@@ -844,16 +986,11 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->discharge_max_overlap = s.discharge_max_overlap;
         h->next_vtk = s.next_vtk;
         h->wall_seconds = s.wall_seconds;
-        h->n_ids = s.n_ids;
         h->ns = h->cap = s.ns;
         h->steps_per_sample = s.steps_per_sample;
         h->sample_dt = (double)s.steps_per_sample * h->dt;
         h->n_entries = h->cap_entries = s.n_entries;
         const size_t nb = h->ns * (size_t)h->nbins;
-        free(h->below);
-        h->below = malloc(h->n_ids ? h->n_ids : 1);
-        st = h->below ? hf_ckpt_get_exact(c, "hopper.below", h->below, h->n_ids, diag)
-                      : HF_ENOMEM;
         double **a1[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed, &h->vout};
         const char *n1[] = {"hopper.t", "hopper.m",   "hopper.q",
                             "hopper.phi", "hopper.bed", "hopper.vout"};
@@ -889,14 +1026,23 @@ static void bed_meta(const hf_hopper *h, hf_bed_meta *m)
     m->diameter = h->geo.D;
     m->fill_height = h->geo.H;
     m->particle_diameter = h->geo.d;
-    m->n = (long)h->dem.p.n;
+    m->n = (long)h->dem.p.n; /* (this rank's) */
 }
 
 hf_status hf_hopper_save_bed(const hf_hopper *h, const char *path, hf_diag *diag)
 {
     hf_bed_meta m;
     bed_meta(h, &m);
-    return hf_dem_write_bed(&h->dem, path, &m, diag);
+    if (!h->dom)
+        return hf_dem_write_bed(&h->dem, path, &m, diag);
+    /* on several ranks: rank 0 writes every rank's particles */
+    hf_dem all = h->dem;
+    hf_status st = hf_domain_gather(&h->dem, &all.p, 0);
+    m.n = hf_hopper_particles(h);
+    if (st == HF_OK && hf_par_rank() == 0)
+        st = hf_dem_write_bed(&all, path, &m, diag);
+    hf_particles_free(&all.p);
+    return hf_par_any(st != HF_OK) && st == HF_OK ? HF_EIO : st;
 }
 
 hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_control *ctl,
@@ -906,6 +1052,8 @@ hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_contro
     hf_status st = hf_dem_read_bed(&h->dem, path, &m, diag);
     if (st != HF_OK)
         return st;
+    if (h->dom) /* every rank read the whole bed: each keeps its own */
+        hf_domain_attach(h->dom, &h->dem, 1);
     const double f = h->cfg.run.scale / m.scale;
     if (f != 1.0)
         hf_dem_rescale_bed(&h->dem, &m, f);
@@ -978,15 +1126,28 @@ static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag)
 {
     char path[3200], name[64];
     hf_status st;
-    if (h->n_frames == 0) {
+    if (h->n_frames == 0 && hf_par_rank() == 0) {
         snprintf(path, sizeof path, "%s/walls.vtp", h->out);
         if ((st = write_walls(h, path, diag)) != HF_OK)
             return st;
     }
+    hf_particles all;
     const hf_particles *p = &h->dem.p;
+    if (h->dom) { /* the particles of every rank, written by rank 0 */
+        st = hf_domain_gather(&h->dem, &all, 0);
+        if (st != HF_OK || hf_par_rank() != 0) {
+            hf_particles_free(&all);
+            h->n_frames++;
+            return st;
+        }
+        p = &all;
+    }
     double *dia = malloc((p->n ? p->n : 1) * sizeof *dia);
-    if (!dia)
+    if (!dia) {
+        if (h->dom)
+            hf_particles_free(&all);
         return HF_ENOMEM;
+    }
     for (size_t i = 0; i < p->n; i++)
         dia[i] = 2.0 * p->radius[i];
     hf_vtk_array arrays[] = {{"velocity", 3, p->v, NULL},
@@ -997,6 +1158,8 @@ static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag)
     snprintf(path, sizeof path, "%s/%s", h->out, name);
     st = hf_vtk_write_points(path, p->n, p->x, arrays, 4, diag);
     free(dia);
+    if (h->dom)
+        hf_particles_free(&all);
     const double t = h->dem.time - h->t_open;
     if (st == HF_OK)
         st = add_entry(h, t, 0, name);
@@ -1016,6 +1179,9 @@ static hf_status write_vtk_frame(hf_hopper *h, hf_diag *diag)
     return st;
 }
 
+static hf_status write_results(hf_hopper *h, const hf_particles *p, const long cnt[3], double ov,
+                               const hf_domain_stats *ds, hf_diag *diag);
+
 static FILE *open_out(const hf_hopper *h, const char *name, char *path, size_t n, hf_diag *diag)
 {
     snprintf(path, n, "%s/%s", h->out, name);
@@ -1026,6 +1192,35 @@ static FILE *open_out(const hf_hopper *h, const char *name, char *path, size_t n
 }
 
 hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
+{
+    /* what every rank holds, summed, and the particles on rank 0, which writes */
+    long cnt[3] = {(long)h->dem.p.n, h->dem.removed_face[4], h->dem.removed};
+    hf_par_sum_long(cnt, 3);
+    double ov = h->discharge_max_overlap;
+    hf_par_max(&ov, 1);
+    hf_domain_stats ds = {1, 0, 0, 0, 1.0, 1.0, 0.0, 0.0};
+    if (h->dom)
+        ds = hf_domain_stats_get(h->dom);
+    hf_particles all;
+    const hf_particles *p = &h->dem.p;
+    if (h->dom) {
+        hf_status st = hf_domain_gather(&h->dem, &all, 0);
+        if (st != HF_OK || hf_par_rank() != 0) {
+            hf_particles_free(&all);
+            return st;
+        }
+        p = &all;
+    }
+    hf_status st = write_results(h, p, cnt, ov, &ds, diag);
+    if (h->dom)
+        hf_particles_free(&all);
+    return st;
+}
+
+/* The result files (on rank 0): p every particle, cnt the particles left, discharged and
+ * removed, ov the largest overlap of the discharge, ds the decomposition's figures. */
+static hf_status write_results(hf_hopper *h, const hf_particles *p, const long cnt[3], double ov,
+                               const hf_domain_stats *ds, hf_diag *diag)
 {
     const hf_hopper_geom *g = &h->geo;
     char path[3200];
@@ -1072,7 +1267,6 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     if (!(f = open_out(h, "slice.csv", path, sizeof path, diag)))
         return HF_EIO;
     fprintf(f, "x,z,speed,diameter\n");
-    const hf_particles *p = &h->dem.p;
     for (size_t i = 0; i < p->n; i++)
         if (fabs(p->x[3 * i + 1]) < g->d) {
             const double *v = p->v + 3 * i;
@@ -1083,7 +1277,7 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
 
     /* final.csv: every particle left, full precision (sorted by id) */
     snprintf(path, sizeof path, "%s/final.csv", h->out);
-    hf_status st = hf_csv_write_particles(path, &h->dem.p, 0, diag);
+    hf_status st = hf_csv_write_particles(path, p, 0, diag);
     if (st != HF_OK)
         return st;
     /* summary.json */
@@ -1094,9 +1288,9 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     const double rho_b = h->phi_hemi * g->rho_p;
     const double norm = hf_theory_beverloo(1.0, rho_b, g->g, g->DB);
     const double vp = M_PI / 6.0 * g->d * g->d * g->d;
-    const long remaining = (long)p->n;
-    const long discharged = h->dem.removed_face[4]; /* through the bottom of the removal box */
-    const long other = h->dem.removed - discharged;
+    const long remaining = cnt[0];
+    const long discharged = cnt[1]; /* through the bottom of the removal box */
+    const long other = cnt[2] - discharged;
     hf_json j;
     hf_json_init(&j, f);
     hf_json_begin_object(&j, NULL);
@@ -1127,7 +1321,7 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_int(&j, "particles_removed_elsewhere", other);
     hf_json_int(&j, "particles_through_plane", h->n_through);
     hf_json_number(&j, "mass_initial", h->n_initial * vp * g->rho_p);
-    hf_json_number(&j, "max_overlap_fraction", h->discharge_max_overlap);
+    hf_json_number(&j, "max_overlap_fraction", ov);
     hf_json_number(&j, "max_overlap_fraction_fill", h->fill_max_overlap);
     hf_json_int(&j, "steps", h->fill_steps + h->discharge_steps);
     hf_json_int(&j, "steps_fill", h->fill_steps);
@@ -1150,6 +1344,12 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_json_number(&j, "dem_seconds_gas_forces", h->dem.t.external);
     hf_json_number(&j, "dem_seconds_integration", h->dem.t.integrate);
     hf_json_int(&j, "neighbour_builds", h->dem.nl.builds);
+    hf_json_int(&j, "ranks", ds->ranks);
+    hf_json_number(&j, "imbalance", ds->imbalance);
+    hf_json_number(&j, "imbalance_max", ds->imbalance_max);
+    hf_json_number(&j, "ghosts_per_rank", ds->ghosts);
+    hf_json_int(&j, "migrated", ds->migrated);
+    hf_json_number(&j, "communication_seconds", ds->comm_seconds);
     hf_json_number(&j, "scale", h->cfg.run.scale);
     hf_json_number(&j, "outlet_diameter", g->D0);
     hf_json_number(&j, "hopper_diameter", g->D);
@@ -1225,7 +1425,9 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
 void hf_hopper_free(hf_hopper *h)
 {
     hf_dem_free(&h->dem);
-    free(h->below);
+    hf_domain_free(h->dom);
+    h->dom = NULL;
+    free(h->sample_acc);
     free(h->t);
     free(h->m);
     free(h->q);

@@ -52,10 +52,12 @@ typedef struct hf_hopper {
                                run.duration */
     long steps_per_sample;  /* DEM steps between samples */
     long steps_per_sample0; /* ... as set up, before the doublings that follow the rate in gas */
-    unsigned char *below;   /* per global id: bit 0 below the plane, bit 1 below the outlet
-                               (z < 0) */
     double volume_out;      /* net solid volume down through the outlet plane z = 0, m^3 */
-    size_t n_ids;           /* ids covered by below */
+    double *sample_acc;     /* scratch of a sample's sums (hopper.c) */
+    struct hf_domain *dom;  /* the decomposition over MPI ranks (src/par); NULL: one rank */
+    long n_now;             /* particles on all ranks at the last sample or settling check */
+    long stop_at_sample;    /* > 0: stop (as on SIGINT, a checkpoint) at this sample of the
+                               discharge (a test hook: HF_STOP_AT_SAMPLE, src/app/cmd_run.c) */
     double mass_through;    /* net mass through the plane so far, kg */
     long n_through;         /* net number of particles through the plane */
     int nbins;              /* rings of the outlet profile over [0, D0/2) */
@@ -113,6 +115,8 @@ hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_contro
 hf_status hf_hopper_save_bed(const hf_hopper *h, const char *path, hf_diag *diag);
 /* summary.json, timeseries.csv, profile.csv, slice.csv in h->out. */
 hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag);
+/* Particles in the hopper, over all ranks (collective). */
+long hf_hopper_particles(const hf_hopper *h);
 void hf_hopper_free(hf_hopper *h);
 
 #endif

@@ -53,6 +53,19 @@ void hf_dem_free(hf_dem *s)
     s->wreach_cap = 0;
 }
 
+void hf_dem_clone_config(const hf_dem *s, hf_dem *out)
+{
+    *out = *s;
+    hf_particles_init(&out->p, s->p.n_wall_hist);
+    hf_neigh_init(&out->nl);
+    out->fbuf = NULL;
+    out->fbuf_cap = 0;
+    out->wreach = NULL;
+    out->wreach_cap = 0;
+    out->dom = NULL;
+    out->ready = 0;
+}
+
 hf_status hf_dem_add_wall(hf_dem *s, const hf_wall *w, hf_diag *diag)
 {
     if ((size_t)s->n_walls >= s->p.n_wall_hist) {
@@ -383,12 +396,15 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             for (size_t i = 0; i < n; i++) {
                 keep[i] = 1;
                 for (int k = 0; k < 3 && keep[i]; k++) {
-                    if (p->x[3 * i + k] < s->kill_lo[k]) {
+                    const int face = p->x[3 * i + k] < s->kill_lo[k]   ? 2 * k
+                                     : p->x[3 * i + k] > s->kill_hi[k] ? 2 * k + 1
+                                                                       : -1;
+                    if (face >= 0) {
+                        const double r = p->radius[i];
                         keep[i] = 0;
-                        s->removed_face[2 * k]++;
-                    } else if (p->x[3 * i + k] > s->kill_hi[k]) {
-                        keep[i] = 0;
-                        s->removed_face[2 * k + 1]++;
+                        s->removed_face[face]++;
+                        s->removed_mass[face] += p->mass[i];
+                        s->removed_volume[face] += 4.0 / 3.0 * M_PI * r * r * r;
                     }
                 }
                 /* a non-finite particle is not "removed": it is reported below */

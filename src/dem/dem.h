@@ -115,6 +115,8 @@ typedef struct hf_dem {
     double time;             /* simulated time, s */
     long removed;            /* particles removed through the faces of the kill box */
     long removed_face[6];    /* of which through xlo xhi ylo yhi zlo zhi */
+    double removed_mass[6];  /* their mass, kg, and volume, m^3, by face */
+    double removed_volume[6];
     double vmax;             /* largest particle speed at the force time, m/s */
     double max_overlap;      /* largest overlap / smaller diameter seen (pairs and walls) */
     long rim_contacts;       /* particle-steps in contact with an orifice rim */
@@ -124,6 +126,9 @@ typedef struct hf_dem {
 /* Initialise with no particles and no walls; n_wall_slots: walls that will be added. */
 void hf_dem_init(hf_dem *s, int n_wall_slots);
 void hf_dem_free(hf_dem *s);
+/* out: the configuration of s (walls, law, dt, skin, g, kill box, threads, hooks) with no
+ * particles, no list and no decomposition (free with hf_dem_free). */
+void hf_dem_clone_config(const hf_dem *s, hf_dem *out);
 hf_status hf_dem_add_wall(hf_dem *s, const hf_wall *w, hf_diag *diag);
 hf_status hf_dem_add_particle(hf_dem *s, const double x[3], const double v[3],
                               const double w[3], double diameter, double density, int64_t *id);

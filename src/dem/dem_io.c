@@ -5,6 +5,8 @@
  *   dem.format        u32, layout version of these records (DEM_FORMAT)
  *   dem.header        int64[H_COUNT]: counts and integer state (n, walls, pairs, step, ...)
  *   dem.scalars       double[S_COUNT]: time, vmax, max_overlap, cell grid of the last build
+ *   dem.removed_mass  double[12]: mass (kg) and volume (m^3) removed through each face
+ *   dem.ghost_block   u64[2]: g0, ng of the ghosts (their data: the domain's records)
  *   dem.config        double[C_COUNT]: dt, skin, g, kill box        (compared, not restored)
  *   dem.law           hf_contact_law                                (compared)
  *   dem.walls.type/.name/.geom/.law  per wall                       (compared)
@@ -175,6 +177,12 @@ hf_status hf_dem_save(const hf_dem *s, hf_ckpt *c)
     const double sc[S_COUNT] = {s->time,  s->vmax,   s->max_overlap, nl->cell,
                                 nl->lo[0], nl->lo[1], nl->lo[2]};
     TRY(hf_ckpt_put(c, "dem.scalars", sc, sizeof sc));
+    double rm[12];
+    memcpy(rm, s->removed_mass, sizeof s->removed_mass);
+    memcpy(rm + 6, s->removed_volume, sizeof s->removed_volume);
+    TRY(hf_ckpt_put(c, "dem.removed_mass", rm, sizeof rm));
+    const uint64_t gb[2] = {p->ng ? p->g0 : 0, p->ng};
+    TRY(hf_ckpt_put(c, "dem.ghost_block", gb, sizeof gb));
     double cf[C_COUNT];
     cf[C_DT] = s->dt;
     cf[C_SKIN] = s->skin;
@@ -384,17 +392,19 @@ done:
 
 /* Structural checks of a list read from a file (the checksum says the file is the one written;
  * these say it is one this code can run on without reading out of bounds). */
-static int list_ok(const hf_neigh *nl, size_t ncells)
+static int list_ok(const hf_neigh *nl, size_t ncells, size_t g0, size_t ng)
 {
     const size_t n = nl->n_built;
-    if (nl->start[0] != 0 || nl->start[n] != nl->n_pairs)
+    if (nl->start[0] != 0 || nl->start[n] != nl->n_pairs || (ng && g0 < n))
         return 0;
     for (size_t i = 0; i < n; i++) {
         if (nl->start[i + 1] < nl->start[i])
             return 0;
-        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++)
-            if (nl->j[q] <= i || nl->j[q] >= n)
+        for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
+            const size_t j = nl->j[q];
+            if (j <= i || (j >= n && (j < g0 || j >= g0 + ng))) /* a particle or a ghost */
                 return 0;
+        }
     }
     for (size_t i = 0; ncells && i < n; i++)
         if (nl->cell_of[i] >= ncells - 1)
@@ -443,6 +453,17 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
     }
     double sc[S_COUNT];
     TRY(get(c, "dem.scalars", sc, sizeof sc, diag));
+    double rm[12];
+    TRY(get(c, "dem.removed_mass", rm, sizeof rm, diag));
+    /* the ghost block (a run on several ranks: the ghosts' data are the domain's records) */
+    uint64_t gb[2] = {0, 0};
+    TRY(get(c, "dem.ghost_block", gb, sizeof gb, diag));
+    if (gb[1] > (uint64_t)1 << 40 || gb[0] > (uint64_t)1 << 40) {
+        hf_diag_error(diag, "DEM checkpoint: a ghost block of %llu at %llu",
+                      (unsigned long long)gb[1], (unsigned long long)gb[0]);
+        st = HF_ECORRUPT;
+        goto done;
+    }
 
     /* particles */
     TRY(hf_particles_reserve(&np, n ? n : 1));
@@ -501,7 +522,7 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
         TRY(get_sizes(c, "dem.nl.cell_of", nn.cell_of, nb, diag));
         TRY(get(c, "dem.nl.kept", nn.kept, nkept * sizeof *nn.kept, diag));
         nn.n_kept = 0; /* older checkpoints stored them; a build saves them afresh */
-        if (!list_ok(&nn, ncells)) {
+        if (!list_ok(&nn, ncells, gb[0], gb[1])) {
             hf_diag_error(diag, "DEM checkpoint: the neighbour list records are inconsistent "
                                 "(%zu particles, %zu pairs)",
                           nb, npairs);
@@ -526,6 +547,8 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
     /* everything read: install */
     hf_particles_free(&s->p);
     s->p = np;
+    s->p.g0 = (size_t)gb[0];
+    s->p.ng = 0; /* until the domain puts them there (hf_domain_load) */
     hf_particles_init(&np, nwh);
     hf_neigh_free(&s->nl);
     s->nl = nn;
@@ -538,6 +561,8 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
     for (int k = 0; k < 6; k++)
         s->removed_face[k] = h[H_RF0 + k];
     s->rim_contacts = h[H_RIM];
+    memcpy(s->removed_mass, rm, sizeof s->removed_mass);
+    memcpy(s->removed_volume, rm + 6, sizeof s->removed_volume);
     s->time = sc[S_TIME];
     s->vmax = sc[S_VMAX];
     s->max_overlap = sc[S_MAXOV];

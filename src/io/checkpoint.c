@@ -113,6 +113,18 @@ static int write_all(int fd, const unsigned char *p, size_t n)
     return 1;
 }
 
+void *hf_ckpt_serialize(const hf_ckpt *c, size_t *bytes)
+{
+    unsigned char *b = malloc(c->len + 8);
+    if (!b)
+        return NULL;
+    memcpy(b, c->buf, c->len);
+    const uint64_t sum = fnv1a(c->buf, c->len);
+    memcpy(b + c->len, &sum, 8);
+    *bytes = c->len + 8;
+    return b;
+}
+
 hf_status hf_ckpt_write(const hf_ckpt *c, const char *path, hf_diag *diag)
 {
     char tmp[4200];
@@ -147,6 +159,8 @@ hf_status hf_ckpt_write(const hf_ckpt *c, const char *path, hf_diag *diag)
     return HF_OK;
 }
 
+static hf_status validate(hf_ckpt *c, hf_ckpt **out, hf_diag *diag);
+
 hf_status hf_ckpt_read(const char *path, hf_ckpt **out, hf_diag *diag)
 {
     *out = NULL;
@@ -178,6 +192,28 @@ hf_status hf_ckpt_read(const char *path, hf_ckpt **out, hf_diag *diag)
         hf_ckpt_free(c);
         return HF_EIO;
     }
+    return validate(c, out, diag);
+}
+
+hf_status hf_ckpt_from_memory(const void *data, size_t bytes, const char *name, hf_ckpt **out,
+                              hf_diag *diag)
+{
+    *out = NULL;
+    hf_ckpt *c = calloc(1, sizeof *c);
+    if (!c || !grow(c, bytes ? bytes : 1)) {
+        free(c);
+        return HF_ENOMEM;
+    }
+    snprintf(c->path, sizeof c->path, "%s", name);
+    put_raw(c, data, bytes);
+    return validate(c, out, diag);
+}
+
+/* Check the image read into c (magic, version, byte order, checksum, record table); on
+ * success *out = c, else c is freed. */
+static hf_status validate(hf_ckpt *c, hf_ckpt **out, hf_diag *diag)
+{
+    const char *path = c->path;
     const char *why = NULL;
     uint32_t version = 0, bom = 0;
     if (c->len < HEADER_BYTES + 8 || memcmp(c->buf, MAGIC, 8))

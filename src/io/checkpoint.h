@@ -24,6 +24,12 @@ hf_ckpt *hf_ckpt_create(void);
 hf_status hf_ckpt_put(hf_ckpt *c, const char *name, const void *data, size_t bytes);
 hf_status hf_ckpt_write(const hf_ckpt *c, const char *path, hf_diag *diag);
 hf_status hf_ckpt_read(const char *path, hf_ckpt **out, hf_diag *diag);
+/* The image as the file would hold it (malloc'd, *bytes long; NULL: no memory), and an image
+ * from such bytes (checked as hf_ckpt_read checks a file; name: for the messages). Images
+ * nest: a record may hold another image (the ranks of a run on several, src/cases). */
+void *hf_ckpt_serialize(const hf_ckpt *c, size_t *bytes);
+hf_status hf_ckpt_from_memory(const void *data, size_t bytes, const char *name, hf_ckpt **out,
+                              hf_diag *diag);
 /* Borrowed pointer into the image; HF_ECORRUPT when absent. */
 hf_status hf_ckpt_get(const hf_ckpt *c, const char *name, const void **data, size_t *bytes);
 hf_status hf_ckpt_get_exact(const hf_ckpt *c, const char *name, void *dst, size_t bytes,

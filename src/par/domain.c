@@ -22,6 +22,7 @@
  */
 #include "par/domain.h"
 
+#include "io/checkpoint.h"
 #include "par/par.h"
 
 #include <math.h>
@@ -50,6 +51,9 @@ struct hf_domain {
     int64_t *hkey;
     size_t *hval;
     size_t hcap;
+    /* pair histories to install at the next build (a re-decomposed restart) */
+    double *seed;
+    size_t nseed;
     /* statistics */
     long builds, recuts, migrated;
     double imb_sum, imb_max, ghost_sum;
@@ -108,6 +112,7 @@ void hf_domain_free(hf_domain *d)
     free(d->req);
     free(d->hkey);
     free(d->hval);
+    free(d->seed);
     free(d);
 }
 
@@ -545,7 +550,20 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
         }
     }
 
-    /* 7. the migrants' histories into the new list */
+    /* 7. the migrants' histories (and those of a re-decomposed restart) into the new list */
+    if (st == HF_OK && d->nseed) {
+        double *all = realloc(hin, (nh_in + HREC * d->nseed + 1) * sizeof *all);
+        if (!all) {
+            st = HF_ENOMEM;
+        } else {
+            hin = all;
+            memcpy(hin + nh_in, d->seed, HREC * d->nseed * sizeof *hin);
+            nh_in += HREC * d->nseed;
+        }
+        free(d->seed);
+        d->seed = NULL;
+        d->nseed = 0;
+    }
     if (st == HF_OK && nh_in) {
         if (!hash_reset(d, n + ng)) {
             st = HF_ENOMEM;
@@ -688,4 +706,259 @@ hf_status hf_domain_gather(const hf_dem *s, hf_particles *all, int root)
     }
     free(buf);
     return HF_ENOMEM;
+}
+
+/* ---- checkpoints -------------------------------------------------------------------------- */
+
+/* The decomposition's state in an image: the cuts, the forward plan, the ghosts (full
+ * records, at s->p.g0) and the statistics, so that a run resumed on the same ranks takes
+ * bitwise the same steps. */
+hf_status hf_domain_save(const hf_domain *d, const hf_dem *s, hf_ckpt *c)
+{
+    const hf_particles *p = &s->p;
+    const int64_t hdr[8] = {d->size, d->rank, d->have_cuts, (int64_t)d->nsend,
+                            (int64_t)d->nrecv, (int64_t)p->g0, (int64_t)p->ng, d->builds};
+    const double stats[5] = {(double)d->recuts, (double)d->migrated, d->imb_sum, d->imb_max,
+                             d->ghost_sum};
+    hf_status st = hf_ckpt_put(c, "domain.header", hdr, sizeof hdr);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.stats", stats, sizeof stats);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.cuts", d->cut, (size_t)(d->size + 1) * sizeof *d->cut);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.scnt", d->scnt, (size_t)d->size * sizeof *d->scnt);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.rcnt", d->rcnt, (size_t)d->size * sizeof *d->rcnt);
+    uint64_t *si = malloc((d->nsend + 1) * sizeof *si);
+    double *g = malloc((HF_GHOST_LEN * p->ng + 1) * sizeof *g);
+    if (!si || !g)
+        st = HF_ENOMEM;
+    for (size_t k = 0; st == HF_OK && k < d->nsend; k++)
+        si[k] = d->sidx[k] == SIZE_MAX ? UINT64_MAX : (uint64_t)d->sidx[k];
+    for (size_t k = 0; st == HF_OK && k < p->ng; k++)
+        hf_particles_pack_ghost(p, p->g0 + k, g + HF_GHOST_LEN * k, 1);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.sidx", si, d->nsend * sizeof *si);
+    if (st == HF_OK)
+        st = hf_ckpt_put(c, "domain.ghosts", g, HF_GHOST_LEN * p->ng * sizeof *g);
+    free(si);
+    free(g);
+    return st;
+}
+
+hf_status hf_domain_load(hf_domain *d, hf_dem *s, const hf_ckpt *c, hf_diag *diag)
+{
+    int64_t hdr[8];
+    double stats[5];
+    hf_status st = hf_ckpt_get_exact(c, "domain.header", hdr, sizeof hdr, diag);
+    if (st == HF_OK && (hdr[0] != d->size || hdr[1] != d->rank)) {
+        hf_diag_error(diag, "domain checkpoint: written by rank %lld of %lld, read by rank %d "
+                            "of %d", (long long)hdr[1], (long long)hdr[0], d->rank, d->size);
+        st = HF_ECORRUPT;
+    }
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(c, "domain.stats", stats, sizeof stats, diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(c, "domain.cuts", d->cut, (size_t)(d->size + 1) * sizeof *d->cut,
+                               diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(c, "domain.scnt", d->scnt, (size_t)d->size * sizeof *d->scnt,
+                               diag);
+    if (st == HF_OK)
+        st = hf_ckpt_get_exact(c, "domain.rcnt", d->rcnt, (size_t)d->size * sizeof *d->rcnt,
+                               diag);
+    if (st != HF_OK)
+        return st;
+    const size_t nsend = (size_t)hdr[3], nrecv = (size_t)hdr[4], g0 = (size_t)hdr[5],
+                 ng = (size_t)hdr[6];
+    hf_particles *p = &s->p;
+    const void *raw;
+    size_t bytes;
+    if (g0 < p->n || ng != nrecv || hf_ckpt_get(c, "domain.sidx", &raw, &bytes) != HF_OK ||
+        bytes != nsend * sizeof(uint64_t)) {
+        hf_diag_error(diag, "domain checkpoint: the ghost layout does not match the particles");
+        return HF_ECORRUPT;
+    }
+    if (!grow((void **)&d->sidx, &d->sidx_cap, nsend + 1, sizeof *d->sidx))
+        return HF_ENOMEM;
+    const uint64_t *si = raw;
+    for (size_t k = 0; k < nsend; k++) {
+        d->sidx[k] = si[k] == UINT64_MAX ? SIZE_MAX : (size_t)si[k];
+        if (d->sidx[k] != SIZE_MAX && d->sidx[k] >= p->n) {
+            hf_diag_error(diag, "domain checkpoint: a ghost sent of particle %zu of %zu",
+                          d->sidx[k], p->n);
+            return HF_ECORRUPT;
+        }
+    }
+    if (hf_ckpt_get(c, "domain.ghosts", &raw, &bytes) != HF_OK ||
+        bytes != HF_GHOST_LEN * ng * sizeof(double)) {
+        hf_diag_error(diag, "domain checkpoint: the ghosts record does not match its header");
+        return HF_ECORRUPT;
+    }
+    if ((st = hf_particles_reserve(p, g0 + ng + 1)) != HF_OK)
+        return st;
+    const double *g = raw;
+    for (size_t k = 0; k < ng; k++)
+        hf_particles_unpack_ghost(p, g0 + k, g + HF_GHOST_LEN * k, 1);
+    p->g0 = g0;
+    p->ng = ng;
+    d->nsend = nsend;
+    d->nrecv = nrecv;
+    d->have_cuts = (int)hdr[2];
+    d->builds = hdr[7];
+    d->recuts = (long)stats[0];
+    d->migrated = (long)stats[1];
+    d->imb_sum = stats[2];
+    d->imb_max = stats[3];
+    d->ghost_sum = stats[4];
+    d->replicated = 0;
+    s->dom = d;
+    return HF_OK;
+}
+
+/* Install history records (HREC doubles each) into the list of s for the pairs it holds. */
+static hf_status install_histories(hf_domain *d, hf_dem *s, const double *rec, size_t nrec)
+{
+    hf_particles *p = &s->p;
+    if (!hash_reset(d, p->n + p->ng))
+        return HF_ENOMEM;
+    for (size_t i = 0; i < p->n; i++)
+        hash_put(d, p->id[i], i);
+    for (size_t k = 0; k < p->ng; k++)
+        hash_put(d, p->id[p->g0 + k], p->g0 + k);
+    for (size_t k = 0; k < nrec; k++) {
+        int64_t a, b;
+        memcpy(&a, rec + HREC * k, 8);
+        memcpy(&b, rec + HREC * k + 1, 8);
+        const size_t ia = hash_get(d, a), ib = hash_get(d, b);
+        if (ia != SIZE_MAX && ib != SIZE_MAX)
+            hf_neigh_set_history(&s->nl, ia, ib, rec + HREC * k + 2);
+    }
+    return HF_OK;
+}
+
+hf_status hf_domain_load_merged(hf_dem *s, const hf_ckpt *const *img, int n_img, hf_domain *d,
+                                hf_diag *diag)
+{
+    hf_particles all;
+    hf_particles_init(&all, s->p.n_wall_hist);
+    double *rec = NULL;
+    size_t nrec = 0, cap = 0;
+    hf_status st = HF_OK;
+    long removed = 0, rim = 0, faces[6] = {0, 0, 0, 0, 0, 0};
+    double mass[6] = {0, 0, 0, 0, 0, 0}, vol[6] = {0, 0, 0, 0, 0, 0}, ov = 0.0;
+    hf_dem first;
+    hf_dem_clone_config(s, &first);
+    for (int r = 0; r < n_img && st == HF_OK; r++) {
+        hf_dem t;
+        hf_dem_clone_config(s, &t);
+        st = hf_dem_load(&t, img[r], diag);
+        /* the ids of the image's ghosts (a run on several ranks) */
+        const void *raw = NULL;
+        size_t gbytes = 0;
+        if (st == HF_OK && hf_ckpt_get(img[r], "domain.ghosts", &raw, &gbytes) == HF_OK) {
+            int64_t hdr[8];
+            if (hf_ckpt_get_exact(img[r], "domain.header", hdr, sizeof hdr, diag) == HF_OK &&
+                gbytes == HF_GHOST_LEN * (size_t)hdr[6] * sizeof(double) &&
+                hf_particles_reserve(&t.p, (size_t)hdr[5] + (size_t)hdr[6] + 1) == HF_OK &&
+                (size_t)hdr[5] >= t.p.n) {
+                for (size_t k = 0; k < (size_t)hdr[6]; k++)
+                    hf_particles_unpack_ghost(&t.p, (size_t)hdr[5] + k,
+                                              (const double *)raw + HF_GHOST_LEN * k, 1);
+            } else {
+                hf_diag_error(diag, "checkpoint: the ghosts of rank %d do not match it", r);
+                st = HF_ECORRUPT;
+            }
+        }
+        /* the pairs' histories by ids, the particles appended */
+        for (size_t i = 0; st == HF_OK && t.nl.start && i < t.nl.n_built && i < t.p.n; i++)
+            for (size_t q = t.nl.start[i]; q < t.nl.start[i + 1]; q++) {
+                const double *h = t.nl.hist + HF_CONTACT_HIST * q;
+                if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
+                    continue;
+                if (!grow((void **)&rec, &cap, HREC * (nrec + 1), sizeof *rec)) {
+                    st = HF_ENOMEM;
+                    break;
+                }
+                double *w = rec + HREC * nrec++;
+                memcpy(w, t.p.id + i, 8);
+                memcpy(w + 1, t.p.id + t.nl.j[q], 8);
+                memcpy(w + 2, h, 4 * sizeof(double));
+            }
+        const size_t rl = hf_particles_record_len(&t.p);
+        double *buf = malloc(rl * sizeof *buf);
+        for (size_t i = 0; st == HF_OK && i < t.p.n; i++) {
+            if (!buf) {
+                st = HF_ENOMEM;
+                break;
+            }
+            hf_particles_pack(&t.p, i, buf);
+            st = hf_particles_unpack(&all, buf);
+        }
+        free(buf);
+        if (st == HF_OK) {
+            removed += t.removed;
+            rim += t.rim_contacts;
+            for (int k = 0; k < 6; k++) {
+                faces[k] += t.removed_face[k];
+                mass[k] += t.removed_mass[k];
+                vol[k] += t.removed_volume[k];
+            }
+            ov = t.max_overlap > ov ? t.max_overlap : ov;
+            all.next_id = t.p.next_id > all.next_id ? t.p.next_id : all.next_id;
+            if (r == 0) { /* the counters every rank shares */
+                first.step = t.step;
+                first.time = t.time;
+                first.nl.builds = t.nl.builds;
+                for (int w = 0; w < t.n_walls; w++)
+                    first.walls[w].plug = t.walls[w].plug;
+            }
+        }
+        hf_dem_free(&t);
+    }
+    if (st != HF_OK) {
+        hf_particles_free(&all);
+        free(rec);
+        hf_dem_free(&first);
+        return st;
+    }
+    /* install: every rank holds the whole set; rank 0 the sums of the counters */
+    const int root = hf_par_rank() == 0;
+    hf_particles_free(&s->p);
+    hf_neigh_free(&s->nl);
+    s->p = all;
+    s->step = first.step;
+    s->time = first.time;
+    for (int w = 0; w < s->n_walls; w++)
+        s->walls[w].plug = first.walls[w].plug;
+    s->removed = root ? removed : 0;
+    s->rim_contacts = root ? rim : 0;
+    for (int k = 0; k < 6; k++) {
+        s->removed_face[k] = root ? faces[k] : 0;
+        s->removed_mass[k] = root ? mass[k] : 0.0;
+        s->removed_volume[k] = root ? vol[k] : 0.0;
+    }
+    s->max_overlap = ov;
+    s->ready = 0;
+    const long builds = first.nl.builds;
+    hf_dem_free(&first);
+    if (d) { /* the first build keeps each rank's own and installs the histories */
+        hf_domain_attach(d, s, 1);
+        free(d->seed);
+        d->seed = rec;
+        d->nseed = nrec;
+        s->nl.builds = builds;
+        return HF_OK;
+    }
+    /* one rank: build, install; the build of the first step carries them over */
+    hf_domain tmp;
+    memset(&tmp, 0, sizeof tmp);
+    st = hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s));
+    if (st == HF_OK)
+        st = install_histories(&tmp, s, rec, nrec);
+    s->nl.builds = builds;
+    free(tmp.hkey);
+    free(tmp.hval);
+    free(rec);
+    return st;
 }

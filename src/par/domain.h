@@ -53,6 +53,22 @@ void hf_domain_removed(hf_domain *d, const size_t *new_of, size_t nb);
  * hf_particles_free). Also on one rank without a decomposition (a copy). */
 hf_status hf_domain_gather(const hf_dem *s, hf_particles *all, int root);
 
+/* The decomposition's state (cuts, ghosts, exchange plan, statistics) into / from a
+ * checkpoint image, beside hf_dem_save's: save on every rank into its own image; load into
+ * d and s (s loaded by hf_dem_load first, from the same rank's image, on the same number of
+ * ranks), attaching d to s. */
+struct hf_ckpt;
+hf_status hf_domain_save(const hf_domain *d, const hf_dem *s, struct hf_ckpt *c);
+hf_status hf_domain_load(hf_domain *d, hf_dem *s, const struct hf_ckpt *c, hf_diag *diag);
+
+/* Restart on another number of ranks: the particles of every image (rank images of a run
+ * on several ranks, or the one image of a run on one) into s on every rank, with their pair
+ * histories by ids and the counters summed (on rank 0); with d, attached as a replicated set
+ * (the first build keeps each rank's own and installs the histories); without, built and
+ * installed here (one rank). s set up as for hf_dem_load. */
+hf_status hf_domain_load_merged(hf_dem *s, const struct hf_ckpt *const *img, int n_img,
+                                hf_domain *d, hf_diag *diag);
+
 /* What the decomposition measured (summary.json). */
 typedef struct hf_domain_stats {
     int ranks;
