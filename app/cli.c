@@ -42,6 +42,10 @@ int hf_cli_common_option(hf_cli_config *cc, int argc, char **argv, int *i)
         return 1;
     }
     if (!strncmp(a, "--set=", 6)) {
+        if (cc->n_sets >= 256) {
+            fprintf(stderr, "error: more than 256 --set options\n");
+            return -1;
+        }
         cc->sets[cc->n_sets++] = a + 6;
         return 1;
     }

@@ -318,7 +318,8 @@ static int in_range(const hf_cfg_key *k, double v)
     return 1;
 }
 
-/* Split text into blank-separated words (at most max); returns the count, or max + 1 if more. */
+/* Split text into blank-separated words (at most max); returns the count, max + 1 if more,
+ * or -1 when a word is longer than 63 characters (it would not fit: refused, not cut). */
 static int split_words(const char *text, char words[][64], int max)
 {
     int n = 0;
@@ -332,7 +333,7 @@ static int split_words(const char *text, char words[][64], int max)
             return max + 1;
         size_t len = strcspn(p, " \t,");
         if (len > 63)
-            len = 63;
+            return -1;
         memcpy(words[n], p, len);
         words[n][len] = '\0';
         n++;
@@ -455,8 +456,11 @@ static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
     case HF_CFG_LIST: {
         char w[HF_CONFIG_LIST_MAX + 1][64];
         int n = split_words(value, w, HF_CONFIG_LIST_MAX);
-        if (n > HF_CONFIG_LIST_MAX) {
-            snprintf(bad, nbad, "more than %d values", HF_CONFIG_LIST_MAX);
+        if (n > HF_CONFIG_LIST_MAX || n < 0) {
+            if (n < 0)
+                snprintf(bad, nbad, "a value longer than 63 characters");
+            else
+                snprintf(bad, nbad, "more than %d values", HF_CONFIG_LIST_MAX);
             return 1;
         }
         hf_real_list l;
@@ -479,7 +483,7 @@ static int parse_value(hf_config *cfg, const hf_cfg_key *k, const char *value,
     case HF_CFG_FACES: {
         char w[8][64];
         int n = split_words(value, w, 7);
-        if (n > 7)
+        if (n > 7 || n < 0)
             return 1;
         unsigned mask = 0;
         if (n == 1 && !strcmp(w[0], "none")) {
@@ -742,7 +746,11 @@ hf_status hf_config_load_text(hf_config *cfg, const char *name, const char *text
 hf_status hf_config_set(hf_config *cfg, const char *assignment, const char *origin, hf_diag *diag)
 {
     char buf[512];
-    snprintf(buf, sizeof buf, "%s", assignment);
+    if ((size_t)snprintf(buf, sizeof buf, "%s", assignment) >= sizeof buf) {
+        hf_diag_error(diag, "%s %.40s...: longer than %zu characters", origin, assignment,
+                      sizeof buf - 1);
+        return HF_EINVAL;
+    }
     char *eq = strchr(buf, '=');
     char *dot = strchr(buf, '.');
     if (!eq || !dot || dot > eq || dot == buf || eq == dot + 1) {
