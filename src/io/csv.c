@@ -27,11 +27,18 @@ hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag)
         hf_diag_error(diag, "%s: cannot open the particle file (%s)", path, strerror(errno));
         return HF_EIO;
     }
-    char line[4096];
+    char *line = NULL;
+    size_t line_cap = 0;
+    ssize_t got;
     int lineno = 0, col_of[11], ncols = 0, have_header = 0;
     hf_status st = HF_OK;
-    while (fgets(line, sizeof line, f)) {
+    while ((got = getline(&line, &line_cap, f)) > 0) {
         lineno++;
+        if ((size_t)got != strlen(line)) {
+            hf_diag_error(diag, "%s:%d: a NUL byte: not a text file", path, lineno);
+            st = HF_EINVAL;
+            break;
+        }
         trim(line);
         if (!line[0] || line[0] == '#')
             continue;
@@ -42,9 +49,20 @@ hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag)
             for (tok = strtok_r(line, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
                 trim(tok);
                 for (int c = 0; c < 11; c++)
-                    if (!strcmp(tok, columns[c]))
+                    if (!strcmp(tok, columns[c])) {
+                        if (col_of[c] >= 0) {
+                            hf_diag_error(diag, "%s:%d: the header has column '%s' twice", path,
+                                          lineno, columns[c]);
+                            st = HF_EINVAL;
+                        }
                         col_of[c] = ncols;
+                    }
                 ncols++;
+            }
+            if (ncols > 64) {
+                hf_diag_error(diag, "%s:%d: the header has %d columns, at most 64 are read",
+                              path, lineno, ncols);
+                st = HF_EINVAL;
             }
             for (int c = 0; c < 11; c++)
                 if (col_of[c] < 0) {
@@ -85,10 +103,18 @@ hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag)
         double v[11];
         for (int c = 0; c < 11; c++)
             v[c] = val[col_of[c]];
-        if (!(v[9] > 0.0) || !(v[10] > 0.0)) {
-            hf_diag_error(diag, "%s:%d: diameter = %g m and density = %g kg/m^3 must be positive",
-                          path, lineno, v[9], v[10]);
+        /* the mass and the moment of inertia as the engine derives them: finite, positive */
+        const double r = 0.5 * v[9], mass = v[10] * M_PI * v[9] * v[9] * v[9] / 6.0;
+        const double inertia = 0.4 * mass * r * r;
+        if (!(v[9] > 0.0) || !(v[10] > 0.0) || !(mass > 0.0) || !isfinite(mass) ||
+            !(inertia > 0.0) || !isfinite(1.0 / inertia)) {
+            hf_diag_error(diag,
+                          "%s:%d: diameter = %g m and density = %g kg/m^3 must be positive and "
+                          "give a positive finite mass and moment of inertia (%g kg, %g kg m^2)",
+                          path, lineno, v[9], v[10], mass, inertia);
             st = HF_EINVAL;
+            if (diag->n_errors > 20)
+                break;
             continue;
         }
         if (hf_dem_add_particle(s, v, v + 3, v + 6, v[9], v[10], NULL) != HF_OK) {
@@ -101,6 +127,7 @@ hf_status hf_csv_read_particles(const char *path, hf_dem *s, hf_diag *diag)
         hf_diag_error(diag, "%s: read error", path);
         st = HF_EIO;
     }
+    free(line);
     fclose(f);
     if (st == HF_OK && !have_header) {
         hf_diag_error(diag, "%s: empty particle file (no header)", path);
