@@ -648,6 +648,9 @@ hf_status hf_coupling_particle_forces(hf_coupling *c, const hf_particles *p,
 
 /* ---- held forces ----------------------------------------------------------------------- */
 
+/* Particle ids a checkpoint's held records may have (the slot map takes 8 bytes an id). */
+#define HELD_ID_MAX (1L << 27)
+
 /* Room for n records and ids below next_id; 0 when out of memory. */
 static int hold_reserve(hf_coupling *c, size_t n, size_t next_id)
 {
@@ -987,7 +990,15 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
     const void *dummy;
     size_t bytes;
     const int current = st == HF_OK && hf_ckpt_get(ck, "cpl.held", &dummy, &bytes) == HF_OK;
-    const size_t ids = current ? (size_t)hs[1] : 0;
+    /* the counts from the file: integers that agree with the record sizes (read from a file:
+     * checked before they size an allocation or index an array) */
+    const size_t ids = current ? bytes / sizeof(struct held) : 0;
+    if (st == HF_OK && (!(hs[0] >= 0.0 && hs[0] < 9e18 && hs[0] == floor(hs[0])) ||
+                        (current && (bytes % sizeof(struct held) || hs[1] != (double)ids)))) {
+        hf_diag_error(diag, "coupling checkpoint: cpl.hold_scalars (%g, %g) disagree with "
+                            "cpl.held (%zu bytes)", hs[0], hs[1], current ? bytes : (size_t)0);
+        st = HF_ECORRUPT;
+    }
     struct held *hd = malloc((ids + 1) * sizeof *hd);
     double *rb = malloc(nv * sizeof(double));
     if (st == HF_OK && !(hd && rb)) st = HF_ENOMEM;
@@ -998,6 +1009,14 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
     }
     long max_id = -1;
     for (size_t r = 0; st == HF_OK && r < ids; r++) max_id = hd[r].id > max_id ? hd[r].id : max_id;
+    /* ids index the slot map (8 bytes an id up to the largest): none negative, and below
+     * HELD_ID_MAX, far above the particles a coupled run holds */
+    for (size_t r = 0; st == HF_OK && r < ids; r++)
+        if (hd[r].id < 0 || hd[r].id >= HELD_ID_MAX) {
+            hf_diag_error(diag, "coupling checkpoint: held record %zu has particle id %ld "
+                                "(allowed 0 to %ld)", r, hd[r].id, (long)HELD_ID_MAX - 1);
+            st = HF_ECORRUPT;
+        }
     if (st == HF_OK && !hold_reserve(c, ids, (size_t)(max_id + 1))) st = HF_ENOMEM;
     if (st == HF_OK) {
         for (size_t r = 0; r < c->n_held; r++) c->slot[c->held[r].id] = -1;

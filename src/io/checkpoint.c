@@ -210,8 +210,10 @@ hf_status hf_ckpt_read(const char *path, hf_ckpt **out, hf_diag *diag)
     size_t pos = HEADER_BYTES;
     for (uint64_t i = 0; i < count; i++) {
         uint64_t bytes;
-        if (pos + HF_CKPT_NAME_MAX + 8 > c->len)
+        if (c->len - pos < HF_CKPT_NAME_MAX + 8) { /* fewer records than the count says */
+            pos = c->len + 1;
             break;
+        }
         memcpy(&bytes, c->buf + pos + HF_CKPT_NAME_MAX, 8);
         if (bytes > c->len - pos - HF_CKPT_NAME_MAX - 8) {
             pos = c->len + 1;
@@ -233,9 +235,11 @@ hf_status hf_ckpt_get(const hf_ckpt *c, const char *name, const void **data, siz
     uint64_t count;
     memcpy(&count, c->buf + 16, 8);
     size_t pos = HEADER_BYTES;
-    for (uint64_t i = 0; i < count; i++) {
+    for (uint64_t i = 0; i < count && c->len - pos >= HF_CKPT_NAME_MAX + 8; i++) {
         uint64_t n;
         memcpy(&n, c->buf + pos + HF_CKPT_NAME_MAX, 8);
+        if (n > c->len - pos - HF_CKPT_NAME_MAX - 8) /* hf_ckpt_read refuses such files */
+            break;
         if (!strncmp((const char *)c->buf + pos, name, HF_CKPT_NAME_MAX)) {
             *data = c->buf + pos + HF_CKPT_NAME_MAX + 8;
             *bytes = n;
