@@ -30,6 +30,34 @@ static const char analyse_help[] =
     "to the plane in it, useful for slow discharges in gas that ended at run.max_steps).\n"
     "The csv holds 9 significant digits: the plane's result is the run's to about 1e-7.\n";
 
+/* The first five columns of a timeseries.csv row (t, discharged_mass, rate,
+ * particles_in_hopper, bed_height; the columns after them are not read) into v: NULL, or what
+ * is wrong with the row. */
+static const char *parse_row(const char *line, double v[5])
+{
+    const char *p = line;
+    for (int k = 0; k < 5; k++) {
+        char *end;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        v[k] = strtod(p, &end);
+        if (end == p)
+            return "not five numbers";
+        if (!isfinite(v[k]))
+            return "a number that is not finite";
+        p = end;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == ',')
+            p++;
+        else if (k < 4 || !(*p == '\0' || *p == '\n' || *p == '\r'))
+            return "not five numbers";
+    }
+    if (!(v[3] >= 0.0 && v[3] == floor(v[3]) && v[3] < 9007199254740992.0))
+        return "particles_in_hopper is not a count of particles";
+    return NULL;
+}
+
 int hf_cmd_analyse(int argc, char **argv)
 {
     const char *dir = NULL, *series = "plane";
@@ -73,17 +101,26 @@ int hf_cmd_analyse(int argc, char **argv)
         return 2;
     }
     const double mp = rho * M_PI / 6.0 * d * d * d;
+    if (!(mp > 0.0 && isfinite(mp))) {
+        fprintf(stderr, "error: %s: particle_diameter = %g m and particle_density = %g kg/m^3 "
+                        "give a particle mass of %g kg, not a positive finite number\n",
+                path, d, rho, mp);
+        return 2;
+    }
     snprintf(path, sizeof path, "%s/timeseries.csv", dir);
     FILE *f = fopen(path, "r");
     if (!f) {
         fprintf(stderr, "error: %s: cannot read (%s)\n", path, strerror(errno));
         return 2;
     }
-    char line[1024];
-    if (!fgets(line, sizeof line, f) ||
+    char *line = NULL;
+    size_t line_cap = 0;
+    ssize_t got = getline(&line, &line_cap, f);
+    if (got <= 0 ||
         strncmp(line, "t,discharged_mass,rate,particles_in_hopper,bed_height", 53) != 0) {
         fprintf(stderr, "error: %s:1: header is not t,discharged_mass,rate,particles_in_hopper,"
                         "bed_height,...\n", path);
+        free(line);
         fclose(f);
         return 2;
     }
@@ -92,16 +129,24 @@ int hf_cmd_analyse(int argc, char **argv)
     double n0 = NAN;
     int rc = 0;
     long lineno = 1;
-    while (t && m && fgets(line, sizeof line, f)) {
+    while (t && m && (got = getline(&line, &line_cap, f)) > 0) {
         lineno++;
         double v[5];
-        if (sscanf(line, "%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4]) != 5) {
-            fprintf(stderr, "error: %s:%ld: not five numbers\n", path, lineno);
+        const char *why = (size_t)got != strlen(line) ? "a NUL byte: not a text file"
+                                                      : parse_row(line, v);
+        if (why) {
+            fprintf(stderr, "error: %s:%ld: %s\n", path, lineno, why);
             rc = 2;
             break;
         }
         if (v[4] < min_bed) /* as the run: the window ends before the bed is too low */
             break;
+        if (n && !(v[0] > t[n - 1])) {
+            fprintf(stderr, "error: %s:%ld: t = %.17g s is not after the sample before (%.17g s)\n",
+                    path, lineno, v[0], t[n - 1]);
+            rc = 2;
+            break;
+        }
         if (n == cap) {
             cap *= 2;
             double *a = realloc(t, cap * sizeof *t), *b = a ? realloc(m, cap * sizeof *m) : NULL;
@@ -120,6 +165,7 @@ int hf_cmd_analyse(int argc, char **argv)
         m[n] = outlet ? (n0 - v[3]) * mp : v[1];
         n++;
     }
+    free(line);
     fclose(f);
     if (!t || !m) {
         free(t);
