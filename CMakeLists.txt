@@ -74,3 +74,22 @@ endif()
 
 # Benchmarks (bench/): bench_dem prints particle-steps/s; not tests.
 add_subdirectory(bench)
+
+# Fuzzing (tests/fuzz; `make fuzz`, docs/architecture.md): libFuzzer targets of every reader
+# of outside data, the library and the commands built with clang under AddressSanitizer and
+# UndefinedBehaviorSanitizer and the fuzzer's coverage. Off by default: the normal build and
+# its tests do not see it. Configure a build folder of its own with
+#   CC=clang cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=Debug -DHF_FUZZ=ON -DBUILD_TESTING=OFF
+option(HF_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
+if(HF_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HF_FUZZ=ON needs clang (libFuzzer): configure with CC=clang")
+  endif()
+  set(HF_FUZZ_SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  foreach(t hopperflow_lib hopperflow_cli)
+    target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link ${HF_FUZZ_SAN} -O1 -g
+                                        -fno-omit-frame-pointer)
+    target_link_options(${t} INTERFACE -fsanitize=address,undefined)
+  endforeach()
+  add_subdirectory(tests/fuzz)
+endif()
