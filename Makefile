@@ -3,6 +3,7 @@
 #   make test     install dependencies, build, run every test (ctest)
 #   make asan     the unit tests under -fsanitize=address,undefined
 #   make figures  draw the theory figures (Fig. 3, Fig. 6 curves) into figures/
+#   make fuzz     the fuzz targets (tests/fuzz) with clang, each fuzzed FUZZ_SECONDS (300)
 BUILD   ?= build
 JOBS    ?= 2
 PYTHON  ?= /usr/bin/python3
@@ -38,3 +39,22 @@ figures: build
 
 clean:
 	rm -rf $(BUILD) $(BUILD)-asan
+
+# Fuzzing (tests/fuzz/run.sh, docs/architecture.md): the libFuzzer targets of the readers of
+# outside data, built with clang under ASan and UBSan in $(FUZZ_BUILD). `make fuzz` replays
+# the corpus and fuzzes each target FUZZ_SECONDS; `make fuzz-ci` the same for 25 s each (CI).
+FUZZ_BUILD   ?= $(BUILD)-fuzz
+FUZZ_SECONDS ?= 300
+
+.PHONY: fuzz fuzz-ci fuzz-build
+
+fuzz-build: deps
+	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DHF_FUZZ=ON \
+	    -DBUILD_TESTING=OFF
+	nice -n 10 cmake --build $(FUZZ_BUILD) -j$(JOBS)
+
+fuzz: fuzz-build
+	tests/fuzz/run.sh --build $(FUZZ_BUILD) --seconds $(FUZZ_SECONDS)
+
+fuzz-ci: fuzz-build
+	tests/fuzz/run.sh --build $(FUZZ_BUILD) --seconds 25
