@@ -1052,7 +1052,8 @@ void hf_config_print(const hf_config *cfg, void *stdio_file)
         }
         /* a long value (a list) that would take its line past the INI reader's limit
          * (inih: 200 with its newline) gets its comment on the line before, cut to fit */
-        if (strlen(line) <= 34 || strlen(line) + 37 + strlen(note) < 199)
+        const size_t width = strlen(line) > 34 ? strlen(line) : 34;
+        if (width + 3 + strlen(note) < 199)
             fprintf(out, "%-34s ; %s\n", line, note);
         else
             fprintf(out, "; %.195s\n%s\n", note, line);

@@ -75,5 +75,11 @@ for kind in bed checkpoint; do
     expect2 "$kind $(basename "$f") (checksum made right)" "$tmp/fixed.chk" "$HF" "${S[@]}" "${gas[@]}" $opt "$tmp/fixed.chk"
   done
 done
+# a printed configuration reads back, also with a long --set in its comments (fuzz_config's
+# round trip; the comment had taken the line past the INI reader's 199 characters)
+long="hopper.diameter=4.$(printf '0%.0s' {1..130})5"
+if "$HF" config --set "$long" >"$tmp/printed.ini" 2>"$tmp/err" && "$HF" config "$tmp/printed.ini" >/dev/null 2>"$tmp/err"; then
+  passes=$((passes + 1))
+else echo "FAIL: the printed configuration does not read back: $(head -c 300 "$tmp/err")"; fails=$((fails + 1)); fi
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
