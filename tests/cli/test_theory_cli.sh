@@ -111,8 +111,10 @@ PYEOF
 # config: prints units and origins, and its output is valid input that gives the same values
 "$HF" config --set hopper.diameter=4 > "$tmp/eff.ini" || bad "config failed"
 grep -Eq "^diameter = 4 +; m, hopper \(cylinder\) diameter D \[--set" "$tmp/eff.ini" && ok || bad "config origin"
-"$HF" config "$tmp/eff.ini" | grep -v '^;' | sed 's/ \[.*//' > "$tmp/a"
-grep -v '^;' "$tmp/eff.ini" | sed 's/ \[.*//' > "$tmp/b"
+# (the values: a comment that would take its line past 199 characters, as a long origin
+# can, is printed on the line before)
+"$HF" config "$tmp/eff.ini" | grep -v '^;' | sed 's/ *;.*//' > "$tmp/a"
+grep -v '^;' "$tmp/eff.ini" | sed 's/ *;.*//' > "$tmp/b"
 diff -q "$tmp/a" "$tmp/b" >/dev/null && ok || { bad "config round trip"; diff "$tmp/a" "$tmp/b" | head; }
 
 # the shipped template is the defaults written out
