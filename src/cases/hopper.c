@@ -862,6 +862,15 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
 static hf_status get_array(const hf_ckpt *c, const char *name, double **dst, size_t n,
                            hf_diag *diag)
 {
+    const void *rec;
+    size_t bytes;
+    /* the count from the file checked against the record before it sizes an allocation */
+    if (hf_ckpt_get(c, name, &rec, &bytes) != HF_OK || n > bytes / sizeof(double) ||
+        n * sizeof(double) != bytes) {
+        hf_diag_error(diag, "checkpoint: record '%s' does not hold the %zu values its header "
+                            "counts", name, n);
+        return HF_ECORRUPT;
+    }
     free(*dst);
     *dst = malloc((n ? n : 1) * sizeof(double));
     if (!*dst)
@@ -990,7 +999,9 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->steps_per_sample = s.steps_per_sample;
         h->sample_dt = (double)s.steps_per_sample * h->dt;
         h->n_entries = h->cap_entries = s.n_entries;
-        const size_t nb = h->ns * (size_t)h->nbins;
+        if (h->nbins > 0 && h->ns > SIZE_MAX / 8 / (size_t)h->nbins)
+            st = HF_ECORRUPT; /* ns * nbins would overflow: a corrupt count */
+        const size_t nb = st == HF_OK ? h->ns * (size_t)h->nbins : 0;
         double **a1[] = {&h->t, &h->m, &h->q, &h->phi, &h->bed, &h->vout};
         const char *n1[] = {"hopper.t", "hopper.m",   "hopper.q",
                             "hopper.phi", "hopper.bed", "hopper.vout"};

@@ -76,6 +76,26 @@ enum { W_P0, W_N0 = 3, W_RADIUS = 6, W_ZLO, W_ZHI, W_COUNT };
     } while (0)
 
 /* a record of exactly `bytes` (bytes may be 0: then only presence and size are checked) */
+/* The record `name` holds exactly count items of elem bytes (checked without overflow, before
+ * anything is allocated from a count read in the file). */
+static hf_status expect_size(const hf_ckpt *c, const char *name, uint64_t count, size_t elem,
+                             hf_diag *diag)
+{
+    const void *p;
+    size_t n;
+    if (hf_ckpt_get(c, name, &p, &n) != HF_OK) {
+        hf_diag_error(diag, "DEM checkpoint: record '%s' is missing", name);
+        return HF_ECORRUPT;
+    }
+    if (count > n / elem || count * elem != n) {
+        hf_diag_error(diag, "DEM checkpoint: record '%s' has %zu bytes, not the %llu items of "
+                            "%zu bytes its header counts (mismatched or corrupt file)",
+                      name, n, (unsigned long long)count, elem);
+        return HF_ECORRUPT;
+    }
+    return HF_OK;
+}
+
 static hf_status get(const hf_ckpt *c, const char *name, void *dst, size_t bytes, hf_diag *diag)
 {
     if (bytes)
@@ -398,7 +418,7 @@ static int list_ok(const hf_neigh *nl, size_t ncells, size_t g0, size_t ng)
     if (nl->start[0] != 0 || nl->start[n] != nl->n_pairs || (ng && g0 < n))
         return 0;
     for (size_t i = 0; i < n; i++) {
-        if (nl->start[i + 1] < nl->start[i])
+        if (nl->start[i + 1] < nl->start[i] || nl->start[i + 1] > nl->n_pairs)
             return 0;
         for (size_t q = nl->start[i]; q < nl->start[i + 1]; q++) {
             const size_t j = nl->j[q];
@@ -465,7 +485,16 @@ hf_status hf_dem_load(hf_dem *s, const hf_ckpt *c, hf_diag *diag)
         goto done;
     }
 
-    /* particles */
+    /* particles: the counts checked against the records before anything is allocated */
+    TRY(expect_size(c, "dem.p.x", n, 3 * sizeof(double), diag));
+    if (fwh)
+        TRY(expect_size(c, "dem.p.whist", n, fwh * H * sizeof(double), diag));
+    if (h[H_HAS_LIST]) {
+        TRY(expect_size(c, "dem.nl.j", (uint64_t)h[H_NPAIRS], sizeof *nn.j, diag));
+        TRY(expect_size(c, "dem.nl.hist", (uint64_t)h[H_NPAIRS], H * sizeof(double), diag));
+        TRY(expect_size(c, "dem.nl.cell_start", (uint64_t)h[H_NCELLS], sizeof(uint64_t), diag));
+        TRY(expect_size(c, "dem.nl.kept", (uint64_t)h[H_NKEPT], sizeof *nn.kept, diag));
+    }
     TRY(hf_particles_reserve(&np, n ? n : 1));
     np.n = n;
 #define GETV(a) TRY(get(c, "dem.p." #a, np.a, 3 * n * sizeof(double), diag));
@@ -654,6 +683,17 @@ hf_status hf_dem_read_bed(hf_dem *s, const char *path, hf_bed_meta *meta, hf_dia
         goto done;
     }
     const size_t n = (size_t)nn;
+    {
+        const void *rec;
+        size_t bytes;
+        if (hf_ckpt_get(c, "bed.x", &rec, &bytes) != HF_OK || n > bytes / 24 || 24 * n != bytes) {
+            hf_diag_error(diag, "%s: bed.n = %zu particles, but the positions record holds %zu "
+                                "bytes (corrupt or mismatched file)",
+                          path, n, rec ? bytes : 0);
+            st = HF_ECORRUPT;
+            goto done;
+        }
+    }
     TRY(hf_particles_reserve(&np, n ? n : 1));
     np.n = n;
     TRY(get(c, "bed.x", np.x, 3 * n * sizeof(double), diag));

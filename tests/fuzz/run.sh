@@ -8,8 +8,8 @@
 # --replay-only   run every file of the corpus tests/fuzz/TARGET/ once, no fuzzing
 # --known REGEX   findings whose first frame in the project is in a file matching REGEX are
 #                 reported as known and open (not a failure), the fuzzing restarted for the
-#                 time left, at most 3 times (default 'src/(dem|cases)/': readers this branch
-#                 does not own; their open findings are in tests/fuzz/known/; '' for none)
+#                 time left, at most 3 times (default '': none; the findings once open in
+#                 src/dem and src/cases are fixed and in the corpus as crash-*)
 # TARGET          config checkpoint bed csv analyse (default: all)
 #
 # The replay runs each corpus file once under AddressSanitizer, UndefinedBehaviorSanitizer
@@ -20,7 +20,7 @@
 # executions go to DIR/fuzz/TARGET.log (the "Done N runs" line) and to a summary at the end.
 set -uo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-build=build-fuzz seconds=30 replay_only=0 targets=() known='src/(dem|cases)/'
+build=build-fuzz seconds=30 replay_only=0 targets=() known=''
 while (($#)); do
   case $1 in
     --build) build=$2; shift 2 ;;
