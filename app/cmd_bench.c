@@ -11,6 +11,8 @@
  * --save DIR writes the settled packing and the parameters for tools/lammps_bench.py.
  */
 #include "commands.h"
+#include "par/domain.h"
+#include "par/par.h"
 #include "hopperflow.h"
 
 #include "dem/dem.h"
@@ -150,9 +152,28 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
         }
     const double tc = hf_dem_contact_time_min(&s);
     s.dt = tc / 50.0;
+    /* on several MPI ranks: every rank made the same packing, each keeps its own */
+    const int nr = hf_par_size(), root = hf_par_rank() == 0;
+    hf_domain *dom = NULL;
+    if (nr > 1) {
+        if (save) {
+            if (root)
+                fprintf(stderr, "error: bench dem --save runs on one rank (without mpirun)\n");
+            hf_dem_free(&s);
+            return 2;
+        }
+        if (!(dom = hf_domain_new()))
+            return 1;
+        hf_domain_attach(dom, &s, 1);
+    }
+    if (!root)
+        fflush(stdout), freopen("/dev/null", "w", stdout); /* rank 0 prints */
     printf("bench dem: %ld particles (d = %g m) in a cylinder R = %.3g m on a plugged base, "
            "k_n = %.3g N/m, dt = %.3g s (t_c/50), mu = %g, skin 0.1 d, %d thread%s\n",
            (long)s.p.n, d, R, kn, s.dt, mu, threads, threads == 1 ? "" : "s");
+    if (dom)
+        printf("on %d MPI ranks of %d thread%s each\n", nr, threads, threads == 1 ? "" : "s");
+    const long n_all = (long)s.p.n;
     fflush(stdout);
     double t0 = wall_now();
     if (hf_dem_run(&s, settle, &diag) != HF_OK) {
@@ -164,42 +185,60 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
         return 1;
     memset(&s.t, 0, sizeof s.t);
     const long builds0 = s.nl.builds;
-    const double ke = hf_dem_kinetic_energy(&s);
+    double ke = hf_dem_kinetic_energy(&s);
+    hf_par_sum(&ke, 1);
+    const double comm0 = hf_par_comm_seconds();
+    hf_par_barrier();
     t0 = wall_now();
     if (hf_dem_run(&s, steps, &diag) != HF_OK) {
         fputs(diag.text ? diag.text : "error: run failed\n", stderr);
         return 1;
     }
+    hf_par_barrier();
     const double wall = wall_now() - t0;
+    double comm = hf_par_comm_seconds() - comm0;
+    hf_par_max(&comm, 1);
     /* pairs with a normal force (the contact law's own count) and pairs that overlap
      * (|x_i - x_j| < r_i + r_j: what another code counts as a contact) */
-    size_t touching = 0, overlapping = 0;
+    /* (a pair with a ghost is held on both ranks: half on each) */
+    double cnt[3] = {0.0, 0.0, 0.0}; /* touching, overlapping, listed */
     for (size_t i = 0; i < s.p.n; i++)
         for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++) {
             const size_t j = s.nl.j[q];
             const double *xi = s.p.x + 3 * i, *xj = s.p.x + 3 * j;
             const double dx = xj[0] - xi[0], dy = xj[1] - xi[1], dz = xj[2] - xi[2];
-            const double rs = s.p.radius[i] + s.p.radius[j];
-            touching += s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0;
-            overlapping += dx * dx + dy * dy + dz * dz < rs * rs;
+            const double rs = s.p.radius[i] + s.p.radius[j], w = j < s.p.n ? 1.0 : 0.5;
+            cnt[0] += w * (s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0);
+            cnt[1] += w * (dx * dx + dy * dy + dz * dz < rs * rs);
+            cnt[2] += w;
         }
-    const double ps = (double)s.p.n * (double)steps / wall;
+    hf_par_sum(cnt, 3);
+    double ov = s.max_overlap;
+    hf_par_max(&ov, 1);
+    const double touching = cnt[0], overlapping = cnt[1];
+    const double ps = (double)n_all * (double)steps / wall;
     const double tot = s.t.neigh + s.t.pair + s.t.wall + s.t.integrate;
     printf("settled for %ld steps in %.2f s (kinetic energy then %.3g J, %.3g J/particle)\n",
-           settle, t_settle, ke, ke / (double)s.p.n);
+           settle, t_settle, ke, ke / (double)n_all);
     printf("timed %ld steps in %.3f s: %.3g particle-steps/s, %.3g per core\n", steps, wall, ps,
-           ps / threads);
+           ps / threads / nr);
+    if (dom) {
+        const hf_domain_stats ds = hf_domain_stats_get(dom);
+        printf("decomposition: %d slabs, imbalance %.3f (largest %.3f), %.0f ghosts a rank, "
+               "communication %.3f s of %.3f s (largest rank)\n",
+               nr, ds.imbalance, ds.imbalance_max, ds.ghosts, comm, wall);
+    }
     printf("time split: neighbour search %.1f %%, contacts %.1f %%, walls %.1f %%, integration "
            "%.1f %% (%ld list builds)\n",
            100 * s.t.neigh / tot, 100 * s.t.pair / tot, 100 * s.t.wall / tot,
            100 * s.t.integrate / tot, s.nl.builds - builds0);
     printf("pairs in the list: %.2f per particle, with a normal force: %.2f, overlapping: %.2f "
            "per particle; largest overlap %.3g d\n",
-           (double)s.nl.n_pairs / (double)s.p.n, (double)touching / (double)s.p.n,
-           (double)overlapping / (double)s.p.n, s.max_overlap);
+           cnt[2] / (double)n_all, touching / (double)n_all, overlapping / (double)n_all, ov);
     printf("memory: %.0f bytes per particle (particles, list, history, buffers)\n",
            hf_dem_bytes_per_particle(&s));
     hf_dem_free(&s);
+    hf_domain_free(dom);
     hf_diag_free(&diag);
     return 0;
 }
