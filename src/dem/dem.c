@@ -352,6 +352,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
     long out = 0;      /* and found: coordinates outside the kill box */
     double v2max = 0.0; /* the largest squared predicted speed */
     double d2max = 0.0; /* the largest squared displacement since the list's build */
+    int bad_sum = 0;    /* a step ended non-finite (several ranks: found at the next step) */
     for (long step = 0; step < nsteps; step++) {
         const int nthr = hf_dem_threads(s);
         double t0 = now();
@@ -418,7 +419,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         int rebuild = 0;
         if (s->dom) { /* the same vmax, displacement and decision on every rank */
-            int bad = !isfinite(v2max);
+            int bad = !isfinite(v2max) || bad_sum;
             rebuild = !s->nl.start || s->nl.n_built != n;
             hf_domain_reduce_step(s->dom, &v2max, &d2max, &rebuild, &bad);
             if (bad) {
@@ -514,12 +515,16 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         s->step++;
         s->time += dt;
         s->t.integrate += now() - t3;
-        if (s->dom ? hf_par_any(!isfinite(sum)) : !isfinite(sum)) {
+        if (!isfinite(sum) && !s->dom) {
             free(keep);
             return report_nonfinite(s, s->step, diag);
         }
+        /* on several ranks the next step's reduction carries it (one collective a step) */
+        bad_sum |= !isfinite(sum);
     }
     free(keep);
+    if (s->dom && hf_par_any(bad_sum))
+        return report_nonfinite(s, s->step, diag);
     return HF_OK;
 }
 

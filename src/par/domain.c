@@ -54,6 +54,8 @@ struct hf_domain {
     /* pair histories to install at the next build (a re-decomposed restart) */
     double *seed;
     size_t nseed;
+    double imb_recut;   /* the imbalance the last re-cut left (a cut cannot split particles
+                         * of the same z: a lattice's layers) */
     /* statistics */
     long builds, recuts, migrated;
     double imb_sum, imb_max, ghost_sum;
@@ -341,10 +343,16 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     t_comm += now() - t0;
     const double rc = 2.0 * ext[0] + s->skin;
     const double mean = (double)total / (double)R;
-    if (!d->have_cuts || (total > 0 && (double)nmax > RECUT_IMBALANCE * mean && !local_is_global)) {
+    /* re-cut when the largest rank holds 5 % above the mean, and 2 % more than the last cut
+     * left (where the cut cannot do better, as between the layers of a lattice, it is not
+     * redone every build) */
+    const double limit = fmax(RECUT_IMBALANCE, 1.02 * d->imb_recut);
+    int recutting = 0;
+    if (!d->have_cuts || (total > 0 && (double)nmax > limit * mean && !local_is_global)) {
         st = recut(d, p, ext[1], ext[2], total, local_is_global);
         if (st != HF_OK)
             return st;
+        recutting = 1;
     }
 
     /* 3. migrants: particles with their records and their pairs' histories */
@@ -592,13 +600,11 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     MPI_Allreduce(MPI_IN_PLACE, cnt, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD);
     MPI_Allreduce(MPI_IN_PLACE, cnt + 1, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
     t_comm += now() - t0;
-    if (cnt[1] > 0) {
-        const double imb = (double)cnt[0] * (double)R / (double)cnt[1];
-        d->imb_sum += imb;
-        d->imb_max = imb > d->imb_max ? imb : d->imb_max;
-    } else {
-        d->imb_sum += 1.0;
-    }
+    const double imb = cnt[1] > 0 ? (double)cnt[0] * (double)R / (double)cnt[1] : 1.0;
+    d->imb_sum += imb;
+    d->imb_max = imb > d->imb_max ? imb : d->imb_max;
+    if (recutting)
+        d->imb_recut = imb;
     d->ghost_sum += (double)ng;
     d->builds++;
     hf_par_add_comm_seconds(t_comm);
@@ -718,8 +724,8 @@ hf_status hf_domain_save(const hf_domain *d, const hf_dem *s, hf_ckpt *c)
     const hf_particles *p = &s->p;
     const int64_t hdr[8] = {d->size, d->rank, d->have_cuts, (int64_t)d->nsend,
                             (int64_t)d->nrecv, (int64_t)p->g0, (int64_t)p->ng, d->builds};
-    const double stats[5] = {(double)d->recuts, (double)d->migrated, d->imb_sum, d->imb_max,
-                             d->ghost_sum};
+    const double stats[6] = {(double)d->recuts, (double)d->migrated, d->imb_sum, d->imb_max,
+                             d->ghost_sum, d->imb_recut};
     hf_status st = hf_ckpt_put(c, "domain.header", hdr, sizeof hdr);
     if (st == HF_OK)
         st = hf_ckpt_put(c, "domain.stats", stats, sizeof stats);
@@ -749,7 +755,7 @@ hf_status hf_domain_save(const hf_domain *d, const hf_dem *s, hf_ckpt *c)
 hf_status hf_domain_load(hf_domain *d, hf_dem *s, const hf_ckpt *c, hf_diag *diag)
 {
     int64_t hdr[8];
-    double stats[5];
+    double stats[6];
     hf_status st = hf_ckpt_get_exact(c, "domain.header", hdr, sizeof hdr, diag);
     if (st == HF_OK && (hdr[0] != d->size || hdr[1] != d->rank)) {
         hf_diag_error(diag, "domain checkpoint: written by rank %lld of %lld, read by rank %d "
@@ -811,6 +817,7 @@ hf_status hf_domain_load(hf_domain *d, hf_dem *s, const hf_ckpt *c, hf_diag *dia
     d->imb_sum = stats[2];
     d->imb_max = stats[3];
     d->ghost_sum = stats[4];
+    d->imb_recut = stats[5];
     d->replicated = 0;
     s->dom = d;
     return HF_OK;
