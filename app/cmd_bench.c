@@ -201,7 +201,7 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
     /* pairs with a normal force (the contact law's own count) and pairs that overlap
      * (|x_i - x_j| < r_i + r_j: what another code counts as a contact) */
     /* (a pair with a ghost is held on both ranks: half on each) */
-    double cnt[3] = {0.0, 0.0, 0.0}; /* touching, overlapping, listed */
+    double cnt[4] = {0.0, 0.0, 0.0, 0.0}; /* touching, overlapping, listed, with a ghost */
     for (size_t i = 0; i < s.p.n; i++)
         for (size_t q = s.nl.start[i]; q < s.nl.start[i + 1]; q++) {
             const size_t j = s.nl.j[q];
@@ -211,8 +211,9 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
             cnt[0] += w * (s.nl.hist[HF_CONTACT_HIST * q + 3] != 0.0);
             cnt[1] += w * (dx * dx + dy * dy + dz * dz < rs * rs);
             cnt[2] += w;
+            cnt[3] += j >= s.p.n;
         }
-    hf_par_sum(cnt, 3);
+    hf_par_sum(cnt, 4);
     double ov = s.max_overlap;
     hf_par_max(&ov, 1);
     const double touching = cnt[0], overlapping = cnt[1];
@@ -225,8 +226,10 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
     if (dom) {
         const hf_domain_stats ds = hf_domain_stats_get(dom);
         printf("decomposition: %d slabs, imbalance %.3f (largest %.3f), %.0f ghosts a rank, "
-               "communication %.3f s of %.3f s (largest rank)\n",
-               nr, ds.imbalance, ds.imbalance_max, ds.ghosts, comm, wall);
+               "communication %.3f s of %.3f s (largest rank); pairs with a ghost, computed on "
+               "both sides: %.1f %% more pair evaluations than on one rank\n",
+               nr, ds.imbalance, ds.imbalance_max, ds.ghosts, comm, wall,
+               100.0 * 0.5 * cnt[3] / cnt[2]);
     }
     printf("time split: neighbour search %.1f %%, contacts %.1f %%, walls %.1f %%, integration "
            "%.1f %% (%ld list builds)\n",

@@ -1,8 +1,11 @@
 /* The CLI's progress display and signal handling.
  *
  * On a terminal, one line rewritten in place (carriage return); otherwise (a log file, CI)
- * plain lines at most every 10 s, so logs stay readable. SIGINT and SIGTERM set a flag that
- * the run polls: it writes a checkpoint and returns, and the command says how to resume. */
+ * plain lines at most every 10 s, so logs stay readable. SIGINT, SIGTERM and SIGUSR1 set a
+ * flag that the run polls: it writes a checkpoint and returns, and the command says how to
+ * resume. (SIGUSR1: Open MPI's mpirun forwards it to every rank and keeps running until they
+ * exit, so `kill -USR1` of mpirun stops a run on many ranks with status 0; after SIGINT or
+ * SIGTERM the ranks exit 0 as well, but mpirun reports 1 for having been signalled.) */
 #include "commands.h"
 
 #include <math.h>
@@ -27,6 +30,7 @@ volatile int *hf_cli_install_signals(void)
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGUSR1, &sa, NULL);
     return &stop_requested;
 }
 

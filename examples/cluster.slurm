@@ -6,7 +6,8 @@
 # threads take the rest of the cores (README, "Running on a cluster").
 #     sbatch examples/cluster.slurm
 # Resume after the time limit or a failure (the checkpoint is written every
-# output.checkpoint_interval of wall time, and on SIGTERM, which Slurm sends before the end):
+# output.checkpoint_interval of wall time, and on SIGUSR1, which Slurm sends 2 minutes before
+# the end, --signal below; SIGTERM and SIGINT work too):
 #     sbatch --export=ALL,RESTART=out/paper_vacuum/checkpoint.chk examples/cluster.slurm
 # (on the same rank count: bitwise the run never stopped; on another: decomposed afresh).
 #SBATCH --job-name=hopperflow-paper
@@ -14,7 +15,7 @@
 #SBATCH --ntasks-per-node=8
 #SBATCH --cpus-per-task=4
 #SBATCH --time=02:00:00
-#SBATCH --signal=TERM@120
+#SBATCH --signal=USR1@120
 set -euo pipefail
 export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
 export OMP_PROC_BIND=close OMP_PLACES=cores

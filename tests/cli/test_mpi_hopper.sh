@@ -3,7 +3,7 @@
 # hopper of test_run_hopper.sh (about 1500 particles): the flow rate on 1, 2 and 4 ranks
 # within two combined standard errors; the particles kept exactly on 4 ranks (initial =
 # discharged + remaining + removed elsewhere); the same rank count twice bitwise the same;
-# SIGINT under mpirun writes one checkpoint; a run stopped at a given sample (as by SIGINT)
+# SIGINT and SIGUSR1 under mpirun write one checkpoint (SIGUSR1: status 0); a run stopped at a given sample (as by SIGINT)
 # resumed on the same 2 ranks is bitwise the same as the run never stopped, and resumed on 3
 # ranks (decomposed afresh) runs to the end.
 set -u
@@ -46,13 +46,17 @@ cmp -s "$tmp/r2/timeseries.csv" "$tmp/r2b/timeseries.csv" && cmp -s "$tmp/r2/fin
   && ok || bad "2 ranks twice: the results differ"
 
 # SIGINT to mpirun, forwarded to the ranks, while the default case fills (it fills for a
-# minute): one checkpoint and the command that resumes it
-"${MPIRUN[@]}" -np 2 "$HF" run --threads 1 --set output.plots=no --out "$tmp/s" >"$tmp/s.out" 2>&1 &
-pid=$!
-sleep 4
-kill -INT $pid; wait $pid
-grep -q "resume with: mpirun -np N hopperflow run .*--restart $tmp/s/checkpoint.chk" "$tmp/s.out" && [[ -s $tmp/s/checkpoint.chk ]] \
-  && ok || bad "SIGINT: $(tail -3 "$tmp/s.out")"
+# minute): one checkpoint and the command that resumes it; SIGUSR1 the same, and mpirun's
+# status 0 (after SIGINT Open MPI's mpirun reports 1 whatever the ranks did)
+for sig in INT USR1; do
+  "${MPIRUN[@]}" -np 2 "$HF" run --threads 1 --set output.plots=no --out "$tmp/s$sig" >"$tmp/s$sig.out" 2>&1 &
+  pid=$!
+  sleep 4
+  kill -$sig $pid; wait $pid; rc=$?
+  grep -q "resume with: mpirun -np N hopperflow run .*--restart $tmp/s$sig/checkpoint.chk" "$tmp/s$sig.out" && [[ -s $tmp/s$sig/checkpoint.chk ]] \
+    && ok || bad "SIG$sig: $(tail -3 "$tmp/s$sig.out")"
+  [[ $sig == INT || $rc -eq 0 ]] && ok || bad "SIG$sig: mpirun's status $rc"
+done
 # stopped as by SIGINT at a given sample (the test hook HF_STOP_AT_SAMPLE), then resumed
 S=("${small[@]}" --set run.duration=0.6 --set output.vtk=no)
 "${MPIRUN[@]}" -np 2 "$HF" run "${S[@]}" --out "$tmp/a" >/dev/null 2>&1 && ok || bad "reference run"
