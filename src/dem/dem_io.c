@@ -687,9 +687,9 @@ hf_status hf_dem_read_bed(hf_dem *s, const char *path, hf_bed_meta *meta, hf_dia
         const void *rec;
         size_t bytes;
         if (hf_ckpt_get(c, "bed.x", &rec, &bytes) != HF_OK || n > bytes / 24 || 24 * n != bytes) {
-            hf_diag_error(diag, "%s: bed.n = %zu particles, but the positions record holds %zu "
-                                "bytes (corrupt or mismatched file)",
-                          path, n, rec ? bytes : 0);
+            hf_diag_error(diag, "%s: record 'bed.x' holds %zu bytes, not the positions of the "
+                                "bed.n = %zu particles (corrupt or mismatched file)",
+                          path, rec ? bytes : 0, n);
             st = HF_ECORRUPT;
             goto done;
         }
