@@ -643,11 +643,18 @@ int hf_cmd_run(int argc, char **argv)
                                              "fluidised_bed"};
     if (hf_par_size() > 1 && cfg.case_.type != HF_CASE_BOX &&
         !(cfg.case_.type == HF_CASE_HOPPER && !cfg.gas.enabled)) {
-        if (hf_par_rank() == 0)
-            fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank only so far (the "
-                            "box case and the hopper in vacuum run on several); run it without "
-                            "mpirun or with -np 1\n",
-                    cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
+        if (hf_par_rank() == 0) {
+            if (cfg.case_.type == HF_CASE_HOPPER)
+                fprintf(stderr, "error: %s: gas.enabled = yes: the gas runs on one MPI rank so "
+                                "far (the hopper in vacuum and the box case run on several); run "
+                                "it without mpirun or with -np 1\n",
+                        cc.file ? cc.file : "the default case");
+            else
+                fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank so far (the "
+                                "box case and the hopper in vacuum run on several); run it "
+                                "without mpirun or with -np 1\n",
+                        cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
+        }
         return 2;
     }
     switch (cfg.case_.type) {

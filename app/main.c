@@ -429,6 +429,14 @@ static int dispatch(int argc, char **argv)
         printf("hopperflow %s\n", HF_VERSION);
         return 0;
     }
+    /* on several MPI ranks only run and bench divide their work; the others would do theirs
+     * once a rank, into the same files */
+    if (hf_par_size() > 1 && strcmp(cmd, "run") && strcmp(cmd, "bench")) {
+        if (hf_par_rank() == 0)
+            fprintf(stderr, "error: hopperflow %s runs on one MPI rank (under mpirun only `run` "
+                            "and `bench dem` use several); run it without mpirun\n", cmd);
+        return 2;
+    }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(cmd, commands[i].name))
             return commands[i].fn(argc - 1, argv + 1);

@@ -76,5 +76,10 @@ assert c["ranks"] == 3 and c["particles_initial"] == a["particles_initial"]
 assert c["particles_initial"] == c["particles_discharged"] + c["particles_remaining"] + c["particles_removed_elsewhere"]
 assert abs(c["discharge_time"] - a["discharge_time"]) < 0.01 and c["discharge_time"] > 0.59
 PY
+# what does not run on several ranks yet says so, with status 2
+out=$("${MPIRUN[@]}" -np 2 "$HF" run "${small[@]}" --set gas.enabled=yes --out "$tmp/g" 2>&1); rc=$?
+grep -q "gas.enabled = yes: the gas runs on one MPI rank so far" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "gas on 2 ranks: rc=$rc $out"
+out=$("${MPIRUN[@]}" -np 2 "$HF" sweep --preset tiny --out "$tmp/w" 2>&1); rc=$?
+grep -q "hopperflow sweep runs on one MPI rank" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "sweep on 2 ranks: rc=$rc $out"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
