@@ -373,6 +373,13 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     } else if (st != HF_OK) {
         rc = 1;
     }
+    if (st == HF_EBLOWUP || st == HF_ENONFINITE) { /* the state, for inspection */
+        snprintf(path, sizeof path, "%s/blowup.csv", out);
+        if (hf_hopper_write_state(h, path, &diag) == HF_OK)
+            hf_diag_error(&diag, "the state at the stop is in %s (a particle file); the last "
+                                 "checkpoint, if one was written, is kept",
+                          path);
+    }
     if (h->ns > 0 && hf_hopper_write_results(h, &diag) != HF_OK)
         rc = 1;
     if (root || rc)

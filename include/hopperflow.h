@@ -30,7 +30,8 @@ extern "C" {
     X(HF_ECONVERGE, "numerical method did not converge to the tolerance")   \
     X(HF_ECORRUPT, "corrupt or mismatched file")                            \
     X(HF_ENONFINITE, "non-finite value")                                    \
-    X(HF_EINTERRUPTED, "interrupted")
+    X(HF_EINTERRUPTED, "interrupted")                                       \
+    X(HF_EBLOWUP, "the state went wrong (a blow-up)")
 
 typedef enum hf_status {
 #define HF_STATUS_ENUM(name, msg) name,
@@ -190,6 +191,9 @@ typedef struct hf_config {
         double dt;         /* time step, s; 0 = auto (dt_fraction of the contact time) */
         double dt_fraction; /* auto time step as a fraction of the shortest contact time, 0.02 */
         double skin;       /* Verlet skin as a fraction of the largest diameter, default 0.1 */
+        double overlap_limit; /* a blow-up above this overlap / smaller diameter; 0 = auto
+                                 (max(0.05, 20 particles.max_overlap)) */
+        double speed_limit;   /* a blow-up above this speed, m/s; 0 = auto */
     } run;
     struct {
         double voidage;         /* eps_b, gas fraction in the free-fall region, default 0.44 */

@@ -3,8 +3,8 @@
  *
  * Solid faces are planes (the wall law: k_n, k_t of the particles, the wall's friction and
  * restitution). Particles whose centre crosses an open face are removed and counted; a
- * particle found more than one diameter beyond a solid face (it went through) is removed and
- * counted the same way, so none is lost silently.
+ * particle found more than one diameter beyond a solid face went through it: the run stops
+ * as a blow-up (with run.overlap_limit and run.speed_limit, the DEM's guards).
  *
  * Stiffness "auto" (paper: largest overlap about 0.1 % of d): delta_max = max_overlap d_min,
  *   velocity scale v = max(largest initial speed, sqrt(2 |g| H)), H the box extent along g,
@@ -58,9 +58,24 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
         for (int k = 0; k < 3; k++)
             outside += p->x[3 * i + k] < lo[k] || p->x[3 * i + k] > hi[k];
     }
+    /* beyond a solid face by more than a diameter: the run would stop at once (it went
+     * through the wall); refused here instead */
+    for (size_t i = 0; i < p->n; i++)
+        for (int k = 0; k < 3; k++)
+            for (int side = 0; side < 2; side++) {
+                const double beyond = side ? p->x[3 * i + k] - hi[k] : lo[k] - p->x[3 * i + k];
+                if ((cfg->box.walls & HF_FACE_BIT(k, side)) && beyond > dmax) {
+                    hf_diag_error(diag, "%s: particle id %lld lies %g m beyond the solid face %s "
+                                        "of the box (more than a diameter, %g m): move it inside "
+                                        "or open that face (box.walls)",
+                                  cfg->particles.file, (long long)p->id[i], beyond,
+                                  face_names[2 * k + side], dmax);
+                    return HF_EINVAL;
+                }
+            }
     if (outside)
-        hf_diag_warning(diag, "%s: %ld particle coordinates lie outside the box; those particles "
-                              "are removed at the first step",
+        hf_diag_warning(diag, "%s: %ld particle coordinates lie outside the box; those beyond an "
+                              "open face are removed at the first step",
                         cfg->particles.file, outside);
 
     /* stiffness */
@@ -111,11 +126,15 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
                 if (st != HF_OK)
                     return st;
             }
-            const double beyond = solid ? dmax : 0.0;
-            if (side)
-                s->kill_hi[k] = at + beyond;
-            else
-                s->kill_lo[k] = at - beyond;
+            /* an open face removes; beyond a solid face by a diameter a particle went
+             * through it: a blow-up (hf_dem contain box), never a silent removal */
+            if (side) {
+                s->kill_hi[k] = solid ? INFINITY : at;
+                s->contain_hi[k] = solid ? at + dmax : INFINITY;
+            } else {
+                s->kill_lo[k] = solid ? -INFINITY : at;
+                s->contain_lo[k] = solid ? at - dmax : -INFINITY;
+            }
         }
     }
 
@@ -142,6 +161,10 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
                             "run.duration in seconds");
         return HF_EINVAL;
     }
+    /* blow-up guards: overlap, speed (auto: 10 times the velocity scale) */
+    s->overlap_limit = cfg->run.overlap_limit > 0.0 ? cfg->run.overlap_limit
+                                                  : fmax(0.05, 20.0 * cfg->particles.max_overlap);
+    s->speed_limit = cfg->run.speed_limit > 0.0 ? cfg->run.speed_limit : 10.0 * info->v_scale;
     info->steps = (long)ceil(cfg->run.duration / info->dt - 1e-9);
     if (info->steps < 1)
         info->steps = 1;

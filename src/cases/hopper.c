@@ -153,6 +153,15 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     h->dem.kill_hi[0] = h->dem.kill_hi[1] = far;
     h->dem.kill_lo[2] = g->kill_z;
     h->dem.kill_hi[2] = g->lid + g->d;
+    /* blow-up guards: beyond the cylinder by a diameter a particle went through it; faster
+     * than ten times the fall from the lid to the removal plane something went wrong */
+    h->dem.contain_lo[0] = h->dem.contain_lo[1] = -(0.5 * g->D + g->d);
+    h->dem.contain_hi[0] = h->dem.contain_hi[1] = 0.5 * g->D + g->d;
+    h->dem.overlap_limit = cfg->run.overlap_limit > 0.0 ? cfg->run.overlap_limit
+                                                  : fmax(0.05, 20.0 * cfg->particles.max_overlap);
+    h->dem.speed_limit = cfg->run.speed_limit > 0.0
+                             ? cfg->run.speed_limit
+                             : 10.0 * sqrt(2.0 * g->g * (g->lid + 3.0 * g->d - g->kill_z));
 
     /* time step from the contact time of the particle (pair m* = m/2) */
     h->tc = hf_contact_time(h->kn, 0.5 * m, h->dem.law.zeta);
@@ -1027,6 +1036,22 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
     hf_ckpt_free(c);
     if (st != HF_OK)
         hf_diag_error(diag, "%s: cannot resume from this checkpoint", path);
+    return st;
+}
+
+hf_status hf_hopper_write_state(const hf_hopper *h, const char *path, hf_diag *diag)
+{
+    hf_particles all;
+    const hf_particles *p = &h->dem.p;
+    hf_status st = HF_OK;
+    if (h->dom) {
+        st = hf_domain_gather(&h->dem, &all, 0);
+        p = &all;
+    }
+    if (st == HF_OK && hf_par_rank() == 0)
+        st = hf_csv_write_particles(path, p, 1, diag);
+    if (h->dom)
+        hf_particles_free(&all);
     return st;
 }
 

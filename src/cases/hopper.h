@@ -115,6 +115,9 @@ hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_contro
 hf_status hf_hopper_save_bed(const hf_hopper *h, const char *path, hf_diag *diag);
 /* summary.json, timeseries.csv, profile.csv, slice.csv in h->out. */
 hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag);
+/* Every particle's state as a particle file (x..wz, diameter, density), written by rank 0
+ * (collective): the state at a blow-up, for inspection. */
+hf_status hf_hopper_write_state(const hf_hopper *h, const char *path, hf_diag *diag);
 /* Particles in the hopper, over all ranks (collective). */
 long hf_hopper_particles(const hf_hopper *h);
 void hf_hopper_free(hf_hopper *h);

@@ -182,6 +182,14 @@ const hf_cfg_key hf_cfg_keys[] = {
      "auto time step as a fraction of the contact time t_c of the smallest particle", NULL},
     {"run", "skin", HF_CFG_REAL, F(run.skin), "0.1", "", POS, 0,
      "Verlet neighbour-list skin as a fraction of the largest particle diameter", NULL},
+    {"run", "overlap_limit", HF_CFG_REAL_AUTO, F(run.overlap_limit), "auto", "", UNIT01, 0,
+     "box and hopper: a contact overlapping more than this fraction of the smaller diameter "
+     "stops the run as a blow-up (the state written, the last checkpoint kept); auto: "
+     "the larger of 0.05 and 20 particles.max_overlap (a fill's impacts reach 5-6 times it)",
+     NULL},
+    {"run", "speed_limit", HF_CFG_REAL_AUTO, F(run.speed_limit), "auto", "m/s", POS, 0,
+     "box and hopper: a particle faster than this stops the run as a blow-up; auto: 10 times "
+     "the case's largest physical speed (the fall from the top, or the initial speeds)", NULL},
     {"theory", "voidage", HF_CFG_REAL, F(theory.voidage), "0.44", "", OPEN01, 0,
      "eps_b, gas volume fraction in the free-fall region", NULL},
     {"theory", "alpha", HF_CFG_REAL, F(theory.alpha), "-1", "", ANY, 0,

@@ -15,6 +15,7 @@
 #include "par/par.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -36,9 +37,147 @@ void hf_dem_init(hf_dem *s, int n_wall_slots)
     hf_neigh_init(&s->nl);
     s->g[2] = -9.8;
     for (int k = 0; k < 3; k++) {
-        s->kill_lo[k] = -INFINITY;
-        s->kill_hi[k] = INFINITY;
+        s->kill_lo[k] = s->contain_lo[k] = -INFINITY;
+        s->kill_hi[k] = s->contain_hi[k] = INFINITY;
     }
+}
+
+/* ---- blow-up guards --------------------------------------------------------------------- */
+
+enum { TROUBLE_NONE, TROUBLE_SPEED, TROUBLE_OVERLAP, TROUBLE_OUTSIDE };
+
+/* The likely cause, from the time step against the contact time and the stiffness against
+ * the load (the weight of the particles above one, a column as high as the bed). */
+static void cause_hint(const hf_dem *s, char *buf, size_t n)
+{
+    const double tc = hf_dem_contact_time_min(s);
+    double zlo = INFINITY, zhi = -INFINITY, mmax = 0.0, dmin = INFINITY;
+    for (size_t i = 0; i < s->p.n; i++) {
+        zlo = fmin(zlo, s->p.x[3 * i + 2]);
+        zhi = fmax(zhi, s->p.x[3 * i + 2]);
+        mmax = fmax(mmax, s->p.mass[i]);
+        dmin = fmin(dmin, 2.0 * s->p.radius[i]);
+    }
+    const double g = sqrt(hf_contact_dot3(s->g, s->g));
+    /* the overlap the load of a column (height zhi - zlo) gives on the stiffness */
+    const double load = mmax * g * fmax(zhi - zlo, dmin) / dmin;
+    const double ov_load = s->law.kn > 0.0 ? load / s->law.kn / dmin : NAN;
+    if (s->dt > tc / 10.0)
+        snprintf(buf, n, "the time step is too large against the contact time (dt = %g s, "
+                         "shortest contact time t_c = %g s: dt = t_c / %.3g; use run.dt_fraction "
+                         "<= 0.05 or run.dt = auto)", s->dt, tc, tc / s->dt);
+    else if (ov_load > 0.5 * s->overlap_limit)
+        snprintf(buf, n, "the stiffness is too low for the load (k_n = %g N/m: the weight of a "
+                         "column of the bed alone overlaps a contact by about %.3g d; raise "
+                         "particles.stiffness or use auto with particles.max_overlap)",
+                 s->law.kn, ov_load);
+    else
+        snprintf(buf, n, "neither the time step (dt = t_c / %.3g) nor the stiffness (the bed's "
+                         "weight alone overlaps by about %.2g d) explains it: an external force "
+                         "(the gas coupling) or an initial overlap may", tc / s->dt, ov_load);
+}
+
+/* The contact with the largest overlap now (pairs and walls): its particle index, the other
+ * particle's id (or -1 - wall index), and the overlap over the smaller diameter. */
+static double largest_overlap(const hf_dem *s, size_t *at, int64_t *other)
+{
+    const hf_particles *p = &s->p;
+    double best = -INFINITY;
+    *at = 0;
+    *other = -1;
+    for (size_t i = 0; s->nl.start && i < p->n && i < s->nl.n_built; i++)
+        for (size_t q = s->nl.start[i]; q < s->nl.start[i + 1]; q++) {
+            const size_t j = s->nl.j[q];
+            const double dx = p->x[3 * j] - p->x[3 * i], dy = p->x[3 * j + 1] - p->x[3 * i + 1],
+                         dz = p->x[3 * j + 2] - p->x[3 * i + 2];
+            const double rmin = fmin(p->radius[i], p->radius[j]);
+            const double ov = (p->radius[i] + p->radius[j] - sqrt(dx * dx + dy * dy + dz * dz)) /
+                              (2.0 * rmin);
+            if (ov > best)
+                best = ov, *at = i, *other = p->id[j];
+        }
+    for (size_t i = 0; i < p->n; i++)
+        for (int w = 0; w < s->n_walls; w++) {
+            double nrm[3], delta;
+            int edge;
+            if (hf_wall_contact(&s->walls[w], p->x + 3 * i, p->radius[i], 0.0, nrm, &delta,
+                                &edge) &&
+                delta / (2.0 * p->radius[i]) > best)
+                best = delta / (2.0 * p->radius[i]), *at = i, *other = -1 - w;
+        }
+    return best;
+}
+
+/* The message of a guard that tripped on this rank (or of one that tripped elsewhere). */
+static hf_status report_trouble(hf_dem *s, int trouble, long step, hf_diag *diag)
+{
+    const hf_particles *p = &s->p;
+    char hint[512];
+    cause_hint(s, hint, sizeof hint);
+    const double t = s->time + s->dt * (double)(step - s->step);
+    if (trouble == TROUBLE_SPEED) {
+        size_t at = 0;
+        double v2 = -1.0;
+        for (size_t i = 0; i < p->n; i++) {
+            const double w2 = hf_contact_dot3(p->vp + 3 * i, p->vp + 3 * i);
+            if (w2 > v2)
+                v2 = w2, at = i;
+        }
+        if (!(v2 > s->speed_limit * s->speed_limit)) /* the fast one is on another rank */
+            return report_trouble(s, TROUBLE_NONE, step, diag);
+        const double *x = p->x + 3 * at;
+        hf_diag_error(diag, "blow-up at step %ld (t = %g s): particle id %lld at (%g, %g, %g) m "
+                            "moves at %g m/s, above run.speed_limit = %g m/s; likely cause: %s",
+                      step, t, (long long)p->id[at], x[0], x[1], x[2], sqrt(v2),
+                      s->speed_limit, hint);
+    } else if (trouble == TROUBLE_OVERLAP) {
+        size_t at;
+        int64_t other;
+        const double ov = largest_overlap(s, &at, &other);
+        const double *x = p->x + 3 * at;
+        char with[64];
+        if (other >= 0)
+            snprintf(with, sizeof with, "particle id %lld", (long long)other);
+        else
+            snprintf(with, sizeof with, "wall '%s'", s->walls[-1 - other].name);
+        hf_diag_error(diag, "blow-up at step %ld (t = %g s): particle id %lld at (%g, %g, %g) m "
+                            "overlaps %s by %.3g of the smaller diameter, above "
+                            "run.overlap_limit = %g; likely cause: %s",
+                      step, t, (long long)p->id[at], x[0], x[1], x[2], with, ov,
+                      s->overlap_limit, hint);
+    } else if (trouble == TROUBLE_OUTSIDE) {
+        for (size_t i = 0; i < p->n; i++) {
+            const double *x = p->x + 3 * i;
+            int out = 0;
+            for (int k = 0; k < 3; k++)
+                out |= x[k] < s->contain_lo[k] || x[k] > s->contain_hi[k];
+            if (!out)
+                continue;
+            hf_diag_error(diag, "blow-up at step %ld (t = %g s): particle id %lld at (%g, %g, "
+                                "%g) m is outside the walls, where no face is open (it went "
+                                "through a wall); likely cause: %s",
+                          step, t, (long long)p->id[i], x[0], x[1], x[2], hint);
+            break;
+        }
+    } else {
+        hf_diag_error(diag, "blow-up at step %ld (t = %g s) on another MPI rank (its message "
+                            "names the particle)", step, t);
+    }
+    return HF_EBLOWUP;
+}
+
+static int outside_walls(const hf_dem *s)
+{
+    for (int k = 0; k < 3; k++)
+        if (isfinite(s->contain_lo[k]) || isfinite(s->contain_hi[k]))
+            goto check;
+    return 0;
+check:
+    for (size_t i = 0; i < s->p.n; i++)
+        for (int k = 0; k < 3; k++)
+            if (s->p.x[3 * i + k] < s->contain_lo[k] || s->p.x[3 * i + k] > s->contain_hi[k])
+                return 1;
+    return 0;
 }
 
 void hf_dem_free(hf_dem *s)
@@ -353,6 +492,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
     double v2max = 0.0; /* the largest squared predicted speed */
     double d2max = 0.0; /* the largest squared displacement since the list's build */
     int bad_sum = 0;    /* a step ended non-finite (several ranks: found at the next step) */
+    int trouble = 0;    /* a guard tripped (several ranks: reported at the next step) */
     for (long step = 0; step < nsteps; step++) {
         const int nthr = hf_dem_threads(s);
         double t0 = now();
@@ -419,13 +559,20 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         int rebuild = 0;
         if (s->dom) { /* the same vmax, displacement and decision on every rank */
-            int bad = !isfinite(v2max) || bad_sum;
+            int bad = !isfinite(v2max) || bad_sum || trouble;
             rebuild = !s->nl.start || s->nl.n_built != n;
             hf_domain_reduce_step(s->dom, &v2max, &d2max, &rebuild, &bad);
             if (bad) {
                 free(keep);
-                return report_nonfinite(s, s->step + 1, diag);
+                return trouble || (isfinite(v2max) && !bad_sum)
+                           ? report_trouble(s, trouble, s->step + 1, diag)
+                           : report_nonfinite(s, s->step + 1, diag);
             }
+        }
+        if (s->speed_limit > 0.0 && v2max > s->speed_limit * s->speed_limit &&
+            isfinite(v2max)) {
+            free(keep);
+            return report_trouble(s, TROUBLE_SPEED, s->step + 1, diag);
         }
         s->vmax = sqrt(v2max);
         if (!isfinite(v2max)) {
@@ -455,6 +602,13 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
                 hf_diag_error(diag, "DEM: out of memory building the neighbour list");
                 return st;
             }
+            if (outside_walls(s)) {
+                if (!s->dom) {
+                    free(keep);
+                    return report_trouble(s, TROUBLE_OUTSIDE, s->step + 1, diag);
+                }
+                trouble = TROUBLE_OUTSIDE;
+            }
         } else if (s->dom && (st = hf_domain_forward(s->dom, s)) != HF_OK) {
             free(keep);
             hf_diag_error(diag, "DEM: out of memory for the ghost exchange");
@@ -467,6 +621,13 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             free(keep);
             hf_diag_error(diag, "DEM: out of memory for the force buffers");
             return st;
+        }
+        if (s->overlap_limit > 0.0 && s->max_overlap > s->overlap_limit && !trouble) {
+            if (!s->dom) {
+                free(keep);
+                return report_trouble(s, TROUBLE_OVERLAP, s->step + 1, diag);
+            }
+            trouble = TROUBLE_OVERLAP;
         }
         double t3 = now();
         const size_t n2 = p->n;
@@ -523,8 +684,9 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         bad_sum |= !isfinite(sum);
     }
     free(keep);
-    if (s->dom && hf_par_any(bad_sum))
-        return report_nonfinite(s, s->step, diag);
+    if (s->dom && hf_par_any(bad_sum || trouble))
+        return trouble || !bad_sum ? report_trouble(s, trouble, s->step, diag)
+                                   : report_nonfinite(s, s->step, diag);
     return HF_OK;
 }
 

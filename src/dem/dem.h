@@ -97,6 +97,13 @@ typedef struct hf_dem {
     double skin;             /* Verlet skin, m */
     double kill_lo[3];       /* particles whose centre leaves [kill_lo, kill_hi] are removed, m */
     double kill_hi[3];
+    /* blow-up guards (0 or an infinite box: off): a particle faster than speed_limit (m/s), a
+     * contact overlapping more than overlap_limit of the smaller diameter, a particle outside
+     * [contain_lo, contain_hi] (checked at each list build: where no open face is, it went
+     * through a wall) stop the run at once with HF_EBLOWUP and a diagnosis */
+    double speed_limit;
+    double overlap_limit;
+    double contain_lo[3], contain_hi[3];
     int threads;             /* OpenMP threads; 0: the OpenMP default */
     hf_dem_hooks hooks;      /* external force/torque */
     hf_neigh nl;             /* neighbour list and contact history */
@@ -134,7 +141,9 @@ hf_status hf_dem_add_particle(hf_dem *s, const double x[3], const double v[3],
                               const double w[3], double diameter, double density, int64_t *id);
 /* Remove or re-insert the plug of every base wall (takes effect at the next step). */
 void hf_dem_set_plug(hf_dem *s, int closed);
-/* Advance nsteps steps. HF_ENONFINITE (diag names particle id, step, hint) on a blow-up. */
+/* Advance nsteps steps. HF_ENONFINITE on a non-finite state, HF_EBLOWUP on a guard (speed,
+ * overlap, containment); diag names the step, time, particle id and position, the quantity
+ * and the likely cause. */
 hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag);
 /* Compute the forces of the current state (builds the list if needed). */
 hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag);

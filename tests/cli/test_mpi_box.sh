@@ -46,6 +46,7 @@ walls = xlo xhi ylo yhi zlo
 [run]
 dt = 1e-6
 duration = 2e-4
+overlap_limit = 0.2       ; the lattice's polydisperse neighbours start 5 % into each other
 INI
 "$HF" run "$tmp/box.ini" --threads 1 --out "$tmp/r1" 2>"$tmp/err" && ok || bad "one rank: $(cat "$tmp/err")"
 for np in 2 3 4; do
@@ -89,5 +90,8 @@ print(f"falling: {s4['particles_out']} out, {len(rows)} left of {s4['particles_i
 assert s4["particles_in"] == 5760 == s4["particles_out"] + len(rows) == s4["particles_out"] + s4["particles_left"]
 assert s4["particles_out"] == s1["particles_out"] > 100
 PY
+# a blow-up on one rank stops every rank (no rank left waiting), status 1, the particle named
+out=$(timeout 120 "${MPIRUN[@]}" -np 3 "$HF" run "$tmp/box.ini" --threads 1 --set run.dt=5e-5 --set run.overlap_limit=0.06 --out "$tmp/bu" 2>&1); rc=$?
+[[ $rc -eq 1 ]] && grep -q "blow-up at step .*particle id [0-9]* at (" <<<"$out" && ok || bad "blow-up on 3 ranks: rc=$rc $(tail -5 <<<"$out")"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
