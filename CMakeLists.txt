@@ -19,6 +19,13 @@ find_package(OpenMP COMPONENTS C)
 # MPI (Open MPI from Debian): the decomposition over ranks (src/par). A plain run does not
 # start it (src/par/par.h).
 find_package(MPI REQUIRED COMPONENTS C)
+# hypre (Debian's libhypre-dev, built with Open MPI; it ships no pkg-config file): the
+# pressure equation through its structured-grid interface (src/cfd/poisson_hypre.c).
+find_path(HYPRE_INCLUDE_DIR HYPRE_struct_ls.h PATH_SUFFIXES hypre REQUIRED)
+find_library(HYPRE_LIBRARY HYPRE REQUIRED)
+add_library(hypre::hypre UNKNOWN IMPORTED)
+set_target_properties(hypre::hypre PROPERTIES IMPORTED_LOCATION ${HYPRE_LIBRARY}
+                                              INTERFACE_INCLUDE_DIRECTORIES ${HYPRE_INCLUDE_DIR})
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes)
 # Math functions need not set errno (nothing reads it): sqrt compiles to one instruction
@@ -43,7 +50,7 @@ add_library(hopperflow_lib STATIC ${HF_LIB_SOURCES})
 set_target_properties(hopperflow_lib PROPERTIES OUTPUT_NAME hopperflow)
 target_include_directories(hopperflow_lib PUBLIC ${PROJECT_SOURCE_DIR}/include
                                           PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(hopperflow_lib PUBLIC GSL::gsl PkgConfig::INIH MPI::MPI_C m)
+target_link_libraries(hopperflow_lib PUBLIC GSL::gsl PkgConfig::INIH hypre::hypre MPI::MPI_C m)
 if(OpenMP_C_FOUND)
   target_link_libraries(hopperflow_lib PUBLIC OpenMP::OpenMP_C)
 endif()
