@@ -167,6 +167,8 @@ typedef struct hf_config {
         double pressure;  /* pressure at the open boundary, Pa, gauge (default 0): the gas is
                              incompressible, only differences act */
         double solver_tolerance; /* pressure solve: relative residual, default 1e-8 */
+        int pressure_solver; /* pressure solve: 0 multigrid (our PCG with a geometric V-cycle),
+                                1 hypre (PCG with PFMG); default multigrid (docs/gas.md) */
     } gas;
     struct {
         hf_real_list velocities; /* superficial velocities of the ramp, m/s, up then down;

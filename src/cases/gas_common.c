@@ -29,6 +29,7 @@ void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp)
     gp->eta = cfg->gas.viscosity;
     memcpy(gp->gravity, cfg->run.gravity, sizeof gp->gravity);
     gp->rtol = cfg->gas.solver_tolerance;
+    gp->pressure_solver = cfg->gas.pressure_solver;
 }
 
 void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_params *cp)

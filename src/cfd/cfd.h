@@ -90,7 +90,9 @@ typedef struct hf_gas_params {
                             right-hand side (Pa m); default 0 */
     int max_iter;        /* pressure solve: most PCG iterations; default 500 */
     int precond;         /* 0: geometric multigrid V-cycle (default); 1: Jacobi (for
-                            comparison only) */
+                            comparison only); multigrid solver only */
+    int pressure_solver; /* hf_poisson_solver: HF_POISSON_MULTIGRID (default) or
+                            HF_POISSON_HYPRE (gas.pressure_solver, docs/gas.md) */
     int project_stages;  /* 1: project the first Runge-Kutta stage onto the continuity
                             constraint too (two pressure solves per step; ten times more
                             accurate in time when the caller gives deps/dt at the end of the
@@ -210,12 +212,41 @@ void hf_gas_vertex_fields(const hf_gas *gas, int i, int j, int k, double u[3], d
 typedef struct hf_poisson hf_poisson;
 hf_status hf_poisson_init(hf_poisson **out, const int n[3]);
 void hf_poisson_free(hf_poisson *ps);
-/* Copy the coefficients in and rebuild the coarse levels (O(n) work). */
+
+/* Which solver hf_poisson_solve uses (gas.pressure_solver): our PCG with the geometric
+ * multigrid V-cycle (poisson.c), or hypre's structured-grid PCG with a PFMG or SMG
+ * preconditioner (poisson_hypre.c). The same operator, stopping test and reported true
+ * residuals either way. */
+typedef enum hf_poisson_solver {
+    HF_POISSON_MULTIGRID = 0,
+    HF_POISSON_HYPRE = 1
+} hf_poisson_solver;
+/* hypre's settings; hf_poisson_hypre_default gives the ones the comparison in docs/gas.md
+ * chose. */
+typedef struct hf_poisson_hypre_opts {
+    int precond;    /* 0 PFMG (default), 1 SMG, 2 none (plain CG) */
+    int relax_type; /* PFMG relaxation: 0 Jacobi, 1 weighted Jacobi, 2 red-black
+                       Gauss-Seidel (symmetric), 3 red-black Gauss-Seidel (non-symmetric) */
+    int rap_type;   /* PFMG coarse operator: 0 Galerkin, 1 non-Galerkin */
+    int skip_relax; /* PFMG: skip relaxation on levels where the coarsening is
+                       semi-coarsening in one direction only (1) or not (0) */
+    int pre, post;  /* relaxation sweeps before and after the coarse correction */
+} hf_poisson_hypre_opts;
+void hf_poisson_hypre_default(hf_poisson_hypre_opts *o);
+/* Select the solver (before hf_poisson_set_coeffs; default multigrid); o: hypre's settings
+ * (NULL: the defaults). HF_EINVAL on an unknown solver or setting; HF_ENOMEM, HF_EINVAL when
+ * hypre cannot be set up. */
+hf_status hf_poisson_set_solver(hf_poisson *ps, hf_poisson_solver solver,
+                                const hf_poisson_hypre_opts *o);
+hf_poisson_solver hf_poisson_get_solver(const hf_poisson *ps);
+/* Copy the coefficients in and rebuild the coarse levels (O(n) work); with hypre: assemble
+ * hypre's matrix and set up its solver and preconditioner. */
 hf_status hf_poisson_set_coeffs(hf_poisson *ps, const double *kx, const double *ky,
                                 const double *kz);
 /* Solve to |b - A x| <= max(rtol |b|, atol) from x = 0 with PCG; precond 0 multigrid,
- * 1 Jacobi. iters, relres, absres: the count and the final true residuals (any may be NULL).
- * HF_ECONVERGE after max_iter. */
+ * 1 Jacobi (ignored by hypre, which uses its own preconditioner). The test is on PCG's
+ * recursive residual in both solvers; iters, relres, absres: the count and the final TRUE
+ * residuals, computed here from x (any may be NULL). HF_ECONVERGE after max_iter. */
 hf_status hf_poisson_solve(hf_poisson *ps, const double *b, double *x, double rtol, double atol,
                            int max_iter, int precond, int *iters, double *relres,
                            double *absres);

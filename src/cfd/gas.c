@@ -87,6 +87,7 @@ void hf_gas_params_default(hf_gas_params *p)
     p->atol = 0.0;
     p->max_iter = 500;
     p->precond = 0;
+    p->pressure_solver = HF_POISSON_MULTIGRID;
     p->project_stages = 0;
     p->implicit_viscous = 0;
 }
@@ -202,6 +203,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     if (!(P.rho > 0.0) || !isfinite(P.rho) || !(P.eta >= 0.0) || !isfinite(P.eta) ||
         !(P.rtol > 0.0) || !(P.atol >= 0.0) || P.max_iter < 1 || (P.precond != 0 && P.precond != 1) ||
         (P.project_stages != 0 && P.project_stages != 1) ||
+        (P.pressure_solver != HF_POISSON_MULTIGRID && P.pressure_solver != HF_POISSON_HYPRE) ||
         (P.implicit_viscous != 0 && P.implicit_viscous != 1))
         return HF_EINVAL;
     for (int d = 0; d < 3; d++) if (!isfinite(P.gravity[d])) return HF_EINVAL;
@@ -259,6 +261,8 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     ok &= (g->sol = calloc(grid->n_cells, sizeof(double))) != NULL;
     if (!ok) { hf_gas_free(g); return HF_ENOMEM; }
     hf_status st = hf_poisson_init(&g->ps, g->n);
+    if (st == HF_OK && P.pressure_solver != HF_POISSON_MULTIGRID)
+        st = hf_poisson_set_solver(g->ps, (hf_poisson_solver)P.pressure_solver, NULL);
     if (st != HF_OK) { hf_gas_free(g); return st; }
 
     /* fixed components */

@@ -27,9 +27,18 @@
  * projected to zero mean over each such component, as are the residual and the
  * preconditioned residual each iteration, and x is returned with zero mean there.
  * Jacobi (diagonal) preconditioning is kept for comparison (test_cfd reports the scaling).
+ * hypre (gas.pressure_solver = hypre, poisson_hypre.c): the same operator in hypre's
+ * structured-grid PCG with PFMG, driven from here: the components, the right-hand side, the
+ * projections and the true residual are this file's. hypre has no null-space projection, so
+ * a closed component is pinned: its first cell gets its own diagonal once more (as if it had
+ * a Dirichlet neighbour), which makes the operator regular; with b of zero mean on the
+ * component the pinned system's solution has x = 0 in the pinned cell (the column sums of the
+ * singular operator vanish, so sum b = k x_pin) and solves the singular one, and x is then
+ * projected to zero mean as with the multigrid.
  * Departure: the paper does not say how its pressure equation was solved.
  */
 #include "cfd/cfd.h"
+#include "cfd/poisson_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -58,6 +67,9 @@ struct hf_poisson {
     size_t *comp_count;       /* per component: cells */
     double *comp_sum;         /* per component: work */
     double *r, *z, *p, *q;    /* PCG work on level 0 */
+    hf_poisson_solver solver; /* multigrid (default) or hypre */
+    hf_hypre *hypre;          /* hypre's objects when solver = hypre */
+    double *hdiag;            /* hypre: the diagonal with the pins of closed components */
 };
 
 static size_t nfx(const int n[3]) { return (size_t)(n[0] + 1) * n[1] * n[2]; }
@@ -96,6 +108,8 @@ void hf_poisson_free(hf_poisson *ps)
     for (int l = 0; l < ps->nlev; l++) level_free(&ps->lev[l]);
     free(ps->r); free(ps->z); free(ps->p); free(ps->q);
     free(ps->label); free(ps->stack); free(ps->comp_open); free(ps->comp_count); free(ps->comp_sum);
+    hf_hypre_free(ps->hypre);
+    free(ps->hdiag);
     free(ps);
 }
 
@@ -133,6 +147,25 @@ hf_status hf_poisson_init(hf_poisson **out, const int n[3])
 }
 
 int hf_poisson_levels(const hf_poisson *ps) { return ps->nlev; }
+
+hf_status hf_poisson_set_solver(hf_poisson *ps, hf_poisson_solver solver,
+                                const hf_poisson_hypre_opts *o)
+{
+    if (!ps || (solver != HF_POISSON_MULTIGRID && solver != HF_POISSON_HYPRE)) return HF_EINVAL;
+    hf_hypre_free(ps->hypre);
+    ps->hypre = NULL;
+    ps->solver = HF_POISSON_MULTIGRID;
+    if (solver == HF_POISSON_MULTIGRID) return HF_OK;
+    hf_poisson_hypre_opts d;
+    hf_poisson_hypre_default(&d);
+    if (!ps->hdiag && !(ps->hdiag = malloc(ps->lev[0].N * sizeof(double)))) return HF_ENOMEM;
+    hf_status st = hf_hypre_create(&ps->hypre, ps->lev[0].n, o ? o : &d);
+    if (st != HF_OK) return st;
+    ps->solver = HF_POISSON_HYPRE;
+    return HF_OK;
+}
+
+hf_poisson_solver hf_poisson_get_solver(const hf_poisson *ps) { return ps->solver; }
 
 static void level_diag(mg_level *L)
 {
@@ -254,6 +287,19 @@ hf_status hf_poisson_set_coeffs(hf_poisson *ps, const double *kx, const double *
     memcpy(L->kz, kz, c * sizeof(double));
     level_diag(L);
     label_components(ps);
+    if (ps->solver == HF_POISSON_HYPRE) {
+        /* pin the first cell of each closed component (see the top of the file) */
+        memcpy(ps->hdiag, L->diag, L->N * sizeof(double));
+        for (int id = 0; id < ps->ncomp; id++) ps->comp_sum[id] = 0.0;
+        for (size_t q = 0; q < L->N; q++) {
+            int id = ps->label[q];
+            if (id >= 0 && !ps->comp_open[id] && ps->comp_sum[id] == 0.0) {
+                ps->comp_sum[id] = 1.0;
+                ps->hdiag[q] += L->diag[q];
+            }
+        }
+        return hf_hypre_assemble(ps->hypre, L->kx, L->ky, L->kz, ps->hdiag);
+    }
     for (int l = 1; l < ps->nlev; l++) coarsen(&ps->lev[l - 1], &ps->lev[l]);
     return HF_OK;
 }
@@ -382,7 +428,12 @@ hf_status hf_poisson_solve(hf_poisson *ps, const double *b, double *x, double rt
     int it = 0;
     hf_status st = HF_OK;
     double rr = bnorm * bnorm;
-    if (sqrt(rr) > tol) {
+    if (ps->solver == HF_POISSON_HYPRE && sqrt(rr) > tol) {
+        int conv = 1;
+        st = hf_hypre_solve(ps->hypre, r, x, rtol, atol, max_iter, &it, &conv);
+        if (st == HF_OK && !conv) st = HF_ECONVERGE;
+        if (st == HF_EINVAL) return st;
+    } else if (sqrt(rr) > tol) {
         precondition(ps, precond, r, z);
         memcpy(p, z, N * sizeof(double));
         double rz = dot(r, z, N);

@@ -1,0 +1,255 @@
+/*
+ * The pressure equation through hypre's structured-grid interface (gas.pressure_solver =
+ * hypre; see poisson.c for the operator and docs/gas.md for the comparison with our own
+ * multigrid).
+ *
+ * Grid: one box, the cells (0, 0, 0) .. (nx-1, ny-1, nz-1), on MPI_COMM_SELF (each rank
+ * solves the whole gas grid, as the multigrid does today; the distributed gas will give each
+ * rank its own box on MPI_COMM_WORLD). Matrix: the 7-point stencil (centre, -x, +x, -y, +y,
+ * -z, +z), full storage; row c: diagonal diag_c (the sum of the six face coefficients, so a
+ * boundary face with k > 0 is the Dirichlet neighbour x = 0 and one with k = 0 is Neumann,
+ * plus poisson.c's pin of a closed component), off-diagonals -k_f towards the neighbours in
+ * the grid, 0 across the box faces (hypre wants no coefficient leaving the grid). Inactive
+ * cells (every k = 0) are identity rows with b = 0, so x = 0 there.
+ *
+ * Solver: HYPRE_StructPCG with the two-norm test, which stops when <r, r> / <b, b> <
+ * max(rtol^2, atol^2 / <b, b>), i.e. |r| < max(rtol |b|, atol) on the recursive residual: the
+ * test of our own PCG (there <=; the difference is a set of measure zero). b = 0 returns x = 0
+ * as ours does. The preconditioner is one PFMG V-cycle (or one SMG cycle) from a zero guess
+ * with tolerance 0; the true residual is computed by poisson.c from the returned x.
+ * PCG and its preconditioner are set up again after every new matrix (the coefficients change
+ * every gas step).
+ */
+#include "cfd/poisson_internal.h"
+
+#include <HYPRE.h>
+#include <HYPRE_struct_ls.h>
+#include <HYPRE_utilities.h>
+#include <math.h>
+#include <mpi.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct hf_hypre {
+    int n[3];
+    size_t N;
+    hf_poisson_hypre_opts o;
+    HYPRE_StructGrid grid;
+    HYPRE_StructStencil stencil;
+    HYPRE_StructMatrix A;
+    HYPRE_StructVector b, x;
+    HYPRE_StructSolver pcg, pre;
+    int have_solver;
+    double *values; /* 7 N matrix values, then reused */
+};
+
+void hf_poisson_hypre_default(hf_poisson_hypre_opts *o)
+{
+    o->precond = 0;    /* PFMG */
+    o->relax_type = 2; /* symmetric red-black Gauss-Seidel */
+    o->rap_type = 0;   /* Galerkin */
+    o->skip_relax = 0;
+    o->pre = 1;
+    o->post = 1;
+}
+
+/* MPI and hypre, started once per process. When this file started MPI, it ends it (and
+ * hypre) at exit, unless somebody ended MPI first. */
+static int mpi_ours, hypre_started;
+
+static void finish_at_exit(void)
+{
+    int fin = 0;
+    MPI_Finalized(&fin);
+    if (fin) return;
+    if (hypre_started) HYPRE_Finalize();
+    if (mpi_ours) MPI_Finalize();
+}
+
+static int start_once(void)
+{
+    if (hypre_started) return 1;
+    int init = 0, fin = 0;
+    MPI_Initialized(&init);
+    MPI_Finalized(&fin);
+    if (fin) return 0;
+    if (!init) {
+        if (MPI_Init(NULL, NULL) != MPI_SUCCESS) return 0;
+        mpi_ours = 1;
+    }
+    if (HYPRE_Init() != 0) return 0;
+    hypre_started = 1;
+    if (mpi_ours) atexit(finish_at_exit);
+    return 1;
+}
+
+static void drop_solver(hf_hypre *h)
+{
+    if (!h->have_solver) return;
+    HYPRE_StructPCGDestroy(h->pcg);
+    if (h->o.precond == 0) HYPRE_StructPFMGDestroy(h->pre);
+    else if (h->o.precond == 1) HYPRE_StructSMGDestroy(h->pre);
+    h->have_solver = 0;
+}
+
+void hf_hypre_free(hf_hypre *h)
+{
+    if (!h) return;
+    drop_solver(h);
+    if (h->x) HYPRE_StructVectorDestroy(h->x);
+    if (h->b) HYPRE_StructVectorDestroy(h->b);
+    if (h->A) HYPRE_StructMatrixDestroy(h->A);
+    if (h->stencil) HYPRE_StructStencilDestroy(h->stencil);
+    if (h->grid) HYPRE_StructGridDestroy(h->grid);
+    free(h->values);
+    free(h);
+}
+
+hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre_opts *o)
+{
+    if (!out || !n || !o || n[0] < 1 || n[1] < 1 || n[2] < 1) return HF_EINVAL;
+    if (o->precond < 0 || o->precond > 2 || o->relax_type < 0 || o->relax_type > 3 ||
+        o->rap_type < 0 || o->rap_type > 1 || o->skip_relax < 0 || o->skip_relax > 1 ||
+        o->pre < 0 || o->pre > 10 || o->post < 0 || o->post > 10)
+        return HF_EINVAL;
+    *out = NULL;
+    if (!start_once()) return HF_EINVAL;
+    hf_hypre *h = calloc(1, sizeof *h);
+    if (!h) return HF_ENOMEM;
+    memcpy(h->n, n, sizeof h->n);
+    h->N = (size_t)n[0] * n[1] * n[2];
+    h->o = *o;
+    h->values = malloc(7 * h->N * sizeof(double));
+    if (!h->values) { free(h); return HF_ENOMEM; }
+    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {n[0] - 1, n[1] - 1, n[2] - 1};
+    int err = HYPRE_StructGridCreate(MPI_COMM_SELF, 3, &h->grid);
+    err |= HYPRE_StructGridSetExtents(h->grid, lo, hi);
+    err |= HYPRE_StructGridAssemble(h->grid);
+    err |= HYPRE_StructStencilCreate(3, 7, &h->stencil);
+    static HYPRE_Int off[7][3] = {{0, 0, 0}, {-1, 0, 0}, {1, 0, 0}, {0, -1, 0},
+                                  {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+    for (HYPRE_Int e = 0; e < 7; e++) err |= HYPRE_StructStencilSetElement(h->stencil, e, off[e]);
+    err |= HYPRE_StructMatrixCreate(MPI_COMM_SELF, h->grid, h->stencil, &h->A);
+    err |= HYPRE_StructMatrixInitialize(h->A);
+    err |= HYPRE_StructVectorCreate(MPI_COMM_SELF, h->grid, &h->b);
+    err |= HYPRE_StructVectorInitialize(h->b);
+    err |= HYPRE_StructVectorCreate(MPI_COMM_SELF, h->grid, &h->x);
+    err |= HYPRE_StructVectorInitialize(h->x);
+    if (err) {
+        HYPRE_ClearAllErrors();
+        hf_hypre_free(h);
+        return HF_EINVAL;
+    }
+    *out = h;
+    return HF_OK;
+}
+
+#define FXI(i, j, k) ((size_t)(i) + (size_t)(nx + 1) * ((size_t)(j) + (size_t)ny * (size_t)(k)))
+#define FYI(i, j, k) ((size_t)(i) + (size_t)nx * ((size_t)(j) + (size_t)(ny + 1) * (size_t)(k)))
+#define FZI(i, j, k) ((size_t)(i) + (size_t)nx * ((size_t)(j) + (size_t)ny * (size_t)(k)))
+
+hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, const double *kz,
+                            const double *diag)
+{
+    const int nx = h->n[0], ny = h->n[1], nz = h->n[2];
+    double *v = h->values;
+    size_t c = 0;
+    for (int k = 0; k < nz; k++)
+        for (int j = 0; j < ny; j++)
+            for (int i = 0; i < nx; i++, c++, v += 7) {
+                if (!(diag[c] > 0.0)) {
+                    v[0] = 1.0;
+                    v[1] = v[2] = v[3] = v[4] = v[5] = v[6] = 0.0;
+                    continue;
+                }
+                v[0] = diag[c];
+                v[1] = i > 0 ? -kx[FXI(i, j, k)] : 0.0;
+                v[2] = i < nx - 1 ? -kx[FXI(i + 1, j, k)] : 0.0;
+                v[3] = j > 0 ? -ky[FYI(i, j, k)] : 0.0;
+                v[4] = j < ny - 1 ? -ky[FYI(i, j + 1, k)] : 0.0;
+                v[5] = k > 0 ? -kz[FZI(i, j, k)] : 0.0;
+                v[6] = k < nz - 1 ? -kz[FZI(i, j, k + 1)] : 0.0;
+            }
+    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {nx - 1, ny - 1, nz - 1};
+    HYPRE_Int ent[7] = {0, 1, 2, 3, 4, 5, 6};
+    drop_solver(h);
+    int err = HYPRE_StructMatrixSetBoxValues(h->A, lo, hi, 7, ent, h->values);
+    err |= HYPRE_StructMatrixAssemble(h->A);
+    /* PCG's set-up wants the vectors; their values do not matter here */
+    memset(h->values, 0, h->N * sizeof(double));
+    err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
+    err |= HYPRE_StructVectorAssemble(h->b);
+    err |= HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
+    err |= HYPRE_StructVectorAssemble(h->x);
+    err |= HYPRE_StructPCGCreate(MPI_COMM_SELF, &h->pcg);
+    err |= HYPRE_StructPCGSetTwoNorm(h->pcg, 1);
+    err |= HYPRE_StructPCGSetRelChange(h->pcg, 0);
+    err |= HYPRE_StructPCGSetLogging(h->pcg, 0);
+    err |= HYPRE_StructPCGSetPrintLevel(h->pcg, 0);
+    if (h->o.precond == 0) {
+        err |= HYPRE_StructPFMGCreate(MPI_COMM_SELF, &h->pre);
+        err |= HYPRE_StructPFMGSetMaxIter(h->pre, 1);
+        err |= HYPRE_StructPFMGSetTol(h->pre, 0.0);
+        err |= HYPRE_StructPFMGSetZeroGuess(h->pre);
+        err |= HYPRE_StructPFMGSetRelaxType(h->pre, h->o.relax_type);
+        err |= HYPRE_StructPFMGSetRAPType(h->pre, h->o.rap_type);
+        err |= HYPRE_StructPFMGSetNumPreRelax(h->pre, h->o.pre);
+        err |= HYPRE_StructPFMGSetNumPostRelax(h->pre, h->o.post);
+        err |= HYPRE_StructPFMGSetSkipRelax(h->pre, h->o.skip_relax);
+        err |= HYPRE_StructPCGSetPrecond(h->pcg, HYPRE_StructPFMGSolve, HYPRE_StructPFMGSetup,
+                                         h->pre);
+    } else if (h->o.precond == 1) {
+        err |= HYPRE_StructSMGCreate(MPI_COMM_SELF, &h->pre);
+        err |= HYPRE_StructSMGSetMemoryUse(h->pre, 0);
+        err |= HYPRE_StructSMGSetMaxIter(h->pre, 1);
+        err |= HYPRE_StructSMGSetTol(h->pre, 0.0);
+        err |= HYPRE_StructSMGSetZeroGuess(h->pre);
+        err |= HYPRE_StructSMGSetNumPreRelax(h->pre, h->o.pre);
+        err |= HYPRE_StructSMGSetNumPostRelax(h->pre, h->o.post);
+        err |= HYPRE_StructPCGSetPrecond(h->pcg, HYPRE_StructSMGSolve, HYPRE_StructSMGSetup,
+                                         h->pre);
+    }
+    h->have_solver = 1;
+    err |= HYPRE_StructPCGSetup(h->pcg, h->A, h->b, h->x);
+    if (err) {
+        HYPRE_ClearAllErrors();
+        drop_solver(h);
+        return HF_EINVAL;
+    }
+    return HF_OK;
+}
+
+hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, double atol,
+                         int max_iter, int *iters, int *converged)
+{
+    if (!h->have_solver) return HF_EINVAL;
+    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {h->n[0] - 1, h->n[1] - 1, h->n[2] - 1};
+    memset(h->values, 0, h->N * sizeof(double));
+    int err = HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
+    err |= HYPRE_StructVectorAssemble(h->x);
+    memcpy(h->values, b, h->N * sizeof(double));
+    err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
+    err |= HYPRE_StructVectorAssemble(h->b);
+    err |= HYPRE_StructPCGSetTol(h->pcg, rtol);
+    err |= HYPRE_StructPCGSetAbsoluteTol(h->pcg, atol);
+    err |= HYPRE_StructPCGSetMaxIter(h->pcg, max_iter);
+    if (err) { HYPRE_ClearAllErrors(); return HF_EINVAL; }
+    /* non-convergence is an error flag of its own (HYPRE_ERROR_CONV); the test below decides */
+    int serr = HYPRE_StructPCGSolve(h->pcg, h->A, h->b, h->x);
+    HYPRE_Int it = 0;
+    HYPRE_Real rel = 0.0;
+    HYPRE_StructPCGGetNumIterations(h->pcg, &it);
+    HYPRE_StructPCGGetFinalRelativeResidualNorm(h->pcg, &rel);
+    HYPRE_ClearAllErrors();
+    if (serr & ~HYPRE_ERROR_CONV) return HF_EINVAL;
+    double bb = 0.0;
+    for (size_t c = 0; c < h->N; c++) bb += b[c] * b[c];
+    const double bn = sqrt(bb);
+    *iters = (int)it;
+    /* hypre's own test, as PCG's last recursive residual met it (the slack covers the square
+     * root of its <r, r> / <b, b>) */
+    *converged = bn == 0.0 || rel * bn <= fmax(rtol * bn, atol) * (1.0 + 1e-12);
+    err = HYPRE_StructVectorGetBoxValues(h->x, lo, hi, x);
+    if (err) { HYPRE_ClearAllErrors(); return HF_EINVAL; }
+    return HF_OK;
+}
