@@ -6,12 +6,20 @@
  * takes minutes for the default case), over N DEM steps of the discharge (default 20 000).
  * Prints the time split: the DEM (contacts, walls, neighbours, integration), the coupling's
  * hooks (drag, pressure-gradient force, torque) and the gas steps (voidage, forces, solver),
- * and the share of the gas and coupling. Never fails on timing.
+ * and the share of the gas and coupling. With --solvers, the last gas step's pressure system
+ * (its face coefficients and right-hand side, the hopper's grid with the run's voidage and
+ * drag) is then solved by each pressure solver and hypre setting (docs/gas.md): iterations,
+ * set-up and solve time, true residual, difference from the multigrid's solution. Never fails
+ * on timing.
  */
 #include "commands.h"
 
 #include "cases/hopper.h"
 #include "cases/hopper_gas.h"
+#include "cfd/gas_internal.h"
+
+#include <math.h>
+#include <time.h>
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,12 +27,87 @@
 
 static const char help[] =
     "usage: hopperflow bench gas [FILE] [--set section.key=value]... [--scale S] [--bed FILE]\n"
-    "                            [--steps N] [--threads T]\n"
+    "                            [--steps N] [--threads T] [--solvers]\n"
     "\n"
     "Time the hopper with gas (default case, gas on, scale 1e-3 unless set) over N DEM steps\n"
     "(default 20000) of the discharge, from a settled bed (--bed DIR/bed.chk of a run of the\n"
     "same geometry; without it the bed is filled first). Prints the split between the DEM,\n"
-    "the coupling and the gas solver. Timing never makes it fail.\n";
+    "the coupling and the gas solver. --solvers: then solve the last gas step's pressure\n"
+    "system with each pressure solver (multigrid, hypre with PFMG or SMG settings) and print\n"
+    "iterations, set-up and solve times, true residuals and the solutions' difference.\n"
+    "Timing never makes it fail.\n";
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Each solver on the pressure system (kf, rhs) of the gas's last step, best of `reps` runs
+ * of set-up (hf_poisson_set_coeffs) and solve. */
+static void compare_solvers(const hf_gas *gas, double rtol, int max_iter)
+{
+    typedef struct { const char *name; hf_poisson_solver s; hf_poisson_hypre_opts o; } variant;
+    variant v[8];
+    int nv = 0;
+    v[nv++] = (variant){"multigrid (ours)", HF_POISSON_MULTIGRID, {0, 0, 0, 0, 0, 0}};
+    const struct { const char *name; int precond, relax, rap, skip, pre, post; } hv[] = {
+        {"hypre PFMG rb-GS 1/1", 0, 2, 0, 0, 1, 1},
+        {"hypre PFMG rb-GS 2/2", 0, 2, 0, 0, 2, 2},
+        {"hypre PFMG rb-GS skip", 0, 2, 0, 1, 1, 1},
+        {"hypre PFMG w-Jacobi 1/1", 0, 1, 0, 0, 1, 1},
+        {"hypre PFMG w-Jac skip", 0, 1, 0, 1, 1, 1},
+        {"hypre PFMG rb-GS non-Gal.", 0, 2, 1, 0, 1, 1},
+        {"hypre SMG 1/1", 1, 0, 0, 0, 1, 1},
+    };
+    for (size_t q = 0; q < sizeof hv / sizeof hv[0]; q++)
+        v[nv++] = (variant){hv[q].name, HF_POISSON_HYPRE,
+                            {hv[q].precond, hv[q].relax, hv[q].rap, hv[q].skip, hv[q].pre,
+                             hv[q].post}};
+    const size_t N = gas->grid.n_cells;
+    double *x = malloc(N * sizeof *x), *x0 = malloc(N * sizeof *x0);
+    if (!x || !x0) { free(x); free(x0); return; }
+    double x0n = 0.0;
+    printf("pressure solvers on the last gas step's system (%d x %d x %d cells, rtol %.3g), "
+           "best of 5:\n", gas->n[0], gas->n[1], gas->n[2], rtol);
+    printf("  %-28s %6s %11s %11s %11s %12s %14s\n", "solver", "iters", "set-up ms",
+           "solve ms", "total ms", "true relres", "|x-x_mg|/|x|");
+    for (int q = 0; q < nv; q++) {
+        hf_poisson *ps = NULL;
+        if (hf_poisson_init(&ps, gas->n) != HF_OK ||
+            hf_poisson_set_solver(ps, v[q].s, v[q].s == HF_POISSON_HYPRE ? &v[q].o : NULL) != HF_OK) {
+            printf("  %-28s (could not be set up)\n", v[q].name);
+            hf_poisson_free(ps);
+            continue;
+        }
+        double t_set = HUGE_VAL, t_solve = HUGE_VAL, rel = 0.0, ab = 0.0;
+        int it = 0;
+        hf_status st = HF_OK;
+        for (int r = 0; r < 5 && st == HF_OK; r++) {
+            double t0 = now_s();
+            st = hf_poisson_set_coeffs(ps, gas->kf[0], gas->kf[1], gas->kf[2]);
+            double t1 = now_s();
+            if (st == HF_OK)
+                st = hf_poisson_solve(ps, gas->rhs, x, rtol, 0.0, max_iter, 0, &it, &rel, &ab);
+            double t2 = now_s();
+            t_set = fmin(t_set, t1 - t0);
+            t_solve = fmin(t_solve, t2 - t1);
+        }
+        double d2 = 0.0;
+        if (q == 0) {
+            memcpy(x0, x, N * sizeof *x);
+            for (size_t c = 0; c < N; c++) x0n += x[c] * x[c];
+        }
+        for (size_t c = 0; c < N; c++) d2 += (x[c] - x0[c]) * (x[c] - x0[c]);
+        printf("  %-28s %6d %11.2f %11.2f %11.2f %12.3g %14.3g%s\n", v[q].name, it, 1e3 * t_set,
+               1e3 * t_solve, 1e3 * (t_set + t_solve), rel, x0n > 0.0 ? sqrt(d2 / x0n) : 0.0,
+               st == HF_OK ? "" : "  (failed)");
+        hf_poisson_free(ps);
+    }
+    free(x);
+    free(x0);
+}
 
 int hf_cmd_bench_gas(int argc, char **argv)
 {
@@ -34,7 +117,7 @@ int hf_cmd_bench_gas(int argc, char **argv)
     cc.sets[cc.n_sets++] = "output.vtk=no";
     const char *bed = NULL;
     long steps = 20000;
-    int threads = 0;
+    int threads = 0, solvers = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const int r = hf_cli_common_option(&cc, argc, argv, &i);
@@ -46,6 +129,8 @@ int hf_cmd_bench_gas(int argc, char **argv)
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             fputs(help, stdout);
             return 0;
+        } else if (!strcmp(a, "--solvers")) {
+            solvers = 1;
         } else if (!strcmp(a, "--bed") && i + 1 < argc) {
             bed = argv[++i];
         } else if ((!strcmp(a, "--steps") || !strcmp(a, "--threads")) && i + 1 < argc) {
@@ -105,6 +190,13 @@ int hf_cmd_bench_gas(int argc, char **argv)
                100.0 * g->run.time_coupling / total, g->run.time_gas, 100.0 * g->run.time_gas / total);
         printf("gas + coupling   %.1f %% of the discharge's time; %.3g particle-steps/s\n",
                100.0 * (g->run.time_gas + g->run.time_coupling) / total, ps / total);
+        const hf_gas_stats *gs = hf_gas_get_stats(g->gas);
+        printf("pressure solve   %s: %ld solves, %.2f iterations a solve (most %d)\n",
+               cfg.gas.pressure_solver ? "hypre" : "multigrid", gs->solves,
+               gs->solves ? (double)gs->iterations_total / (double)gs->solves : 0.0,
+               gs->iterations_max);
+        if (solvers)
+            compare_solvers(g->gas, g->gas->par.rtol, g->gas->par.max_iter);
     }
     hf_diag_free(&diag);
     if (h)

@@ -48,7 +48,7 @@ void hf_poisson_hypre_default(hf_poisson_hypre_opts *o)
     o->precond = 0;    /* PFMG */
     o->relax_type = 2; /* symmetric red-black Gauss-Seidel */
     o->rap_type = 0;   /* Galerkin */
-    o->skip_relax = 0;
+    o->skip_relax = 1; /* the fastest on the hopper's grids (docs/gas.md) */
     o->pre = 1;
     o->post = 1;
 }
