@@ -12,6 +12,13 @@ foreach(src ${HF_UNIT_TESTS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS unit)
 endforeach()
+# test_cfd_hypre starts MPI (hypre needs it): Open MPI keeps allocations past MPI_Finalize in
+# components it has unloaded by then, whose frames LeakSanitizer cannot name or suppress, so
+# that test runs without the leak check under `make asan` (addresses and UB still checked).
+if(HF_SANITIZE)
+  set_tests_properties(test_cfd_hypre PROPERTIES ENVIRONMENT
+    "ASAN_OPTIONS=detect_leaks=0;UBSAN_OPTIONS=print_stacktrace=1")
+endif()
 
 # Command-line tests: shell scripts run against the built program, label "cli".
 file(GLOB HF_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
