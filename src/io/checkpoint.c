@@ -98,10 +98,22 @@ hf_status hf_ckpt_put(hf_ckpt *c, const char *name, const void *data, size_t byt
     return HF_OK;
 }
 
+/* A test hook: HF_TEST_SLOW_WRITE=US sleeps US microseconds after every 64 KB written, so
+ * that a test can kill a run while a checkpoint is being written (test_kill_anywhere.sh). */
+static long slow_write_us(void)
+{
+    const char *e = getenv("HF_TEST_SLOW_WRITE");
+    return e ? strtol(e, NULL, 10) : 0;
+}
+
 static int write_all(int fd, const unsigned char *p, size_t n)
 {
+    const long slow = slow_write_us();
     while (n) {
-        ssize_t w = write(fd, p, n);
+        const size_t chunk = slow > 0 && n > 65536 ? 65536 : n;
+        ssize_t w = write(fd, p, chunk);
+        if (slow > 0)
+            usleep((useconds_t)slow);
         if (w < 0) {
             if (errno == EINTR)
                 continue;
