@@ -21,6 +21,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -149,8 +150,15 @@ static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_
     mkdir(j->dir, 0777);
     snprintf(log, sizeof log, "%s/log.txt", j->dir);
     fflush(NULL);
+    const pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
+        /* if the sweep dies (even by SIGKILL), its runs get SIGTERM: each writes its
+         * checkpoint and stops, so a rerun of the sweep resumes them and never finds one
+         * still running into the same folder (Linux: PR_SET_PDEATHSIG) */
+        prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (getppid() != parent)
+            _exit(1); /* it died before the line above */
         FILE *f = freopen(log, "a", stdout);
         if (f)
             dup2(fileno(stdout), STDERR_FILENO);

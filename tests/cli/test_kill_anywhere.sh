@@ -4,10 +4,10 @@
 # the write so that the window is hit on purpose), resumed each time from the checkpoint on
 # disk (or started afresh when none was written yet), ends with final.csv and timeseries.csv
 # bitwise equal to those of a run never stopped (same thread count); in vacuum from the start,
-# and with gas from a settled bed.
+# and with gas from a settled bed; and the tiny sweep killed between and during its runs.
 set -u
 HF=${1:?usage: test_kill_anywhere.sh path/to/hopperflow}
-tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+tmp=$(mktemp -d); [[ -n ${KEEP:-} ]] || trap 'rm -rf "$tmp"' EXIT
 fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
@@ -61,5 +61,31 @@ killed vacuum
 S=("${S[@]}" --scale 1e-3 --set gas.enabled=yes --set run.duration=0.08)
 "$HF" run "${S[@]}" --bed "$tmp/bed/bed.chk" --out "$tmp/gas.ref" >/dev/null 2>&1 && ok || bad "gas reference run"
 killed gas --bed "$tmp/bed/bed.chk"
+# the tiny sweep killed (SIGKILL) between and during its runs, rerun each time: its runs are
+# stopped with the sweep (they checkpoint and resume), and sweep.csv ends as that of a sweep
+# never stopped (but for the wall times)
+SW=(sweep --preset tiny --gas both --jobs 1 --threads 1)
+"$HF" "${SW[@]}" --out "$tmp/sweep.ref" >/dev/null 2>&1 && ok || bad "reference sweep"
+sk=0 srun=0
+while ((srun < 60)); do
+  srun=$((srun + 1))
+  HF_TEST_SLOW_WRITE=15000 "$HF" "${SW[@]}" --out "$tmp/sweep" >"$tmp/sweep.log" 2>&1 &
+  pid=$!
+  if ((sk < 8)); then
+    sleep "$((RANDOM % 3)).$((RANDOM % 10))"
+    if kill -KILL $pid 2>/dev/null; then
+      wait $pid 2>/dev/null; sk=$((sk + 1))
+      sleep 0.5   # its runs stop on SIGTERM, writing their checkpoints
+      continue
+    fi
+  fi
+  wait $pid && break
+  bad "sweep run $srun: $(tail -3 "$tmp/sweep.log")"; break
+done
+pgrep -f "$tmp/sweep/" >/dev/null && bad "a run of the killed sweep is still running" || ok
+echo "sweep: killed $sk times in $srun starts"
+((sk >= 8)) && ok || bad "sweep: only $sk kills"
+cmp -s <(cut -d, -f1-10 "$tmp/sweep.ref/sweep.csv") <(cut -d, -f1-10 "$tmp/sweep/sweep.csv") \
+  && ok || bad "the killed sweep's sweep.csv differs: $(diff <(cut -d, -f1-10 "$tmp/sweep.ref/sweep.csv") <(cut -d, -f1-10 "$tmp/sweep/sweep.csv"))"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
