@@ -351,8 +351,8 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     if (st == HF_OK)
         st = hf_hopper_discharge(h, &ctl, &diag);
     int rc = 0;
-    if (st == HF_EINTERRUPTED) {
-        char cmd[4096];
+    char cmd[4096];
+    {
         size_t len = (size_t)snprintf(cmd, sizeof cmd, "hopperflow run%s%s", cc->file ? " " : "",
                                       cc->file ? cc->file : "");
         for (int k = 0; k < cc->n_sets && len < sizeof cmd; k++)
@@ -361,6 +361,16 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
             len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --scale %s", cc->scale);
         if (threads && len < sizeof cmd)
             len += (size_t)snprintf(cmd + len, sizeof cmd - len, " --threads %d", threads);
+    }
+    if (st == HF_EIO) { /* a checkpoint (or another file) could not be written: a full disk */
+        snprintf(path, sizeof path, "%s/checkpoint.chk", out);
+        struct stat sb;
+        if (stat(path, &sb) == 0)
+            hf_diag_error(&diag, "the last checkpoint written, %s, is kept; once there is room, "
+                                 "resume with: %s%s --restart %s --out %s",
+                          path, h->dom ? "mpirun -np N " : "", cmd, path, out);
+    }
+    if (st == HF_EINTERRUPTED) {
         if (root)
             flush_diag(&diag);
         if (root)

@@ -9,6 +9,7 @@
 
 #include <gsl/gsl_errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -406,6 +407,9 @@ static int dispatch(int argc, char **argv);
 int main(int argc, char **argv)
 {
     gsl_set_error_handler_off(); /* the library reports through hf_status, never aborts */
+    /* past a file-size limit (RLIMIT_FSIZE) a write fails with EFBIG and is reported like a
+     * full disk, instead of the signal killing the run */
+    signal(SIGXFSZ, SIG_IGN);
     hf_par_init(&argc, &argv);   /* MPI, only when launched by mpirun or srun */
     const int rc = dispatch(argc, argv);
     hf_par_finalize();

@@ -709,6 +709,9 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     }
     if (st == HF_EINTERRUPTED)
         h->stop_reason = "interrupted (checkpoint written)";
+    else if (st != HF_OK)
+        h->stop_reason = "stopped by an error (the messages say which; the results are those "
+                         "of that moment)";
     if (h->gas && hf_coupling_step_warning(h->gas->cpl)) {
         const hf_coupling_stats *cs = hf_coupling_get_stats(h->gas->cpl);
         hf_diag_warning(diag,
