@@ -56,6 +56,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <time.h>
 
 static double wall_now(void)
@@ -97,6 +98,22 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
                       "diameter = %g m",
                       g->lid, g->H + g->d);
         return HF_EINVAL;
+    }
+    {
+        /* memory: the fill's particles at the fill's measured 850 B a particle
+         * (docs/architecture.md, "Memory"), against what this machine has (per rank: all
+         * ranks of a node share it, and the fill places every particle on every rank) */
+        const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
+        const double n = 1.08 * cfg->fill.solid_fraction * M_PI * R * R * g->H / vp;
+        const double need = 850.0 * n + 20e6;
+        const double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGESIZE);
+        if (have > 0.0 && need > have) {
+            hf_diag_error(diag, "the hopper (D = %g m, H = %g m of d = %g m particles) holds "
+                                "about %.3g particles and needs about %.3g GB; this machine has "
+                                "%.3g GB: choose a smaller hopper or larger particles",
+                          g->D, g->H, g->d, n, need / 1e9, have / 1e9);
+            return HF_EINVAL;
+        }
     }
     if (g->D < 4.0 * g->d) {
         hf_diag_error(diag, "hopper.diameter = %g m is below 4 particle diameters (%g m): no "

@@ -69,6 +69,8 @@ out=$("$HF" analyse "$tmp/run" --series middle 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "allowed plane, outlet" <<<"$out" && ok || bad "analyse --series middle: rc=$rc $out"
 
 # bad input: exit 2, nothing run
+out=$("$HF" run --set hopper.diameter=200 --set hopper.fill_height=200 --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "holds about 3.19e+10 particles and needs about .* GB; this machine has" <<<"$out" && ok || bad "a hopper larger than the memory: rc=$rc $out"
 out=$("$HF" run --set hopper.lid_height=0.5 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "lid_height = 0.5 m must exceed" <<<"$out" && ok || bad "lid below the bed: rc=$rc $out"
 out=$("$HF" run --set measure.target_error=0 --out "$tmp/x" 2>&1); rc=$?
