@@ -4,8 +4,9 @@
  * Runs the case of CASE.ini ([case] type), or with no CASE.ini the embedded default hopper
  * case (examples/default.ini).
  *   box:    writes DIR/final.csv (id,x,y,z,vx,vy,vz,wx,wy,wz, one row per particle left,
- *           sorted by id) and DIR/summary.json. On a non-finite state it writes
- *           DIR/checkpoint.csv (the last state, readable as a particle file) and stops.
+ *           sorted by id) and DIR/summary.json. On a non-finite state or a blow-up it
+ *           writes DIR/checkpoint.csv (the last state, readable as a particle file) and stops.
+ *           (The hopper writes DIR/blowup.csv.)
  *   hopper: fills, discharges and measures (src/cases/hopper.c); writes summary.json,
  *           timeseries.csv, profile.csv, slice.csv, VTK files and PNG pictures into DIR.
  *   settling: one sphere falling in still gas (src/cases/settling.c): summary.json with the
