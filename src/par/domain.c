@@ -298,12 +298,71 @@ void hf_domain_reduce_step(hf_domain *d, double *v2max, double *d2max, int *inva
 
 /* ---- the build ---------------------------------------------------------------------------- */
 
+/* The histories of the migrants' pairs (a pair is held in the row of one of them), each as
+ * a record (migrant id, partner id, h oriented on the migrant) for the migrant's new rank:
+ * counted into hc[dest] (hbuf NULL) or written at hbuf + ho[dest], which advances. Returns
+ * the records. */
+static size_t migrant_histories(const hf_neigh *nl, const hf_particles *p, size_t n_old,
+                                size_t ng_old, const unsigned char *keep, const int *dest,
+                                int *hc, size_t *ho, double *hbuf)
+{
+    const size_t nb = nl->start ? nl->n_built : 0;
+    size_t nh = 0;
+    for (size_t a = 0; a < nb && a < n_old; a++)
+        for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
+            const double *h = nl->hist + HF_CONTACT_HIST * q;
+            if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
+                continue;
+            const size_t j = nl->j[q];
+            if (j >= n_old && ng_old == 0)
+                continue; /* a ghost overwritten by particles added since */
+            for (int side = 0; side < 2; side++) {
+                const size_t m = side ? j : a, o = side ? a : j; /* migrant, partner */
+                if (side ? !(j < n_old && j < nb && !keep[j]) : keep[a])
+                    continue;
+                nh++;
+                if (!hbuf) {
+                    hc[dest[m]] += HREC;
+                    continue;
+                }
+                double *w = hbuf + ho[dest[m]];
+                const double sgn = side ? -1.0 : 1.0;
+                memcpy(w, p->id + m, 8);
+                memcpy(w + 1, p->id + o, 8);
+                w[2] = sgn * h[0], w[3] = sgn * h[1], w[4] = sgn * h[2], w[5] = h[3];
+                ho[dest[m]] += HREC;
+            }
+        }
+    return nh;
+}
+
+/* Install history records (HREC doubles each) into the list of s for the pairs it holds. */
+static hf_status install_histories(hf_domain *d, hf_dem *s, const double *rec, size_t nrec)
+{
+    hf_particles *p = &s->p;
+    if (!hash_reset(d, p->n + p->ng))
+        return HF_ENOMEM;
+    for (size_t i = 0; i < p->n; i++)
+        hash_put(d, p->id[i], i);
+    for (size_t k = 0; k < p->ng; k++)
+        hash_put(d, p->id[p->g0 + k], p->g0 + k);
+    for (size_t k = 0; k < nrec; k++) {
+        int64_t a, b;
+        memcpy(&a, rec + HREC * k, 8);
+        memcpy(&b, rec + HREC * k + 1, 8);
+        const size_t ia = hash_get(d, a), ib = hash_get(d, b);
+        if (ia != SIZE_MAX && ib != SIZE_MAX)
+            hf_neigh_set_history(&s->nl, ia, ib, rec + HREC * k + 2);
+    }
+    return HF_OK;
+}
+
+
 hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
 {
     hf_particles *p = &s->p;
     hf_neigh *nl = &s->nl;
     const int R = d->size, me = d->rank;
-    const double t_start = now();
     double t_comm = 0.0;
     const size_t n_old = p->n;
     const size_t nb = nl->start ? nl->n_built : 0; /* rows of the old list */
@@ -372,22 +431,9 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
             nmig++;
         }
     }
-    /* histories of the migrants' pairs (a pair is held in the row of one of them) */
-    size_t nh = 0;
-    if (!local_is_global && nmig)
-        for (size_t a = 0; a < nb && a < n_old; a++)
-            for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
-                const double *h = nl->hist + HF_CONTACT_HIST * q;
-                if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
-                    continue;
-                const size_t j = nl->j[q];
-                if (j >= n_old && ng_old == 0)
-                    continue; /* a ghost overwritten by particles added since */
-                if (!keep[a])
-                    hc[dest[a]] += HREC, nh++;
-                if (j < n_old && j < nb && !keep[j])
-                    hc[dest[j]] += HREC, nh++;
-            }
+    const size_t nh = !local_is_global && nmig ? migrant_histories(nl, p, n_old, ng_old, keep,
+                                                                   dest, hc, NULL, NULL)
+                                               : 0;
     size_t *po = calloc((size_t)R + 1, sizeof *po), *ho = calloc((size_t)R + 1, sizeof *ho);
     double *pbuf = malloc((nmig * rl + 1) * sizeof *pbuf);
     double *hbuf = malloc((nh * HREC + 1) * sizeof *hbuf);
@@ -406,29 +452,7 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
                 po[dest[i]] += rl;
             }
         if (nmig)
-            for (size_t a = 0; a < nb && a < n_old; a++)
-                for (size_t q = nl->start[a]; q < nl->start[a + 1]; q++) {
-                    const double *h = nl->hist + HF_CONTACT_HIST * q;
-                    if (h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 && h[3] == 0.0)
-                        continue;
-                    const size_t j = nl->j[q];
-                    if (j >= n_old && ng_old == 0)
-                        continue;
-                    if (!keep[a]) {
-                        double *w = hbuf + ho[dest[a]];
-                        memcpy(w, p->id + a, 8);
-                        memcpy(w + 1, p->id + j, 8);
-                        memcpy(w + 2, h, 4 * sizeof(double));
-                        ho[dest[a]] += HREC;
-                    }
-                    if (j < n_old && j < nb && !keep[j]) {
-                        double *w = hbuf + ho[dest[j]];
-                        memcpy(w, p->id + j, 8);
-                        memcpy(w + 1, p->id + a, 8);
-                        w[2] = -h[0], w[3] = -h[1], w[4] = -h[2], w[5] = h[3];
-                        ho[dest[j]] += HREC;
-                    }
-                }
+            migrant_histories(nl, p, n_old, ng_old, keep, dest, NULL, ho, hbuf);
     }
     free(po);
     free(ho);
@@ -559,37 +583,13 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     }
 
     /* 7. the migrants' histories (and those of a re-decomposed restart) into the new list */
-    if (st == HF_OK && d->nseed) {
-        double *all = realloc(hin, (nh_in + HREC * d->nseed + 1) * sizeof *all);
-        if (!all) {
-            st = HF_ENOMEM;
-        } else {
-            hin = all;
-            memcpy(hin + nh_in, d->seed, HREC * d->nseed * sizeof *hin);
-            nh_in += HREC * d->nseed;
-        }
-        free(d->seed);
-        d->seed = NULL;
-        d->nseed = 0;
-    }
-    if (st == HF_OK && nh_in) {
-        if (!hash_reset(d, n + ng)) {
-            st = HF_ENOMEM;
-        } else {
-            for (size_t i = 0; i < n; i++)
-                hash_put(d, p->id[i], i);
-            for (size_t k = 0; k < ng; k++)
-                hash_put(d, p->id[n + k], n + k);
-            for (size_t k = 0; k + HREC <= nh_in; k += HREC) {
-                int64_t a, b;
-                memcpy(&a, hin + k, 8);
-                memcpy(&b, hin + k + 1, 8);
-                const size_t ia = hash_get(d, a), ib = hash_get(d, b);
-                if (ia != SIZE_MAX && ib != SIZE_MAX)
-                    hf_neigh_set_history(nl, ia, ib, hin + k + 2);
-            }
-        }
-    }
+    if (st == HF_OK && nh_in)
+        st = install_histories(d, s, hin, nh_in / HREC);
+    if (st == HF_OK && d->nseed)
+        st = install_histories(d, s, d->seed, d->nseed);
+    free(d->seed);
+    d->seed = NULL;
+    d->nseed = 0;
     free(hin);
 
     /* every rank must agree that the build worked */
@@ -608,7 +608,6 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     d->ghost_sum += (double)ng;
     d->builds++;
     hf_par_add_comm_seconds(t_comm);
-    (void)t_start;
     if (bad && st == HF_OK)
         st = HF_ENONFINITE; /* another rank's build failed: its message says why */
     return st;
@@ -820,27 +819,6 @@ hf_status hf_domain_load(hf_domain *d, hf_dem *s, const hf_ckpt *c, hf_diag *dia
     d->imb_recut = stats[5];
     d->replicated = 0;
     s->dom = d;
-    return HF_OK;
-}
-
-/* Install history records (HREC doubles each) into the list of s for the pairs it holds. */
-static hf_status install_histories(hf_domain *d, hf_dem *s, const double *rec, size_t nrec)
-{
-    hf_particles *p = &s->p;
-    if (!hash_reset(d, p->n + p->ng))
-        return HF_ENOMEM;
-    for (size_t i = 0; i < p->n; i++)
-        hash_put(d, p->id[i], i);
-    for (size_t k = 0; k < p->ng; k++)
-        hash_put(d, p->id[p->g0 + k], p->g0 + k);
-    for (size_t k = 0; k < nrec; k++) {
-        int64_t a, b;
-        memcpy(&a, rec + HREC * k, 8);
-        memcpy(&b, rec + HREC * k + 1, 8);
-        const size_t ia = hash_get(d, a), ib = hash_get(d, b);
-        if (ia != SIZE_MAX && ib != SIZE_MAX)
-            hf_neigh_set_history(&s->nl, ia, ib, rec + HREC * k + 2);
-    }
     return HF_OK;
 }
 
