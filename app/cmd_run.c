@@ -395,11 +395,9 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
         rc = 1;
     if (root || rc)
         flush_diag(&diag);
-    /* the counts over all ranks */
-    long cnt[2] = {h->dem.removed_face[4], (long)h->dem.p.n};
-    hf_par_sum_long(cnt, 2);
-    double ov = h->discharge_max_overlap;
-    hf_par_max(&ov, 1);
+    long cnt[3]; /* remaining, discharged, removed: over all ranks */
+    double ov;
+    hf_hopper_totals(h, cnt, &ov);
     rc = hf_par_any(rc);
     const int pictures = root && h->ns > 0 && cfg->output.plots && draw_pictures(out);
     if (root && rc == 0 && h->ns > 0) {
@@ -443,7 +441,7 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
         }
         printf("particles        %ld initial, %ld discharged, %ld remaining; largest overlap "
                "%.3g %% of d\n",
-               h->n_initial, cnt[0], cnt[1], 100.0 * ov);
+               h->n_initial, cnt[1], cnt[0], 100.0 * ov);
         printf("stopped          %s after %.3g s of discharge; %.0f s of wall time\n",
                h->stop_reason, h->t[h->ns - 1], h->wall_seconds);
         printf("files            %s/summary.json, timeseries.csv, profile.csv, slice.csv%s%s\n", out,

@@ -243,6 +243,16 @@ static int stop_requested(const hf_hopper *h, const hf_run_control *ctl)
     return h->dom ? hf_par_any(stop) : stop;
 }
 
+void hf_hopper_totals(const hf_hopper *h, long cnt[3], double *max_overlap)
+{
+    cnt[0] = (long)h->dem.p.n;
+    cnt[1] = h->dem.removed_face[4]; /* through the bottom of the removal box */
+    cnt[2] = h->dem.removed;
+    hf_par_sum_long(cnt, 3);
+    *max_overlap = h->discharge_max_overlap;
+    hf_par_max(max_overlap, 1);
+}
+
 long hf_hopper_particles(const hf_hopper *h)
 {
     long n = (long)h->dem.p.n;
@@ -1250,10 +1260,9 @@ static FILE *open_out(const hf_hopper *h, const char *name, char *path, size_t n
 hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
 {
     /* what every rank holds, summed, and the particles on rank 0, which writes */
-    long cnt[3] = {(long)h->dem.p.n, h->dem.removed_face[4], h->dem.removed};
-    hf_par_sum_long(cnt, 3);
-    double ov = h->discharge_max_overlap;
-    hf_par_max(&ov, 1);
+    long cnt[3];
+    double ov;
+    hf_hopper_totals(h, cnt, &ov);
     hf_domain_stats ds = {1, 0, 0, 0, 1.0, 1.0, 0.0, 0.0};
     if (h->dom)
         ds = hf_domain_stats_get(h->dom);

@@ -118,6 +118,9 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag);
 /* Every particle's state as a particle file (x..wz, diameter, density), written by rank 0
  * (collective): the state at a blow-up, for inspection. */
 hf_status hf_hopper_write_state(const hf_hopper *h, const char *path, hf_diag *diag);
+/* Over all ranks (collective): cnt = particles remaining, discharged (through the bottom of
+ * the removal box), removed in all; the largest overlap of the discharge. */
+void hf_hopper_totals(const hf_hopper *h, long cnt[3], double *max_overlap);
 /* Particles in the hopper, over all ranks (collective). */
 long hf_hopper_particles(const hf_hopper *h);
 void hf_hopper_free(hf_hopper *h);

@@ -168,11 +168,11 @@ static hf_status report_trouble(hf_dem *s, int trouble, long step, hf_diag *diag
 
 static int outside_walls(const hf_dem *s)
 {
+    int bounded = 0;
     for (int k = 0; k < 3; k++)
-        if (isfinite(s->contain_lo[k]) || isfinite(s->contain_hi[k]))
-            goto check;
-    return 0;
-check:
+        bounded |= isfinite(s->contain_lo[k]) || isfinite(s->contain_hi[k]);
+    if (!bounded)
+        return 0;
     for (size_t i = 0; i < s->p.n; i++)
         for (int k = 0; k < 3; k++)
             if (s->p.x[3 * i + k] < s->contain_lo[k] || s->p.x[3 * i + k] > s->contain_hi[k])

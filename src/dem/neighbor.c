@@ -97,6 +97,15 @@ static hf_status save_history(hf_neigh *nl, const hf_particles *p)
     return HF_OK;
 }
 
+/* Particle k within r_i + r_k + skin of the point (xi, yi, zi) of radius ri: a listed pair. */
+static inline int in_reach(const double *x, const double *rad, size_t k, double xi, double yi,
+                           double zi, double ri, double skin)
+{
+    const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi, ez = x[3 * k + 2] - zi;
+    const double rc = ri + rad[k] + skin;
+    return ex * ex + ey * ey + ez * ez < rc * rc;
+}
+
 hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads)
 {
     hf_status st = save_history(nl, p);
@@ -267,29 +276,21 @@ hf_status hf_neigh_build(hf_neigh *nl, hf_particles *p, double skin, int threads
                         size_t k0 = cstart[cc], k1 = cstart[cc + 1];
                         if (k0 <= i)
                             k0 = i + 1;
-                        for (size_t k = k0; k < k1; k++) {
-                            const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi,
-                                         ez = x[3 * k + 2] - zi;
-                            const double rc = ri + rad[k] + skin;
-                            if (ex * ex + ey * ey + ez * ez < rc * rc) {
+                        /* the owned particles after i in the cell, then its ghosts */
+                        for (size_t k = k0; k < k1; k++)
+                            if (in_reach(x, rad, k, xi, yi, zi, ri, skin)) {
                                 if (np)
                                     jl[w++] = (uint32_t)k;
                                 else
                                     m++;
                             }
-                        }
-                        for (size_t gq = gstart[cc]; gq < gstart[cc + 1]; gq++) {
-                            const size_t k = gidx[gq];
-                            const double ex = x[3 * k] - xi, ey = x[3 * k + 1] - yi,
-                                         ez = x[3 * k + 2] - zi;
-                            const double rc = ri + rad[k] + skin;
-                            if (ex * ex + ey * ey + ez * ez < rc * rc) {
+                        for (size_t gq = gstart[cc]; gq < gstart[cc + 1]; gq++)
+                            if (in_reach(x, rad, gidx[gq], xi, yi, zi, ri, skin)) {
                                 if (np)
-                                    jl[w++] = (uint32_t)k;
+                                    jl[w++] = (uint32_t)gidx[gq];
                                 else
                                     m++;
                             }
-                        }
                     }
                 }
             }
