@@ -11,6 +11,7 @@
  * --save DIR writes the settled packing and the parameters for tools/lammps_bench.py.
  */
 #include "commands.h"
+#include "core/clock.h"
 #include "par/domain.h"
 #include "par/par.h"
 #include "hopperflow.h"
@@ -28,13 +29,6 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static double lcg(unsigned long long *state)
 {
@@ -175,12 +169,12 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
         printf("on %d MPI ranks of %d thread%s each\n", nr, threads, threads == 1 ? "" : "s");
     const long n_all = (long)s.p.n;
     fflush(stdout);
-    double t0 = wall_now();
+    double t0 = hf_clock_seconds();
     if (hf_dem_run(&s, settle, &diag) != HF_OK) {
         fputs(diag.text ? diag.text : "error: settling failed\n", stderr);
         return 1;
     }
-    const double t_settle = wall_now() - t0;
+    const double t_settle = hf_clock_seconds() - t0;
     if (save && save_case(save, &s, d, rho, R, e, steps) != 0)
         return 1;
     memset(&s.t, 0, sizeof s.t);
@@ -189,13 +183,13 @@ static int bench_dem(long n, long steps, long settle, int threads, double mu, co
     hf_par_sum(&ke, 1);
     const double comm0 = hf_par_comm_seconds();
     hf_par_barrier();
-    t0 = wall_now();
+    t0 = hf_clock_seconds();
     if (hf_dem_run(&s, steps, &diag) != HF_OK) {
         fputs(diag.text ? diag.text : "error: run failed\n", stderr);
         return 1;
     }
     hf_par_barrier();
-    const double wall = wall_now() - t0;
+    const double wall = hf_clock_seconds() - t0;
     double comm = hf_par_comm_seconds() - comm0;
     hf_par_max(&comm, 1);
     /* pairs with a normal force (the contact law's own count) and pairs that overlap

@@ -13,6 +13,7 @@
  * on timing.
  */
 #include "commands.h"
+#include "core/clock.h"
 
 #include "cases/hopper.h"
 #include "cases/hopper_gas.h"
@@ -36,13 +37,6 @@ static const char help[] =
     "system with each pressure solver (multigrid, hypre with PFMG or SMG settings) and print\n"
     "iterations, set-up and solve times, true residuals and the solutions' difference.\n"
     "Timing never makes it fail.\n";
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* Each solver on the pressure system (kf, rhs) of the gas's last step, best of `reps` runs
  * of set-up (hf_poisson_set_coeffs) and solve. */
@@ -85,12 +79,12 @@ static void compare_solvers(const hf_gas *gas, double rtol, int max_iter)
         int it = 0;
         hf_status st = HF_OK;
         for (int r = 0; r < 5 && st == HF_OK; r++) {
-            double t0 = now_s();
+            double t0 = hf_clock_seconds();
             st = hf_poisson_set_coeffs(ps, gas->kf[0], gas->kf[1], gas->kf[2]);
-            double t1 = now_s();
+            double t1 = hf_clock_seconds();
             if (st == HF_OK)
                 st = hf_poisson_solve(ps, gas->rhs, x, rtol, 0.0, max_iter, 0, &it, &rel, &ab);
-            double t2 = now_s();
+            double t2 = hf_clock_seconds();
             t_set = fmin(t_set, t1 - t0);
             t_solve = fmin(t_solve, t2 - t1);
         }

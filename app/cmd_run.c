@@ -18,6 +18,7 @@
  * Exit status: 0 success, 1 failure while running, 2 bad input.
  */
 #include "commands.h"
+#include "core/clock.h"
 #include "hopperflow.h"
 
 #include "cases/box.h"
@@ -73,13 +74,6 @@ static const char run_help[] =
     "  --fill-only    fill and settle the hopper, write DIR/bed.chk, and stop\n"
     "  --threads N    OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
     "Exit status: 0 success, 1 failure while running, 2 bad input.\n";
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static void flush_diag(hf_diag *d)
 {
@@ -198,9 +192,9 @@ static int run_box(const hf_config *cfg, const char *out, int threads)
                 info.n_in, info.kn, info.kn_auto ? " (auto)" : "", info.dt,
                 info.dt_auto ? " (auto)" : "", info.tc, info.steps,
                 dom ? ", on several MPI ranks" : "");
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     st = hf_dem_run(&s, info.steps, &diag);
-    double wall_s = wall_now() - t0;
+    double wall_s = hf_clock_seconds() - t0;
     hf_par_max(&wall_s, 1);
     int rc = st != HF_OK;
     if (rc || !root)
@@ -460,9 +454,9 @@ static int run_settling(const hf_config *cfg, const char *out)
     hf_diag diag;
     hf_diag_init(&diag);
     hf_settling_result r;
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     hf_status st = hf_settling_run(cfg, &r, &diag);
-    const double wall_s = wall_now() - t0;
+    const double wall_s = hf_clock_seconds() - t0;
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     if (rc == 0 && hf_settling_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
@@ -493,9 +487,9 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     hf_diag diag;
     hf_diag_init(&diag);
     hf_fixed_bed_result r;
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     hf_status st = hf_fixed_bed_run(cfg, &r, &diag);
-    const double wall_s = wall_now() - t0;
+    const double wall_s = hf_clock_seconds() - t0;
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     if (rc == 0 && hf_fixed_bed_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
@@ -545,9 +539,9 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
         return 1;
     hf_cli_progress_state pst = {0.0};
     hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
-    const double wall_s = wall_now() - t0;
+    const double wall_s = hf_clock_seconds() - t0;
     if (r->stages_done > 0 || st != HF_EINVAL)
         fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;

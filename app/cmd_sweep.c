@@ -13,6 +13,7 @@
  * evaluated at the measured bulk density) and the figures (tools/plot_sweep.py).
  */
 #include "commands.h"
+#include "core/clock.h"
 #include "hopperflow.h"
 
 #include <errno.h>
@@ -76,13 +77,6 @@ typedef struct job {
     double t0;     /* wall clock at start, s */
     int slots;     /* of the --jobs slots it takes while running: 1, or all when alone */
 } job;
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static int exists(const char *path)
 {
@@ -396,7 +390,7 @@ int hf_cmd_sweep(int argc, char **argv)
             order[b1] = t;
         }
     volatile int *stop = hf_cli_install_signals();
-    const double t_start = now_s();
+    const double t_start = hf_clock_seconds();
     job bedjob = {1.0, 0, "", 0, 0, 0.0, 1};
     snprintf(bedjob.dir, sizeof bedjob.dir, "%s/bed", out);
     char bed[700];
@@ -431,7 +425,7 @@ int hf_cmd_sweep(int argc, char **argv)
             if (jl[k].state == 0 && (!alone || slots == 0)) {
                 jl[k].pid = spawn(&a, &jl[k], bed, 0, alone ? threads_alone : threads);
                 jl[k].state = 1;
-                jl[k].t0 = now_s();
+                jl[k].t0 = hf_clock_seconds();
                 jl[k].slots = alone ? jobs : 1;
                 if (alone)
                     fprintf(stderr, "sweep: s = %g %s first, alone on %d threads (the longest)\n",
@@ -458,7 +452,7 @@ int hf_cmd_sweep(int argc, char **argv)
                         done += ok;
                         failed += !ok;
                         if (jl[k].slots == 1) { /* the mean run time of the others */
-                            run_time += now_s() - jl[k].t0;
+                            run_time += hf_clock_seconds() - jl[k].t0;
                             timed++;
                         }
                         fprintf(stderr, "sweep: s = %g %s %s (%s/log.txt)\n", jl[k].scale,
@@ -473,7 +467,7 @@ int hf_cmd_sweep(int argc, char **argv)
                 if (jl[k].state == 1)
                     kill(jl[k].pid, SIGINT);
         }
-        const double t = now_s() - t_start;
+        const double t = hf_clock_seconds() - t_start;
         if (t - last_print > 30.0) {
             last_print = t;
             char el[32], eta[48] = "?";
@@ -489,7 +483,7 @@ int hf_cmd_sweep(int argc, char **argv)
                     continue;
                 double r = jl[k].state == 1 ? job_eta(&jl[k]) : -1.0;
                 if (r < 0.0 && mean >= 0.0)
-                    r = fmax(0.0, mean - (jl[k].state == 1 ? now_s() - jl[k].t0 : 0.0));
+                    r = fmax(0.0, mean - (jl[k].state == 1 ? hf_clock_seconds() - jl[k].t0 : 0.0));
                 if (r < 0.0)
                     known = 0;
                 left += r;

@@ -81,6 +81,7 @@
  *    the defluidisation curve.
  */
 #include "cases/gas_cases.h"
+#include "core/clock.h"
 #include "cases/packing.h"
 
 #include "dem/dem.h"
@@ -92,13 +93,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* Layer mean of the dynamic pressure p - rho g.x over the cells of layer k. */
 static double layer_pressure(const hf_gas *gas, int k, double rho, const double grav[3])
@@ -353,7 +347,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                                ? cfg->fluidised_bed.stage_time
                                : 40.0 * sqrt(r->packed_height / g);
     r->stage_time = t_stage;
-    const double t_run0 = s.time, w0 = wall_now();
+    const double t_run0 = s.time, w0 = hf_clock_seconds();
     for (int is = 0; is < r->n_stages && st == HF_OK; is++) {
         hf_fluidised_stage *sg = &r->stages[is];
         st = hf_gas_set_inflow(gas, HF_CFD_FACE_ZLO, sg->U);
@@ -443,7 +437,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                 break;
             }
             if (ctl && ctl->progress) {
-                hf_progress_info pi = {"fluidise", s.time - t_run0, NAN, 0.0, wall_now() - w0,
+                hf_progress_info pi = {"fluidise", s.time - t_run0, NAN, 0.0, hf_clock_seconds() - w0,
                                        s.step, n, NAN, NAN};
                 pi.fraction_done = fmin(1.0, (is + fmin(1.0, (s.time - t0) / t_stage)) /
                                                  (double)r->n_stages);

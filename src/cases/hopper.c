@@ -37,6 +37,7 @@
  * bound is checked in docs/validation.md.
  */
 #include "cases/hopper.h"
+#include "core/clock.h"
 #include "par/domain.h"
 #include "par/par.h"
 
@@ -58,13 +59,6 @@
 #include <string.h>
 #include <unistd.h>
 #include <time.h>
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static double auto_or(double value, double fallback) { return value > 0.0 ? value : fallback; }
 
@@ -230,7 +224,7 @@ static void report(const hf_run_control *ctl, const char *phase, const hf_hopper
     /* wall time of the whole run (earlier phases and sessions included): monotonic */
     hf_progress_info info = {phase,    sim_time,
                              end_time, fraction,
-                             h->wall_seconds + (wall_now() - t_wall0),
+                             h->wall_seconds + (hf_clock_seconds() - t_wall0),
                              h->dem.step, h->dom ? (size_t)h->n_now : h->dem.p.n,
                              q,        rel};
     ctl->progress(ctl->user, &info);
@@ -374,7 +368,7 @@ static void finish_fill(hf_hopper *h)
 
 hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 {
-    const double t_wall0 = wall_now();
+    const double t_wall0 = hf_clock_seconds();
     const hf_hopper_geom *g = &h->geo;
     const double vp = M_PI / 6.0 * g->d * g->d * g->d;
     const double R = 0.5 * g->D;
@@ -432,7 +426,7 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
         finish_fill(h);
     }
 out:
-    h->wall_seconds += wall_now() - t_wall0;
+    h->wall_seconds += hf_clock_seconds() - t_wall0;
     return st;
 }
 
@@ -634,7 +628,7 @@ static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, doubl
 {
     const int stop = stop_requested(h, ctl) ||
                      (h->stop_at_sample > 0 && h->phase == 3 && (long)h->ns >= h->stop_at_sample);
-    const double now = h->wall_seconds + (wall_now() - t_wall0);
+    const double now = h->wall_seconds + (hf_clock_seconds() - t_wall0);
     int due = now >= h->next_checkpoint;
     if (h->dom) /* rank 0's clock decides for all */
         hf_par_bcast(&due, sizeof due, 0);
@@ -653,7 +647,7 @@ static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, doubl
 
 hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 {
-    const double t_wall0 = wall_now();
+    const double t_wall0 = hf_clock_seconds();
     const hf_hopper_geom *g = &h->geo;
     /* run.duration, or auto: three times the Beverloo estimate of the time to drain */
     const double vp = M_PI / 6.0 * g->d * g->d * g->d, M0 = h->n_initial * vp * g->rho_p;
@@ -757,7 +751,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
            h->have_steady ? h->steady.mean : NAN,
            h->have_steady ? h->steady.stderr_ / fabs(h->steady.mean) : NAN);
     /* (after the report, which adds this call's time to wall_seconds itself) */
-    h->wall_seconds += wall_now() - t_wall0;
+    h->wall_seconds += hf_clock_seconds() - t_wall0;
     return st;
 }
 
@@ -1138,14 +1132,14 @@ hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_contro
             return HF_EINVAL;
         }
     /* the histories start afresh: let the bed find its contacts again */
-    const double t_wall0 = wall_now();
+    const double t_wall0 = hf_clock_seconds();
     h->dem.dt = h->fill_dt;
     h->settle_t0 = h->dem.time;
     h->settle_min = 0.0;
     h->phase = 2;
     st = settle(h, auto_or(h->cfg.fill.max_time, 30.0 * sqrt(h->geo.H / h->geo.g)), ctl,
                 t_wall0, diag);
-    h->wall_seconds += wall_now() - t_wall0;
+    h->wall_seconds += hf_clock_seconds() - t_wall0;
     if (st != HF_OK)
         return st;
     finish_fill(h);

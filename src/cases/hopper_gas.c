@@ -43,6 +43,7 @@
  * domain): the largest difference is reported.
  */
 #include "cases/hopper_gas.h"
+#include "core/clock.h"
 
 #include "cases/gas_cases.h"
 #include "cases/hopper.h"
@@ -56,13 +57,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static double wall_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 typedef struct fluid_ctx {
     double lo[3], h, R, R0, lid;
@@ -237,17 +231,17 @@ static double gas_volume(const hf_hopper_gas *hg)
 static void force_hook(void *user, const hf_particles *p, double *f, double *torque)
 {
     hf_hopper_gas *hg = user;
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     hf_coupling_force_hook(hg->cpl, p, f, torque);
-    hg->run.time_coupling += wall_now() - t0;
+    hg->run.time_coupling += hf_clock_seconds() - t0;
 }
 
 static void torque_hook(void *user, const hf_particles *p, double *f, double *torque)
 {
     hf_hopper_gas *hg = user;
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     hf_coupling_torque_hook(hg->cpl, p, f, torque);
-    hg->run.time_coupling += wall_now() - t0;
+    hg->run.time_coupling += hf_clock_seconds() - t0;
 }
 
 void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem)
@@ -287,7 +281,7 @@ static void after_step(void *ctx, const hf_gas *gas, double dt)
 static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config *cfg,
                           hf_diag *diag)
 {
-    const double t0 = wall_now();
+    const double t0 = hf_clock_seconds();
     const long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
                                                    fmax(hg->v_bound, dem->vmax), 1L << 40);
     hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
@@ -315,7 +309,7 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
     }
     hg->run.gas_steps++;
     hg->run.left = hg->run.interval = nst;
-    hg->run.time_gas += wall_now() - t0;
+    hg->run.time_gas += hf_clock_seconds() - t0;
     return HF_OK;
 }
 
@@ -329,9 +323,9 @@ hf_status hf_hopper_gas_advance(hf_hopper_gas *hg, hf_dem *dem, const hf_config 
                 return st;
         }
         const long m = hg->run.left < n ? hg->run.left : n;
-        const double t0 = wall_now();
+        const double t0 = hf_clock_seconds();
         hf_status st = hf_dem_run(dem, m, diag);
-        hg->run.time_stepping += wall_now() - t0;
+        hg->run.time_stepping += hf_clock_seconds() - t0;
         if (st != HF_OK)
             return st;
         hg->run.left -= m;

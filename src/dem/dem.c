@@ -11,6 +11,7 @@
  * symplectic, so an elastic gas keeps its energy to O(dt^2) without drift.
  */
 #include "dem/dem.h"
+#include "core/clock.h"
 #include "par/domain.h"
 #include "par/par.h"
 
@@ -22,13 +23,6 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 void hf_dem_init(hf_dem *s, int n_wall_slots)
 {
@@ -267,10 +261,10 @@ hf_status hf_dem_prepare(hf_dem *s, hf_diag *diag)
         memcpy(p->vp, p->v, 3 * p->n * sizeof(double));
         memcpy(p->wp, p->omega, 3 * p->n * sizeof(double));
     }
-    double t0 = now();
+    double t0 = hf_clock_seconds();
     hf_status st = s->dom ? hf_domain_rebuild(s->dom, s)
                           : hf_neigh_build(&s->nl, &s->p, s->skin, hf_dem_threads(s));
-    s->t.neigh += now() - t0;
+    s->t.neigh += hf_clock_seconds() - t0;
     if (st == HF_ENONFINITE)
         return report_nonfinite(s, s->step, diag);
     if (st != HF_OK) {
@@ -495,7 +489,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
     int trouble = 0;    /* a guard tripped (several ranks: reported at the next step) */
     for (long step = 0; step < nsteps; step++) {
         const int nthr = hf_dem_threads(s);
-        double t0 = now();
+        double t0 = hf_clock_seconds();
         const size_t n = p->n;
         if (!drifted) {
             out = 0;
@@ -579,7 +573,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             free(keep);
             return report_nonfinite(s, s->step + 1, diag);
         }
-        double t1 = now();
+        double t1 = hf_clock_seconds();
         s->t.integrate += t1 - t0;
         /* particles that left: dropped from the particles and the list, then a build only
          * if the displacement test asks for one */
@@ -614,7 +608,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             hf_diag_error(diag, "DEM: out of memory for the ghost exchange");
             return st;
         }
-        double t2 = now();
+        double t2 = hf_clock_seconds();
         s->t.neigh += t2 - t1;
         st = hf_dem_forces(s);
         if (st != HF_OK) {
@@ -629,7 +623,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
             }
             trouble = TROUBLE_OVERLAP;
         }
-        double t3 = now();
+        double t3 = hf_clock_seconds();
         const size_t n2 = p->n;
         const int nthr2 = hf_dem_threads(s); /* the next step's count (n may have changed) */
         double sum = 0.0;
@@ -675,7 +669,7 @@ hf_status hf_dem_run(hf_dem *s, long nsteps, hf_diag *diag)
         }
         s->step++;
         s->time += dt;
-        s->t.integrate += now() - t3;
+        s->t.integrate += hf_clock_seconds() - t3;
         if (!isfinite(sum) && !s->dom) {
             free(keep);
             return report_nonfinite(s, s->step, diag);

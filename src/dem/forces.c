@@ -9,6 +9,7 @@
  * touched only by the thread that owns its i.
  */
 #include "dem/dem.h"
+#include "core/clock.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -18,14 +19,6 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /*
  * The pair loop in three stages, so that the contact law runs on several contacts at once
@@ -403,7 +396,7 @@ static contact_stats contact_forces(hf_dem *s, int nt)
         memset(p->f, 0, 3 * n * sizeof(double));
         memset(p->torque, 0, 3 * n * sizeof(double));
         pair_range(s, 0, n, p->f, p->torque, &cs.ov_pair);
-        cs.t_mid = now();
+        cs.t_mid = hf_clock_seconds();
         wall_range(s, 0, n, &cs.ov_wall, &cs.rim);
         return cs;
     }
@@ -450,7 +443,7 @@ static contact_stats contact_forces(hf_dem *s, int nt)
             }
         }
         if (t == 0)
-            t_mid = now();
+            t_mid = hf_clock_seconds();
         long r;
         wall_range(s, i0, i1, &o, &r);
         ovw = o > ovw ? o : ovw;
@@ -508,19 +501,19 @@ hf_status hf_dem_forces(hf_dem *s)
         if (st != HF_OK)
             return st;
     }
-    const double tw = now();
+    const double tw = hf_clock_seconds();
     hf_status st = wall_reach(s);
     if (st != HF_OK)
         return st;
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     s->t.neigh += t0 - tw;
     const contact_stats cs = contact_forces(s, nt);
-    const double t1 = now();
+    const double t1 = hf_clock_seconds();
     if (s->hooks.force)
         s->hooks.force(s->hooks.user, &s->p, s->p.f, s->p.torque);
     if (s->hooks.torque)
         s->hooks.torque(s->hooks.user, &s->p, s->p.f, s->p.torque);
-    const double t2 = now();
+    const double t2 = hf_clock_seconds();
     s->t.pair += cs.t_mid - t0;
     s->t.wall += t1 - cs.t_mid;
     s->t.external += t2 - t1;

@@ -21,6 +21,7 @@
  * any distance and a slab may be thinner than r_c.
  */
 #include "par/domain.h"
+#include "core/clock.h"
 
 #include "io/checkpoint.h"
 #include "par/par.h"
@@ -60,13 +61,6 @@ struct hf_domain {
     long builds, recuts, migrated;
     double imb_sum, imb_max, ghost_sum;
 };
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static int grow(void **a, size_t *cap, size_t want, size_t elem)
 {
@@ -262,9 +256,9 @@ static hf_status recut(hf_domain *d, const hf_particles *p, double zmin, double 
             c[k - 1] = (long)a;
         }
         if (!local_is_global) {
-            const double t0 = now();
+            const double t0 = hf_clock_seconds();
             MPI_Allreduce(MPI_IN_PLACE, c, R - 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
-            hf_par_add_comm_seconds(now() - t0);
+            hf_par_add_comm_seconds(hf_clock_seconds() - t0);
         }
         for (int k = 1; k < R; k++) {
             const double mid = 0.5 * (lo[k] + hi[k]);
@@ -286,9 +280,9 @@ void hf_domain_reduce_step(hf_domain *d, double *v2max, double *d2max, int *inva
     (void)d;
     double r[4] = {isfinite(*v2max) ? *v2max : 0.0, isfinite(*d2max) ? *d2max : 0.0,
                    *invalid ? 1.0 : 0.0, *bad || !isfinite(*v2max) ? 1.0 : 0.0};
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     MPI_Allreduce(MPI_IN_PLACE, r, 4, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-    hf_par_add_comm_seconds(now() - t0);
+    hf_par_add_comm_seconds(hf_clock_seconds() - t0);
     if (!*bad && isfinite(*v2max))
         *v2max = r[0];
     *d2max = r[1];
@@ -357,7 +351,6 @@ static hf_status install_histories(hf_domain *d, hf_dem *s, const double *rec, s
     return HF_OK;
 }
 
-
 hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
 {
     hf_particles *p = &s->p;
@@ -389,7 +382,7 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
         ext[2] = z > ext[2] ? z : ext[2];
     }
     long total = (long)n_old;
-    double t0 = now();
+    double t0 = hf_clock_seconds();
     if (!local_is_global) {
         double m[3] = {ext[0], -ext[1], ext[2]};
         MPI_Allreduce(MPI_IN_PLACE, m, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
@@ -399,7 +392,7 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     long nmax = (long)n_old;
     if (!local_is_global)
         MPI_Allreduce(MPI_IN_PLACE, &nmax, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD);
-    t_comm += now() - t0;
+    t_comm += hf_clock_seconds() - t0;
     const double rc = 2.0 * ext[0] + s->skin;
     const double mean = (double)total / (double)R;
     /* re-cut when the largest rank holds 5 % above the mean, and 2 % more than the last cut
@@ -461,12 +454,12 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     double *pin = NULL, *hin = NULL;
     if (!rcnt)
         return HF_ENOMEM;
-    t0 = now();
+    t0 = hf_clock_seconds();
     if (!local_is_global) {
         pin = exchange(d, pbuf, pc, rcnt, &np_in);
         hin = exchange(d, hbuf, hc, rcnt, &nh_in);
     }
-    t_comm += now() - t0;
+    t_comm += hf_clock_seconds() - t0;
     free(pbuf);
     free(hbuf);
     free(pc);
@@ -539,9 +532,9 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     for (int r = 0; r < R; r++)
         gsc[r] = HF_GHOST_LEN * sc[r];
     size_t ng_in = 0;
-    t0 = now();
+    t0 = hf_clock_seconds();
     double *gin = exchange(d, d->sbuf, gsc, rcnt, &ng_in);
-    t_comm += now() - t0;
+    t_comm += hf_clock_seconds() - t0;
     free(gsc);
     const size_t ng = ng_in / HF_GHOST_LEN;
     for (int r = 0; r < R; r++)
@@ -593,13 +586,13 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     free(hin);
 
     /* every rank must agree that the build worked */
-    t0 = now();
+    t0 = hf_clock_seconds();
     int bad = st != HF_OK;
     MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_LOR, MPI_COMM_WORLD);
     long cnt[2] = {(long)n, (long)n};
     MPI_Allreduce(MPI_IN_PLACE, cnt, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD);
     MPI_Allreduce(MPI_IN_PLACE, cnt + 1, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
-    t_comm += now() - t0;
+    t_comm += hf_clock_seconds() - t0;
     const double imb = cnt[1] > 0 ? (double)cnt[0] * (double)R / (double)cnt[1] : 1.0;
     d->imb_sum += imb;
     d->imb_max = imb > d->imb_max ? imb : d->imb_max;
@@ -617,7 +610,7 @@ hf_status hf_domain_forward(hf_domain *d, hf_dem *s)
 {
     hf_particles *p = &s->p;
     const int R = d->size;
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     if (!grow((void **)&d->sbuf, &d->sbuf_cap, HF_GHOST_STEP_LEN * d->nsend + 1,
               sizeof *d->sbuf) ||
         !grow((void **)&d->rbuf, &d->rbuf_cap, HF_GHOST_STEP_LEN * d->nrecv + 1,
@@ -651,7 +644,7 @@ hf_status hf_domain_forward(hf_domain *d, hf_dem *s)
     MPI_Waitall(nreq, d->req, MPI_STATUSES_IGNORE);
     for (size_t k = 0; k < d->nrecv; k++)
         hf_particles_unpack_ghost(p, p->g0 + k, d->rbuf + HF_GHOST_STEP_LEN * k, 0);
-    hf_par_add_comm_seconds(now() - t0);
+    hf_par_add_comm_seconds(hf_clock_seconds() - t0);
     return HF_OK;
 }
 

@@ -2,6 +2,7 @@
  * The MPI layer (see par.h).
  */
 #include "par/par.h"
+#include "core/clock.h"
 
 #include <mpi.h>
 #include <stdint.h>
@@ -12,13 +13,6 @@
 
 static int started, rank_, size_ = 1;
 static double comm_s;
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 void hf_par_init(int *argc, char ***argv)
 {
@@ -68,7 +62,7 @@ void hf_par_sum(double *v, int n)
 {
     if (size_ == 1 || n <= 0)
         return;
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     double stack[64 * 4], *all = (size_t)n * (size_t)size_ <= sizeof stack / sizeof *stack
                                      ? stack
                                      : malloc((size_t)n * (size_t)size_ * sizeof *all);
@@ -83,16 +77,16 @@ void hf_par_sum(double *v, int n)
     }
     if (all != stack)
         free(all);
-    comm_s += now() - t0;
+    comm_s += hf_clock_seconds() - t0;
 }
 
 static void reduce(void *v, int n, MPI_Datatype t, MPI_Op op)
 {
     if (size_ == 1 || n <= 0)
         return;
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     MPI_Allreduce(MPI_IN_PLACE, v, n, t, op, MPI_COMM_WORLD);
-    comm_s += now() - t0;
+    comm_s += hf_clock_seconds() - t0;
 }
 
 void hf_par_max(double *v, int n) { reduce(v, n, MPI_DOUBLE, MPI_MAX); }
@@ -110,7 +104,7 @@ void hf_par_bcast(void *buf, size_t bytes, int root)
 {
     if (size_ == 1 || bytes == 0)
         return;
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     unsigned char *b = buf;
     while (bytes) { /* counts are ints */
         const int m = bytes > (size_t)1 << 30 ? 1 << 30 : (int)bytes;
@@ -118,7 +112,7 @@ void hf_par_bcast(void *buf, size_t bytes, int root)
         b += m;
         bytes -= (size_t)m;
     }
-    comm_s += now() - t0;
+    comm_s += hf_clock_seconds() - t0;
 }
 
 size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
@@ -132,7 +126,7 @@ size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
         *out = o;
         return bytes;
     }
-    const double t0 = now();
+    const double t0 = hf_clock_seconds();
     long long mine = (long long)bytes;
     long long *all = rank_ == root ? malloc((size_t)size_ * sizeof *all) : NULL;
     MPI_Gather(&mine, 1, MPI_LONG_LONG, all, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
@@ -158,7 +152,7 @@ size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
     free(all);
     free(cnt);
     free(dsp);
-    comm_s += now() - t0;
+    comm_s += hf_clock_seconds() - t0;
     if (rank_ != root)
         return 0;
     *out = o;
