@@ -168,8 +168,9 @@ static size_t hash_get(const hf_domain *d, int64_t id)
 /* ---- exchanges --------------------------------------------------------------------------- */
 
 /* All-to-all of doubles: scnt[r] doubles for rank r from sbuf (in rank order); returns the
- * received doubles (malloc'd, in rank order of the senders) with rcnt filled; NULL on no
- * memory (*nrecv = 0 and nothing received is fine: returns a 1-element buffer). */
+ * received doubles (malloc'd, in rank order of the senders; at least one element) with rcnt
+ * filled and their count in *nrecv. Out of memory, or over 2^31 doubles, aborts every rank:
+ * a collective cannot be left half done. */
 static double *exchange(const hf_domain *d, const double *sbuf, const int *scnt, int *rcnt,
                         size_t *nrecv)
 {
