@@ -44,6 +44,7 @@ int main(int argc, char **argv)
     if (hf_cfd_grid_init(&g, n, lo, h, bc, NULL, NULL) != HF_OK) return 1;
     hf_gas *gas; hf_gas_params gp; hf_gas_params_default(&gp); gp.gravity[2] = -9.81;
     if (getenv("HF_PROJECT_STAGES")) gp.project_stages = 1; /* also fails (tried) */
+    if (argc > 5) gp.mode_damping = atof(argv[5]);
     if (hf_gas_init(&gas, &g, &gp) != HF_OK) return 1;
     double *eps = malloc(g.n_cells * sizeof *eps), *beta = malloc(g.n_vertices * sizeof *beta);
     srand(1);

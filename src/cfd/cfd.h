@@ -104,6 +104,12 @@ typedef struct hf_gas_params {
                             modes relax 1 + dt/dt_v times slower), and hf_gas_stable_dt allows
                             10 dt_v; 0 (default): explicit, dt must stay below dt_v. For gas
                             that is quasi-steady on the particles' time scale (small scales) */
+    double mode_damping; /* C >= 0: the vertex modes that no face flux sees (a checkerboard of
+                            u'_c across c) are damped at the rate C |w|_1 / h by the term
+                            C |w|_1 / h (I - S_c)^2 u'_c, a fourth difference across c (an
+                            h^3 dissipation, the order of the upwind advection's own); default
+                            0.25; 0: off, and a grid-scale jet can then grow without bound
+                            (docs/gas.md, "Pressure-invisible modes") */
 } hf_gas_params;
 
 void hf_gas_params_default(hf_gas_params *p);

@@ -35,6 +35,14 @@
  *               at the edge (mean of its 4 cells); D^c: the 8-point cell-centre gradient of a
  *               vertex field; D^v: the 8-point vertex gradient of a cell field.
  *   pressure    -eps_v D^v p / rho_g (the semi-staggered 8-point gradient).
+ *   damping     -C (|w|_1 / h) (I - S_i)^2 u'_i, C = mode_damping: S_i is the (1 2 1)/4 average
+ *               along both directions across i. A face flux of component i averages 2 x 2
+ *               vertices across i, so the modes S_i removes (u'_i alternating in sign across
+ *               i) change no face flux and no pressure correction sees them; undamped, the
+ *               nonlinear terms steepened them without bound (a grid-scale jet in a fluidised
+ *               bed, issue 21; docs/gas.md). (I - S_i) is 1 on them and O(h^2) on smooth
+ *               fields: a fourth-difference dissipation of order C |w| h^3 / 16, below the
+ *               upwind advection's |w| h^3 / 12.
  * Departure: using D^v(eps D^c) for the normal second derivatives as well, as a purely
  * cell-centred stress would, leaves vertex checkerboards (wavenumbers (pi, pi, *)) undamped;
  * the compact edge form does not and is equally second order.
@@ -90,6 +98,7 @@ void hf_gas_params_default(hf_gas_params *p)
     p->pressure_solver = HF_POISSON_MULTIGRID;
     p->project_stages = 0;
     p->implicit_viscous = 0;
+    p->mode_damping = 0.25;
 }
 
 void hf_gas_free(hf_gas *g)
@@ -97,7 +106,7 @@ void hf_gas_free(hf_gas *g)
     if (!g) return;
     for (int d = 0; d < 3; d++) {
         free(g->u[d]); free(g->ua[d]); free(g->us[d]); free(g->un[d]); free(g->R0[d]);
-        free(g->R1[d]); free(g->w[d]); free(g->fex[d]); free(g->F[d]); free(g->Fs[d]);
+        free(g->R1[d]); free(g->w[d]); free(g->md[d]); free(g->fex[d]); free(g->F[d]); free(g->Fs[d]);
         free(g->kf[d]); free(g->ufix[d]);
     }
     for (int s = 0; s < 6; s++) free(g->sig[s]);
@@ -204,7 +213,8 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         !(P.rtol > 0.0) || !(P.atol >= 0.0) || P.max_iter < 1 || (P.precond != 0 && P.precond != 1) ||
         (P.project_stages != 0 && P.project_stages != 1) ||
         (P.pressure_solver != HF_POISSON_MULTIGRID && P.pressure_solver != HF_POISSON_HYPRE) ||
-        (P.implicit_viscous != 0 && P.implicit_viscous != 1))
+        (P.implicit_viscous != 0 && P.implicit_viscous != 1) ||
+        !(P.mode_damping >= 0.0) || !isfinite(P.mode_damping))
         return HF_EINVAL;
     for (int d = 0; d < 3; d++) if (!isfinite(P.gravity[d])) return HF_EINVAL;
 
@@ -236,6 +246,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         ok &= (g->R0[d] = calloc(g->nvp, sizeof(double))) != NULL;
         ok &= (g->R1[d] = calloc(g->nvp, sizeof(double))) != NULL;
         ok &= (g->w[d] = calloc(g->nvp, sizeof(double))) != NULL;
+        ok &= (g->md[d] = calloc(g->nvp, sizeof(double))) != NULL;
         ok &= (g->fex[d] = calloc(g->nvp, sizeof(double))) != NULL;
         ok &= (g->F[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->Fs[d] = calloc(nf[d], sizeof(double))) != NULL;
@@ -480,6 +491,19 @@ static inline double edge_fast(const double *e, size_t c0, const size_t sc[3], i
     return 0.25 * (e[c0] + e[c0 - s1] + e[c0 - s2] + e[c0 - s1 - s2]);
 }
 
+/* The pressure-invisible part of component c of a vertex field: f - S_c f at vertex q, S_c the
+ * (1 2 1)/4 x (1 2 1)/4 average over the two directions across c (s1, s2: their strides). The
+ * face fluxes of c are means of 2 x 2 vertices across c, so the modes that S_c removes (a
+ * checkerboard along either direction across c) are exactly those that no face flux, and so
+ * no pressure correction, sees. */
+static inline double invisible_part(const double *f, size_t q, size_t s1, size_t s2)
+{
+    const double r0 = f[q - s2 - s1] + 2.0 * f[q - s2] + f[q - s2 + s1];
+    const double r1 = f[q - s1] + 2.0 * f[q] + f[q + s1];
+    const double r2 = f[q + s2 - s1] + 2.0 * f[q + s2] + f[q + s2 + s1];
+    return f[q] - 0.0625 * (r0 + 2.0 * r1 + r2);
+}
+
 /* R(u): every explicit term of Eq. (40) except the implicit drag, at the free components,
  * with the voidage eps (padded cells) and its vertex means epsv of the stage's time. */
 static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], double *R[3])
@@ -498,6 +522,19 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
                     g->w[d][q] = (g->fix[q] >> d & 1 ? g->ufix[d][q] : u[d][q]) * ie;
             }
     fill_vertex_ghosts(g, g->w);
+    const double cmd = g->par.mode_damping;
+    if (cmd > 0.0) {
+        for (int c = 0; c < 3; c++) {
+            const size_t s1 = sv[(c + 1) % 3], s2 = sv[(c + 2) % 3];
+            for (int k = 0; k <= g->n[2]; k++)
+                for (int j = 0; j <= g->n[1]; j++)
+                    for (int i = 0; i <= g->n[0]; i++) {
+                        const size_t q = VI(g, i, j, k);
+                        g->md[c][q] = invisible_part(u[c], q, s1, s2);
+                    }
+        }
+        fill_vertex_ghosts(g, g->md);
+    }
     if (nu > 0.0) {
         for (int k = -1; k <= g->n[2]; k++)
             for (int j = -1; j <= g->n[1]; j++) {
@@ -552,6 +589,9 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
                         vis *= nu;
                     }
                     double pr = -e * gv_fast(g->p, c0, sc, c) * i4h / rho;
+                    if (cmd > 0.0) /* damping of the pressure-invisible modes (see the top) */
+                        adv += cmd * (fabs(a[0]) + fabs(a[1]) + fabs(a[2])) / h *
+                               invisible_part(g->md[c], q, sv[(c + 1) % 3], sv[(c + 2) % 3]);
                     R[c][q] = -adv + vis + pr + e * gx[c] - g->fex[c][q] / rho;
                 }
             }

@@ -20,6 +20,7 @@ struct hf_gas {
     unsigned char *inflow_free; /* per padded vertex: 1 when it touches no solid cell (an
                                    inflow face's vertex then holds the inflow velocity) */
     double *u[3], *ua[3], *us[3], *un[3], *R0[3], *R1[3], *w[3];
+    double *md[3];              /* the pressure-invisible part (I - S_c) u'_c (mode_damping) */
     double *fex[3], *beta, *epsv, *epsv_prev; /* epsv: vertex means of eps (end of step), of eps_prev */
     double *eps, *eps_prev, *deps, *p, *pc;
     double *sig[6];             /* eps_c D^c_i w_j for (i,j) = 01,02,10,12,20,21, padded cells */

@@ -1123,6 +1123,156 @@ static void test_probes(void **state)
     hf_cfd_grid_free(&grid);
 }
 
+/* ---------------------------------------------------------------------------------------- */
+/* (14) Pressure-invisible modes. u'_x = A (-1)^j on a uniform stream U along z (open x and z
+ * faces, slip y faces, no gravity, no viscosity): every face flux is unchanged by the mode (x faces
+ * average it over j, j+1), so no pressure correction touches it and nothing else of Eq. (40)
+ * acts on it; only the mode damping does, at the rate C |w|_1 / h with |w|_1 = U + A.
+ * Then issue 21's failure: a packed bed (beta of particles at rest, voidage 0.4-0.7) with one
+ * drag-free vertical line of vertices (the corner edges of the slip sides, or an interior
+ * line) under U = 0.8 m/s; without the damping the line's jet ends non-finite within 1500-3200
+ * steps (a grid-scale tangential mode at the open top, then the corner edges); with it the
+ * gas stays bounded. */
+static double invisible_mode_decay(double C, double *rate_expected)
+{
+    const double h = 1e-2, U = 1.0, A = 1e-3, dt = 1e-3;
+    const int steps = 40;
+    hf_gas_params par;
+    hf_gas_params_default(&par);
+    par.eta = 0.0;
+    par.gravity[2] = 0.0;
+    par.mode_damping = C;
+    hf_cfd_bc bc[6] = {{HF_CFD_BC_OPEN, 0}, {HF_CFD_BC_OPEN, 0}, {HF_CFD_BC_SLIP, 0},
+                       {HF_CFD_BC_SLIP, 0}, {HF_CFD_BC_OPEN, 0}, {HF_CFD_BC_OPEN, 0}};
+    int n[3] = {4, 4, 4};
+    double lo[3] = {0, 0, 0};
+    hf_cfd_grid grid;
+    hf_gas *g = make_gas(&grid, n, lo, h, bc, NULL, NULL, &par);
+    size_t nv = grid.n_vertices;
+    double *u = calloc(3 * nv, sizeof *u);
+    for (int k = 0; k <= n[2]; k++)
+        for (int j = 0; j <= n[1]; j++)
+            for (int i = 0; i <= n[0]; i++) {
+                size_t v = hf_cfd_vertex_index(&grid, i, j, k);
+                u[3 * v + 0] = (j % 2 ? -A : A);
+                u[3 * v + 2] = U;
+            }
+    assert_int_equal(hf_gas_set_velocity(g, u), HF_OK);
+    for (int s = 0; s < steps; s++) assert_int_equal(hf_gas_step(g, dt), HF_OK);
+    hf_gas_copy_velocity(g, u);
+    double amin = INFINITY, amax = 0.0;
+    for (int k = 0; k <= n[2]; k++)
+        for (int j = 0; j <= n[1]; j++)
+            for (int i = 0; i <= n[0]; i++) {
+                size_t v = hf_cfd_vertex_index(&grid, i, j, k);
+                double a = u[3 * v + 0] * (j % 2 ? -1.0 : 1.0);
+                amin = fmin(amin, a);
+                amax = fmax(amax, a);
+                /* the stream and the other component are untouched */
+                assert_true(fabs(u[3 * v + 2] - U) < 1e-13 && fabs(u[3 * v + 1]) < 1e-13);
+            }
+    assert_true(amax - amin < 1e-12 * A); /* the mode keeps its shape */
+    *rate_expected = C * (U + A) / h;
+    free(u);
+    hf_gas_free(g);
+    hf_cfd_grid_free(&grid);
+    return -log(amax / A) / (steps * dt);
+}
+
+static double drag_free_line(double C, int corner, long steps, long *failed_at)
+{
+    const int n[3] = {16, 4, 14};
+    const double lo[3] = {0, 0, 0}, h = 1.6e-3, eta = 1.8e-5, d = 5e-4;
+    hf_cfd_bc bc[6] = {{HF_CFD_BC_SLIP, 0}, {HF_CFD_BC_SLIP, 0}, {HF_CFD_BC_SLIP, 0},
+                       {HF_CFD_BC_SLIP, 0}, {HF_CFD_BC_INFLOW, 0.8}, {HF_CFD_BC_OPEN, 0}};
+    hf_gas_params par;
+    hf_gas_params_default(&par);
+    par.mode_damping = C;
+    hf_cfd_grid grid;
+    hf_gas *g = make_gas(&grid, n, lo, h, bc, NULL, NULL, &par);
+    double *eps = malloc(grid.n_cells * sizeof *eps), *beta = malloc(grid.n_vertices * sizeof *beta);
+    unsigned long long r = 88172645463325252ull; /* xorshift: the same bed on every platform */
+    for (int k = 0; k < n[2]; k++)
+        for (int j = 0; j < n[1]; j++)
+            for (int i = 0; i < n[0]; i++) {
+                r ^= r << 13; r ^= r >> 7; r ^= r << 17;
+                eps[hf_cfd_cell_index(&grid, i, j, k)] = k < 8 ? 0.4 + 0.3 * (double)(r >> 11) / 9007199254740992.0 : 1.0;
+            }
+    assert_int_equal(hf_gas_set_voidage(g, eps, NULL), HF_OK);
+    for (int k = 0; k <= n[2]; k++)
+        for (int j = 0; j <= n[1]; j++)
+            for (int i = 0; i <= n[0]; i++) {
+                double s = 0.0;
+                for (int c = -1; c <= 0; c++)
+                    for (int b = -1; b <= 0; b++)
+                        for (int a = -1; a <= 0; a++) {
+                            int ci = i + a < 0 ? 0 : i + a >= n[0] ? n[0] - 1 : i + a;
+                            int cj = j + b < 0 ? 0 : j + b >= n[1] ? n[1] - 1 : j + b;
+                            int ck = k + c < 0 ? 0 : k + c >= n[2] ? n[2] - 1 : k + c;
+                            s += eps[hf_cfd_cell_index(&grid, ci, cj, ck)];
+                        }
+                const double e = s / 8.0;
+                const int line = corner ? (i == 0 || i == n[0]) && (j == 0 || j == n[1]) : i == 5 && j == 2;
+                beta[hf_cfd_vertex_index(&grid, i, j, k)] =
+                    line || e >= 0.999 ? 0.0 : 150.0 * eta * (1.0 - e) / (e * e * d * d);
+            }
+    assert_int_equal(hf_gas_set_forces(g, NULL, beta), HF_OK);
+    double umax = 0.0;
+    *failed_at = -1;
+    for (long s = 0; s < steps; s++) {
+        double dt = fmin(hf_gas_stable_dt(g), 2e-4);
+        if (hf_gas_step(g, dt) != HF_OK) { *failed_at = s; break; }
+        if (s >= steps / 2) /* the largest speed over the second half */
+            for (int k = 0; k <= n[2]; k++)
+                for (int j = 0; j <= n[1]; j++)
+                    for (int i = 0; i <= n[0]; i++) {
+                        double w[3];
+                        hf_gas_vertex_velocity(g, i, j, k, w);
+                        umax = fmax(umax, fabs(w[0]) + fabs(w[1]) + fabs(w[2]));
+                    }
+    }
+    free(eps);
+    free(beta);
+    hf_gas_free(g);
+    hf_cfd_grid_free(&grid);
+    return umax;
+}
+
+static void test_invisible_modes(void **state)
+{
+    (void)state;
+    double expect, rate = invisible_mode_decay(0.25, &expect);
+    double rate0 = invisible_mode_decay(0.0, &(double){0});
+    printf("invisible mode: decay rate %.6g 1/s (C |w|_1 / h = %.6g), %.2e without the damping\n",
+           rate, expect, rate0);
+    assert_true(fabs(rate / expect - 1.0) < 2e-3); /* Heun's error at dt rate = 0.025 */
+    assert_true(fabs(rate0) < 1e-12);
+    hf_gas_params p;
+    hf_gas_params_default(&p);
+    assert_true(p.mode_damping == 0.25);
+    p.mode_damping = -1.0;
+    hf_cfd_grid grid;
+    int n1[3] = {2, 2, 2};
+    double lo[3] = {0, 0, 0};
+    assert_int_equal(hf_cfd_grid_init(&grid, n1, lo, 1.0, NULL, NULL, NULL), HF_OK);
+    hf_gas *g = NULL;
+    assert_int_equal(hf_gas_init(&g, &grid, &p), HF_EINVAL);
+    p.mode_damping = NAN;
+    assert_int_equal(hf_gas_init(&g, &grid, &p), HF_EINVAL);
+    hf_cfd_grid_free(&grid);
+    for (int corner = 0; corner < 2; corner++) {
+        long f0, f1;
+        double u0 = drag_free_line(0.0, corner, 4000, &f0);
+        double u1 = drag_free_line(0.25, corner, 6000, &f1);
+        printf("drag-free %s line in a packed bed at 0.8 m/s: without the damping %s (step %ld, "
+               "largest |u'|_1 %.3g m/s); with it %s, largest |u'|_1 over steps 3000-6000 %.3g m/s\n",
+               corner ? "corner-edge" : "interior", f0 >= 0 ? "fails" : "runs", f0, u0,
+               f1 >= 0 ? "fails" : "bounded", u1);
+        assert_true(f1 < 0);
+        assert_true(u1 < 20.0); /* 10 times the inflow's interstitial speed */
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1139,6 +1289,7 @@ int main(void)
         cmocka_unit_test(test_sealed_pocket),
         cmocka_unit_test(test_checkpoint),
         cmocka_unit_test(test_implicit_viscous),
+        cmocka_unit_test(test_invisible_modes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
