@@ -38,6 +38,7 @@
  */
 #include "cases/hopper.h"
 #include "core/clock.h"
+#include "core/sysmem.h"
 #include "par/domain.h"
 #include "par/par.h"
 
@@ -99,8 +100,8 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
          * ranks of a node share it, and the fill places every particle on every rank) */
         const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
         const double n = 1.08 * cfg->fill.solid_fraction * M_PI * R * R * g->H / vp;
-        const double need = 850.0 * n + 20e6;
-        const double have = (double)sysconf(_SC_PHYS_PAGES) * (double)sysconf(_SC_PAGESIZE);
+        g->fill_bytes = HF_MEM_PER_PARTICLE * n;
+        const double need = g->fill_bytes + HF_MEM_PROGRAM, have = hf_physical_memory();
         if (have > 0.0 && need > have) {
             hf_diag_error(diag, "the hopper (D = %g m, H = %g m of d = %g m particles) holds "
                                 "about %.3g particles and needs about %.3g GB; this machine has "

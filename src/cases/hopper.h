@@ -16,6 +16,7 @@ typedef struct hf_hopper_geom {
     double kill_z;       /* particles below are removed (counted as discharged) */
     double min_bed;      /* the run ends when the bed is lower */
     double rho_p, g;     /* particle density, |g| */
+    double fill_bytes;   /* the fill's estimated memory, bytes (HF_MEM_PER_PARTICLE each) */
 } hf_hopper_geom;
 
 typedef struct hf_hopper {

@@ -43,6 +43,7 @@
  * domain): the largest difference is reported.
  */
 #include "cases/hopper_gas.h"
+#include "core/sysmem.h"
 #include "core/clock.h"
 
 #include "cases/gas_cases.h"
@@ -125,10 +126,17 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     const int n_below = (int)ceil(below / h - 1e-9);
     const int n_in = (int)ceil(g->lid / h - 1e-9);
     const int n[3] = {nx, nx, n_below + 1 + n_in};
-    if ((double)n[0] * n[1] * n[2] > 5e7) {
-        hf_diag_error(diag, "gas: %d x %d x %d cells is too many; raise gas.cell_size", n[0],
-                      n[1], n[2]);
-        return HF_EINVAL;
+    {
+        const double cells_all = (double)n[0] * n[1] * n[2];
+        const double need = HF_MEM_PER_GAS_CELL * cells_all + g->fill_bytes + HF_MEM_PROGRAM;
+        const double have = hf_physical_memory();
+        if ((have > 0.0 && need > have) || cells_all > 2e9) {
+            hf_diag_error(diag, "gas: %d x %d x %d cells of gas.cell_size = %g m with the "
+                                "particles need about %.3g GB; this machine has %.3g GB: raise "
+                                "gas.cell_size",
+                          n[0], n[1], n[2], h, need / 1e9, have / 1e9);
+            return HF_EINVAL;
+        }
     }
     hf_hopper_gas *hg = calloc(1, sizeof *hg);
     if (!hg)

@@ -27,6 +27,8 @@ out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set particles.rest
 [[ $rc -eq 2 ]] && grep -q "particles.restitution = 1.5 is out of range" <<<"$out" && ok || bad "restitution 1.5: rc=$rc $out"
 out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set box.wals=xlo --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "did you mean box.walls" <<<"$out" && ok || bad "typo: rc=$rc $out"
+out=$(HF_TEST_MEMORY=1e7 "$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 && ! -e "$tmp/x/summary.json" ]] && grep -q "box_collision.csv: 3 particles need about 0.02 GB; this machine has 0.01 GB" <<<"$out" && ok || bad "more than the memory: rc=$rc $out"
 out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set run.duration=auto --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "the box case has no natural end" <<<"$out" && ok || bad "box without duration: rc=$rc"
 out=$("$HF" run "$HF_SOURCE_DIR/examples/box_collision.ini" --set gas.drag=stokes --out "$tmp/x" 2>&1); rc=$?

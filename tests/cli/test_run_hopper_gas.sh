@@ -116,5 +116,8 @@ out=$("$HF" run "${R[@]}" --set gas.enabled=no --restart "$tmp/rb/checkpoint.chk
 
 out=$("$HF" run "${S[@]}" --set gas.enabled=yes --set gas.depth_below=0.3 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "gas.depth_below = 0.3 m: the gas domain must reach below" <<<"$out" && ok || bad "shallow domain: rc=$rc $out"
+# a gas grid larger than the memory is refused before the fill, with the estimate
+out=$("$HF" run "${S[@]}" --set gas.enabled=yes --set gas.cell_size=2e-4 --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 && ! -e "$tmp/x/bed.chk" ]] && grep -q "cells of gas.cell_size = 0.0002 m with the particles need about .* GB; this machine has" <<<"$out" && ok || bad "gas grid beyond the memory: rc=$rc $out"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
