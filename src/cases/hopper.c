@@ -646,6 +646,35 @@ static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, doubl
     return stop ? HF_EINTERRUPTED : HF_OK;
 }
 
+
+/* The fraction of the run's wall time done, for the progress line's ETA. The discharge ends
+ * at the first of: the latest end (frac: of run.duration, of the bed's drop to
+ * measure.min_bed_height, of run.max_steps; extrapolated linearly from the opening), and,
+ * once the steady window has an error rel, the end its error target sets: the error falls as
+ * one over the square root of the window, so the window needs (rel / target)^2 times its
+ * length, and at least HF_SERIES_STOP_WINDOW samples. The time left is that end less now at
+ * this session's pace (simulated seconds per wall second since t_sim0, t_wall0). */
+static double discharge_fraction(const hf_hopper *h, double frac, double rel, double t_sim0,
+                                 double t_wall0)
+{
+    const double tn = h->t[h->ns - 1], wall = h->wall_seconds + (hf_clock_seconds() - t_wall0);
+    if (frac >= 1.0)
+        return 1.0;
+    double t_end = frac > 0.0 ? tn / frac : INFINITY;
+    if (isfinite(rel) && rel > 0.0 && h->have_steady && h->ns > 1 &&
+        h->steady.end > h->steady.start) {
+        const double win = (double)(h->steady.end - h->steady.start);
+        const double dts = tn / (double)(h->ns - 1);
+        const double need = fmax((double)HF_SERIES_STOP_WINDOW,
+                                 win * pow(rel / h->cfg.measure.target_error, 2));
+        t_end = fmin(t_end, fmax(h->t[h->steady.start] + need * dts, tn));
+    }
+    const double pace = (tn - t_sim0) / fmax(hf_clock_seconds() - t_wall0, 1e-9);
+    if (!(pace > 0.0) || !isfinite(t_end))
+        return 0.3 + 0.7 * frac; /* no pace yet */
+    return wall / (wall + (t_end - tn) / pace);
+}
+
 hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
 {
     const double t_wall0 = hf_clock_seconds();
@@ -675,6 +704,7 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         hf_hopper_gas_attach(h->gas, &h->dem);
     }
     const long steps0 = h->dem.step - h->discharge_steps;
+    const double t_sim0 = h->ns > 0 ? h->t[h->ns - 1] : 0.0;
     h->next_checkpoint = h->wall_seconds + h->cfg.output.checkpoint_interval;
     h->stop_reason = "run.duration reached";
     while (st == HF_OK) {
@@ -725,8 +755,8 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
                                (g->H - h->bed[h->ns - 1]) / fmax(g->H - g->min_bed, 1e-30));
             if (h->cfg.run.max_steps > 0.0)
                 frac = fmax(frac, (double)h->discharge_steps / h->cfg.run.max_steps);
-            report(ctl, "discharge", h, h->t[h->ns - 1], t_max, 0.3 + 0.7 * fmin(frac, 1.0),
-                   t_wall0, q, rel);
+            report(ctl, "discharge", h, h->t[h->ns - 1], t_max,
+                   discharge_fraction(h, frac, rel, t_sim0, t_wall0), t_wall0, q, rel);
         }
     }
     if (st == HF_EINTERRUPTED)
