@@ -15,6 +15,7 @@
 #include "commands.h"
 #include "core/clock.h"
 #include "hopperflow.h"
+#include "par/par.h"
 
 #include <errno.h>
 #include <math.h>
@@ -39,6 +40,7 @@ static const char sweep_help[] =
     "usage: hopperflow sweep [FILE] [--preset quick|paper|tiny] [--scales S1,S2,...]\n"
     "                        [--gas on|off|both] [--jobs N] [--threads T]\n"
     "                        [--set section.key=value]... [--out DIR]\n"
+    "       mpirun -np R hopperflow sweep ... --ranks-per-run r\n"
     "\n"
     "The scaling study of the paper: the hopper case at each scale factor s (every length\n"
     "times s, the stiffness times s^2), in vacuum and in gas, from one settled bed rescaled\n"
@@ -57,7 +59,12 @@ static const char sweep_help[] =
     "each on --threads T threads (default: the cores / N, at least 1); the runs in gas start\n"
     "first, smallest scale first, because they take longest, and with N > 1 the first of\n"
     "them runs alone on N x T threads (the bed fill too). Writes DIR/sweep.csv and\n"
-    "fig6a.png, fig6b.png, fig7.png, fig3.png.\n";
+    "fig6a.png, fig6b.png, fig7.png, fig3.png.\n"
+    "Under mpirun (or srun) the R ranks split into R/r groups of r (--ranks-per-run, default\n"
+    "1): group 0 fills the bed, then group g runs the runs at places g, g + R/r, ... of the\n"
+    "order above, one after another, each on its r ranks and T threads a rank (default: the\n"
+    "node's cores over its ranks); rank 0 writes sweep.csv and the figures. The runs in gas\n"
+    "need r = 1 (the gas runs on one rank so far).\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
 static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 6e-5};
@@ -101,14 +108,14 @@ typedef struct sweep_args {
     int n_sets;
 } sweep_args;
 
-/* Start `hopperflow run` for job j (or the bed with fill_only) on n_threads threads, with
- * output to log.txt. */
-static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_only,
-                   int n_threads)
+/* The command line of `hopperflow run` for job j (or the bed with fill_only) on n_threads
+ * threads, in argv (at least 700 entries; its strings live until the next call); returns
+ * the count. */
+static int build_argv(const sweep_args *a, const job *j, const char *bed, int fill_only,
+                      int n_threads, char **argv)
 {
-    char *argv[700];
     int n = 0;
-    static char scale[64], threads[32], ckpt[700], log[700];
+    static char scale[64], threads[32], ckpt[700];
     argv[n++] = "hopperflow";
     argv[n++] = "run";
     argv[n++] = (char *)a->file;
@@ -141,6 +148,15 @@ static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_
     argv[n++] = "--out";
     argv[n++] = (char *)j->dir;
     argv[n] = NULL;
+    return n;
+}
+
+/* Start `hopperflow run` for job j as a child process with output to log.txt. */
+static pid_t spawn(const sweep_args *a, const job *j, const char *bed, int fill_only,
+                   int n_threads)
+{
+    char *argv[700], log[700];
+    build_argv(a, j, bed, fill_only, n_threads, argv);
     mkdir(j->dir, 0777);
     snprintf(log, sizeof log, "%s/log.txt", j->dir);
     fflush(NULL);
@@ -234,12 +250,86 @@ static int parse_list(const char *list, double *out, int max)
     return n;
 }
 
+/* Run job j here, on this rank's group of ranks (hf_par_split), with this process's output
+ * appended to its log.txt meanwhile; 1 when it finished (summary.json written). */
+static int run_here(const sweep_args *a, const job *j, const char *bed, int fill_only,
+                    int n_threads)
+{
+    char *argv[700], log[700];
+    const int n = build_argv(a, j, bed, fill_only, n_threads, argv);
+    mkdir(j->dir, 0777);
+    snprintf(log, sizeof log, "%s/log.txt", j->dir);
+    fflush(NULL);
+    const int o1 = dup(STDOUT_FILENO), o2 = dup(STDERR_FILENO);
+    FILE *f = fopen(log, "a");
+    if (f) {
+        dup2(fileno(f), STDOUT_FILENO);
+        dup2(fileno(f), STDERR_FILENO);
+        fclose(f);
+    }
+    const int rc = hf_cmd_run(n - 1, argv + 1);
+    fflush(NULL);
+    dup2(o1, STDOUT_FILENO);
+    dup2(o2, STDERR_FILENO);
+    close(o1);
+    close(o2);
+    return rc == 0 && (fill_only || run_done(j->dir));
+}
+
+/* The sweep under mpirun: the ranks split into groups of per ranks; the bed is filled by
+ * group 0 while the others wait; then group g runs the runs at positions g, g + G, g + 2G,
+ * ... of the start order (the longest first), one after another, each on its r ranks and
+ * n_threads threads a rank. Returns 0 when every group's runs are done or stopped. */
+static int sweep_groups(const sweep_args *a, job *jl, const int *order, int n_jobs,
+                        job *bedjob, const char *bed, int per, int n_threads, volatile int *stop)
+{
+    const int group = hf_par_split(per), groups = hf_par_world_size() / per;
+    const int lead = hf_par_rank() == 0, world0 = hf_par_world_rank() == 0;
+    if (group < 0)
+        return 1;
+    int bad = 0;
+    if (!exists(bed)) {
+        if (world0)
+            fprintf(stderr, "sweep: filling the bed (%s) on group 0\n", bedjob->dir);
+        if (group == 0)
+            bad = !run_here(a, bedjob, NULL, 1, n_threads) || !exists(bed);
+        bad = hf_par_world_any(bad || *stop);
+        if (bad) {
+            if (world0)
+                fprintf(stderr, "sweep: %s (see %s/log.txt); run the same command again to %s\n",
+                        *stop ? "interrupted while filling" : "filling the bed failed",
+                        bedjob->dir, *stop ? "resume" : "retry");
+            return *stop ? 0 : 1;
+        }
+    }
+    if (world0)
+        fprintf(stderr, "sweep: %d runs on %d groups of %d rank%s\n", n_jobs, groups, per,
+                per > 1 ? "s" : "");
+    for (int o = group; o < n_jobs && !*stop; o += groups) {
+        job *j = &jl[order[o]];
+        if (j->state == 2)
+            continue;
+        const double t0 = hf_clock_seconds();
+        const int ok = run_here(a, j, bed, 0, n_threads);
+        if (lead && !(*stop && !ok)) {
+            char el[32];
+            hf_cli_format_duration(hf_clock_seconds() - t0, el, sizeof el);
+            fprintf(stderr, "sweep: group %d: s = %g %s %s in %s (%s/log.txt)\n", group,
+                    j->scale, j->gas ? "gas" : "vacuum", ok ? "done" : "FAILED", el, j->dir);
+        }
+    }
+    hf_par_world_any(*stop); /* every group has ended its runs */
+    for (int k = 0; k < n_jobs; k++)
+        jl[k].state = run_done(jl[k].dir) ? 2 : 3;
+    return 0;
+}
+
 int hf_cmd_sweep(int argc, char **argv)
 {
     sweep_args a = {0};
     const char *preset = "quick", *scales_arg = NULL, *gas = "both", *out = "out/sweep";
     const char *file = NULL;
-    int jobs = 1, threads = 0;
+    int jobs = 1, threads = 0, per_run = 0;
     for (int i = 1; i < argc; i++) {
         const char *s = argv[i];
         if (!strcmp(s, "--help") || !strcmp(s, "-h")) {
@@ -261,6 +351,18 @@ int hf_cmd_sweep(int argc, char **argv)
                 return 2;
             }
             *(s[2] == 'j' ? &jobs : &threads) = (int)v;
+        } else if (!strcmp(s, "--ranks-per-run") && i + 1 < argc) {
+            char *end;
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || v < 1 || v > hf_par_world_size() || hf_par_world_size() % v) {
+                if (hf_par_world_rank() == 0)
+                    fprintf(stderr, "error: --ranks-per-run %s: allowed a divisor of the MPI "
+                                    "ranks (%d)%s\n",
+                            argv[i], hf_par_world_size(),
+                            hf_par_active() ? "" : "; it needs mpirun");
+                return 2;
+            }
+            per_run = (int)v;
         } else if ((!strcmp(s, "--set") || !strcmp(s, "-s")) && i + 1 < argc) {
             if (a.n_sets >= 290)
                 return 2;
@@ -322,7 +424,19 @@ int hf_cmd_sweep(int argc, char **argv)
         fprintf(stderr, "error: --gas %s: allowed on, off, both\n", gas);
         return 2;
     }
+    if (gas_hi && per_run > 1) {
+        if (hf_par_world_rank() == 0)
+            fprintf(stderr, "error: --ranks-per-run %d with --gas %s: the hopper with gas runs "
+                            "on one rank so far; use --ranks-per-run 1, or --gas off\n",
+                    per_run, gas);
+        return 2;
+    }
     const long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    if (!threads && hf_par_world_size() > 1) { /* the ranks of a node share its cores */
+        const char *ls = getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+        const long local = ls && atoi(ls) > 0 ? atoi(ls) : 1;
+        threads = cores / local > 1 ? (int)(cores / local) : 1;
+    }
     if (!threads)
         threads = cores / jobs > 1 ? (int)(cores / jobs) : 1;
     const int threads_alone = jobs * threads; /* a run alone, and the bed fill */
@@ -395,6 +509,24 @@ int hf_cmd_sweep(int argc, char **argv)
     snprintf(bedjob.dir, sizeof bedjob.dir, "%s/bed", out);
     char bed[700];
     snprintf(bed, sizeof bed, "%s/bed.chk", bedjob.dir);
+    int done = 0, failed = 0;
+    if (hf_par_world_size() > 1) {
+        const int rc = sweep_groups(&a, jl, order, n_jobs, &bedjob, bed, per_run ? per_run : 1,
+                                    threads, stop);
+        if (rc || hf_par_world_rank() != 0 || *stop) {
+            if (!rc && *stop && hf_par_world_rank() == 0)
+                fprintf(stderr, "sweep: interrupted; the runs saved checkpoints. Resume with the "
+                                "same command.\n");
+            free(order);
+            free(jl);
+            return rc;
+        }
+        for (int k = 0; k < n_jobs; k++) {
+            done += jl[k].state == 2;
+            failed += jl[k].state == 3;
+        }
+        goto table;
+    }
     if (!exists(bed)) {
         fprintf(stderr, "sweep: filling the bed (%s)\n", bedjob.dir);
         pid_t pid = spawn(&a, &bedjob, NULL, 1, threads_alone);
@@ -411,7 +543,7 @@ int hf_cmd_sweep(int argc, char **argv)
             return *stop ? 0 : 1;
         }
     }
-    int done = 0, failed = 0, running = 0, slots = 0;
+    int running = 0, slots = 0;
     for (int k = 0; k < n_jobs; k++)
         done += jl[k].state == 2;
     double run_time = 0.0;
@@ -509,7 +641,7 @@ int hf_cmd_sweep(int argc, char **argv)
         return 0;
     }
 
-    /* the table and the figures */
+table:; /* the table and the figures */
     char path[700];
     snprintf(path, sizeof path, "%s/sweep.csv", out);
     FILE *f = fopen(path, "w");
@@ -528,6 +660,7 @@ int hf_cmd_sweep(int argc, char **argv)
     char cmd[3000], self[1024];
     ssize_t len = readlink("/proc/self/exe", self, sizeof self - 1);
     self[len > 0 ? len : 0] = '\0';
+    setenv("HF_MPI", "0", 1); /* the figures' own `hopperflow theory` is a plain process */
     if (system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
         fprintf(stderr, "sweep: no figures (tools/plot_sweep.py needs /usr/bin/python3 with "
                         "matplotlib: scripts/install-deps installs it)\n");

@@ -435,10 +435,10 @@ static int dispatch(int argc, char **argv)
     }
     /* on several MPI ranks only run and bench divide their work; the others would do theirs
      * once a rank, into the same files */
-    if (hf_par_size() > 1 && strcmp(cmd, "run") && strcmp(cmd, "bench")) {
+    if (hf_par_size() > 1 && strcmp(cmd, "run") && strcmp(cmd, "bench") && strcmp(cmd, "sweep")) {
         if (hf_par_rank() == 0)
-            fprintf(stderr, "error: hopperflow %s runs on one MPI rank (under mpirun only `run` "
-                            "and `bench dem` use several); run it without mpirun\n", cmd);
+            fprintf(stderr, "error: hopperflow %s runs on one MPI rank (under mpirun only `run`, "
+                            "`bench dem` and `sweep` use several); run it without mpirun\n", cmd);
         return 2;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)

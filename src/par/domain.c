@@ -25,6 +25,7 @@
 
 #include "io/checkpoint.h"
 #include "par/par.h"
+#include "par/par_mpi.h"
 
 #include <math.h>
 #include <mpi.h>
@@ -175,7 +176,7 @@ static double *exchange(const hf_domain *d, const double *sbuf, const int *scnt,
                         size_t *nrecv)
 {
     const int R = d->size;
-    MPI_Alltoall(scnt, 1, MPI_INT, rcnt, 1, MPI_INT, MPI_COMM_WORLD);
+    MPI_Alltoall(scnt, 1, MPI_INT, rcnt, 1, MPI_INT, hf_par_comm());
     int *sd = malloc((size_t)R * sizeof *sd), *rd = malloc((size_t)R * sizeof *rd);
     size_t tot = 0, stot = 0;
     for (int r = 0; r < R; r++) {
@@ -189,7 +190,7 @@ static double *exchange(const hf_domain *d, const double *sbuf, const int *scnt,
     double *rb = malloc((tot ? tot : 1) * sizeof *rb);
     if (!sd || !rd || !rb || tot > INT32_MAX || stot > INT32_MAX)
         hf_par_abort(1); /* out of memory in an exchange: nothing sensible is left to do */
-    MPI_Alltoallv(sbuf, scnt, sd, MPI_DOUBLE, rb, rcnt, rd, MPI_DOUBLE, MPI_COMM_WORLD);
+    MPI_Alltoallv(sbuf, scnt, sd, MPI_DOUBLE, rb, rcnt, rd, MPI_DOUBLE, hf_par_comm());
     free(sd);
     free(rd);
     *nrecv = tot;
@@ -258,7 +259,7 @@ static hf_status recut(hf_domain *d, const hf_particles *p, double zmin, double 
         }
         if (!local_is_global) {
             const double t0 = hf_clock_seconds();
-            MPI_Allreduce(MPI_IN_PLACE, c, R - 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+            MPI_Allreduce(MPI_IN_PLACE, c, R - 1, MPI_LONG, MPI_SUM, hf_par_comm());
             hf_par_add_comm_seconds(hf_clock_seconds() - t0);
         }
         for (int k = 1; k < R; k++) {
@@ -282,7 +283,7 @@ void hf_domain_reduce_step(hf_domain *d, double *v2max, double *d2max, int *inva
     double r[4] = {isfinite(*v2max) ? *v2max : 0.0, isfinite(*d2max) ? *d2max : 0.0,
                    *invalid ? 1.0 : 0.0, *bad || !isfinite(*v2max) ? 1.0 : 0.0};
     const double t0 = hf_clock_seconds();
-    MPI_Allreduce(MPI_IN_PLACE, r, 4, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, r, 4, MPI_DOUBLE, MPI_MAX, hf_par_comm());
     hf_par_add_comm_seconds(hf_clock_seconds() - t0);
     if (!*bad && isfinite(*v2max))
         *v2max = r[0];
@@ -386,13 +387,13 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     double t0 = hf_clock_seconds();
     if (!local_is_global) {
         double m[3] = {ext[0], -ext[1], ext[2]};
-        MPI_Allreduce(MPI_IN_PLACE, m, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+        MPI_Allreduce(MPI_IN_PLACE, m, 3, MPI_DOUBLE, MPI_MAX, hf_par_comm());
         ext[0] = m[0], ext[1] = -m[1], ext[2] = m[2];
-        MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+        MPI_Allreduce(MPI_IN_PLACE, &total, 1, MPI_LONG, MPI_SUM, hf_par_comm());
     }
     long nmax = (long)n_old;
     if (!local_is_global)
-        MPI_Allreduce(MPI_IN_PLACE, &nmax, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD);
+        MPI_Allreduce(MPI_IN_PLACE, &nmax, 1, MPI_LONG, MPI_MAX, hf_par_comm());
     t_comm += hf_clock_seconds() - t0;
     const double rc = 2.0 * ext[0] + s->skin;
     const double mean = (double)total / (double)R;
@@ -589,10 +590,10 @@ hf_status hf_domain_rebuild(hf_domain *d, hf_dem *s)
     /* every rank must agree that the build worked */
     t0 = hf_clock_seconds();
     int bad = st != HF_OK;
-    MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_LOR, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_LOR, hf_par_comm());
     long cnt[2] = {(long)n, (long)n};
-    MPI_Allreduce(MPI_IN_PLACE, cnt, 1, MPI_LONG, MPI_MAX, MPI_COMM_WORLD);
-    MPI_Allreduce(MPI_IN_PLACE, cnt + 1, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, cnt, 1, MPI_LONG, MPI_MAX, hf_par_comm());
+    MPI_Allreduce(MPI_IN_PLACE, cnt + 1, 1, MPI_LONG, MPI_SUM, hf_par_comm());
     t_comm += hf_clock_seconds() - t0;
     const double imb = cnt[1] > 0 ? (double)cnt[0] * (double)R / (double)cnt[1] : 1.0;
     d->imb_sum += imb;
@@ -631,14 +632,14 @@ hf_status hf_domain_forward(hf_domain *d, hf_dem *s)
     for (int r = 0; r < R; r++) {
         if (d->rcnt[r]) {
             MPI_Irecv(d->rbuf + HF_GHOST_STEP_LEN * ro, HF_GHOST_STEP_LEN * d->rcnt[r],
-                      MPI_DOUBLE, r, 17, MPI_COMM_WORLD, &d->req[nreq++]);
+                      MPI_DOUBLE, r, 17, hf_par_comm(), &d->req[nreq++]);
             ro += (size_t)d->rcnt[r];
         }
     }
     for (int r = 0; r < R; r++) {
         if (d->scnt[r]) {
             MPI_Isend(d->sbuf + HF_GHOST_STEP_LEN * so, HF_GHOST_STEP_LEN * d->scnt[r],
-                      MPI_DOUBLE, r, 17, MPI_COMM_WORLD, &d->req[nreq++]);
+                      MPI_DOUBLE, r, 17, hf_par_comm(), &d->req[nreq++]);
             so += (size_t)d->scnt[r];
         }
     }
@@ -664,14 +665,14 @@ hf_domain_stats hf_domain_stats_get(const hf_domain *d)
     st.builds = d->builds;
     st.recuts = d->recuts;
     long mig = d->migrated;
-    MPI_Allreduce(MPI_IN_PLACE, &mig, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &mig, 1, MPI_LONG, MPI_SUM, hf_par_comm());
     st.migrated = mig;
     st.imbalance = d->builds ? d->imb_sum / (double)d->builds : 1.0;
     st.imbalance_max = d->imb_max;
     double g[2] = {d->builds ? d->ghost_sum / (double)d->builds : 0.0, hf_par_comm_seconds()};
     double gs = g[0];
-    MPI_Allreduce(MPI_IN_PLACE, &gs, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-    MPI_Allreduce(MPI_IN_PLACE, g + 1, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &gs, 1, MPI_DOUBLE, MPI_SUM, hf_par_comm());
+    MPI_Allreduce(MPI_IN_PLACE, g + 1, 1, MPI_DOUBLE, MPI_MAX, hf_par_comm());
     st.ghosts = gs / (double)d->size;
     st.comm_seconds = g[1];
     return st;

@@ -11,7 +11,8 @@
 #include <string.h>
 #include <time.h>
 
-static int started, rank_, size_ = 1;
+static int started, rank_, size_ = 1, world_rank_, world_size_ = 1;
+static MPI_Comm comm_ = MPI_COMM_WORLD; /* the run's ranks: the world, or a group of it */
 static double comm_s;
 
 void hf_par_init(int *argc, char ***argv)
@@ -33,11 +34,48 @@ void hf_par_init(int *argc, char ***argv)
     started = 1;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    world_rank_ = rank_;
+    world_size_ = size_;
+}
+
+int hf_par_split(int per_group)
+{
+    if (!started || per_group < 1 || world_size_ % per_group)
+        return -1;
+    const int group = world_rank_ / per_group;
+    MPI_Comm c;
+    if (MPI_Comm_split(MPI_COMM_WORLD, group, world_rank_, &c) != MPI_SUCCESS)
+        return -1;
+    comm_ = c;
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+    return group;
+}
+
+MPI_Comm hf_par_comm(void) { return comm_; }
+int hf_par_world_rank(void) { return world_rank_; }
+int hf_par_world_size(void) { return world_size_; }
+
+void hf_par_world_barrier(void)
+{
+    if (started && world_size_ > 1)
+        MPI_Barrier(MPI_COMM_WORLD);
+}
+
+int hf_par_world_any(int flag)
+{
+    if (!started || world_size_ < 2)
+        return flag != 0;
+    int f = flag != 0;
+    MPI_Allreduce(MPI_IN_PLACE, &f, 1, MPI_INT, MPI_LOR, MPI_COMM_WORLD);
+    return f;
 }
 
 void hf_par_finalize(void)
 {
     if (started) {
+        if (comm_ != MPI_COMM_WORLD)
+            MPI_Comm_free(&comm_);
         MPI_Finalize();
         started = 0;
     }
@@ -47,7 +85,7 @@ void hf_par_abort(int status)
 {
     fflush(stdout);
     fflush(stderr);
-    if (started && size_ > 1)
+    if (started && world_size_ > 1)
         MPI_Abort(MPI_COMM_WORLD, status);
     exit(status);
 }
@@ -68,7 +106,7 @@ void hf_par_sum(double *v, int n)
                                      : malloc((size_t)n * (size_t)size_ * sizeof *all);
     if (!all)
         hf_par_abort(1);
-    MPI_Allgather(v, n, MPI_DOUBLE, all, n, MPI_DOUBLE, MPI_COMM_WORLD);
+    MPI_Allgather(v, n, MPI_DOUBLE, all, n, MPI_DOUBLE, comm_);
     for (int k = 0; k < n; k++) {
         double s = 0.0;
         for (int r = 0; r < size_; r++)
@@ -85,7 +123,7 @@ static void reduce(void *v, int n, MPI_Datatype t, MPI_Op op)
     if (size_ == 1 || n <= 0)
         return;
     const double t0 = hf_clock_seconds();
-    MPI_Allreduce(MPI_IN_PLACE, v, n, t, op, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, v, n, t, op, comm_);
     comm_s += hf_clock_seconds() - t0;
 }
 
@@ -108,7 +146,7 @@ void hf_par_bcast(void *buf, size_t bytes, int root)
     unsigned char *b = buf;
     while (bytes) { /* counts are ints */
         const int m = bytes > (size_t)1 << 30 ? 1 << 30 : (int)bytes;
-        MPI_Bcast(b, m, MPI_BYTE, root, MPI_COMM_WORLD);
+        MPI_Bcast(b, m, MPI_BYTE, root, comm_);
         b += m;
         bytes -= (size_t)m;
     }
@@ -129,7 +167,7 @@ size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
     const double t0 = hf_clock_seconds();
     long long mine = (long long)bytes;
     long long *all = rank_ == root ? malloc((size_t)size_ * sizeof *all) : NULL;
-    MPI_Gather(&mine, 1, MPI_LONG_LONG, all, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+    MPI_Gather(&mine, 1, MPI_LONG_LONG, all, 1, MPI_LONG_LONG, root, comm_);
     size_t total = 0;
     int *cnt = NULL, *dsp = NULL;
     unsigned char *o = NULL;
@@ -148,7 +186,7 @@ size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
             at += (size_t)all[r];
         }
     }
-    MPI_Gatherv(buf, (int)bytes, MPI_BYTE, o, cnt, dsp, MPI_BYTE, root, MPI_COMM_WORLD);
+    MPI_Gatherv(buf, (int)bytes, MPI_BYTE, o, cnt, dsp, MPI_BYTE, root, comm_);
     free(all);
     free(cnt);
     free(dsp);
@@ -162,5 +200,5 @@ size_t hf_par_gather_bytes(const void *buf, size_t bytes, void **out, int root)
 void hf_par_barrier(void)
 {
     if (size_ > 1)
-        MPI_Barrier(MPI_COMM_WORLD);
+        MPI_Barrier(comm_);
 }

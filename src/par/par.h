@@ -26,6 +26,16 @@ int hf_par_rank(void);
 int hf_par_size(void);
 /* 1 when MPI was started (even on one rank). */
 int hf_par_active(void);
+/* Split the ranks into groups of per_group consecutive ranks (a sweep's runs side by side):
+ * from then on every call below except the world_ ones, and the decomposition, work within
+ * this rank's group; hf_par_rank and hf_par_size are its rank and size there. Returns the
+ * group's index, or -1 (no MPI, or per_group not dividing the ranks). */
+int hf_par_split(int per_group);
+int hf_par_world_rank(void);
+int hf_par_world_size(void);
+void hf_par_world_barrier(void);
+/* 1 on every rank of the world when flag is non-zero on any. */
+int hf_par_world_any(int flag);
 
 /* In place over all ranks: v[0..n) summed in rank order, maxima, minima, integer sums. */
 void hf_par_sum(double *v, int n);
