@@ -20,6 +20,10 @@
  *                   ~400 steps, then the tangential velocity of the jet's exit vertex on the
  *                   open top face grows, with the opposite sign on the vertex below it)
  *   4 0   4000  3   and 1 0 4000 0 (the thin 8 x 1 beds' geometry): stable
+ * (All of these with hf_gas_params.mode_damping = 0, the fifth argument, as before the fix;
+ * with the default 0.25 every one of them stays bounded, docs/gas.md "Pressure-invisible
+ * modes".)
+ *   build/repro_gas_channel NY FRACTION STEPS MODE [MODE_DAMPING]
  * Exit status 2 when the gas step fails.
  */
 #include "cfd/cfd.h"
