@@ -318,7 +318,7 @@ static int sweep_groups(const sweep_args *a, job *jl, const int *order, int n_jo
                     j->scale, j->gas ? "gas" : "vacuum", ok ? "done" : "FAILED", el, j->dir);
         }
     }
-    hf_par_world_any(*stop); /* every group has ended its runs */
+    hf_par_world_barrier(); /* every group has ended its runs */
     for (int k = 0; k < n_jobs; k++)
         jl[k].state = run_done(jl[k].dir) ? 2 : 3;
     return 0;

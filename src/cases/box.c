@@ -50,8 +50,8 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
     {
         /* memory: the file's particles at the DEM's measured cost (docs/architecture.md) */
         const double need = HF_MEM_PER_PARTICLE * (double)p->n + HF_MEM_PROGRAM;
-        const double have = hf_physical_memory();
-        if (have > 0.0 && need > have) {
+        double have;
+        if (hf_memory_exceeds(need, &have)) {
             hf_diag_error(diag, "%s: %zu particles need about %.3g GB; this machine has %.3g GB",
                           cfg->particles.file, p->n, need / 1e9, have / 1e9);
             return HF_EINVAL;

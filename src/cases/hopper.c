@@ -101,8 +101,9 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
         const double n = 1.08 * cfg->fill.solid_fraction * M_PI * R * R * g->H / vp;
         g->fill_bytes = HF_MEM_PER_PARTICLE * n;
-        const double need = g->fill_bytes + HF_MEM_PROGRAM, have = hf_physical_memory();
-        if (have > 0.0 && need > have) {
+        const double need = g->fill_bytes + HF_MEM_PROGRAM;
+        double have;
+        if (hf_memory_exceeds(need, &have)) {
             hf_diag_error(diag, "the hopper (D = %g m, H = %g m of d = %g m particles) holds "
                                 "about %.3g particles and needs about %.3g GB; this machine has "
                                 "%.3g GB: choose a smaller hopper or larger particles",
@@ -645,7 +646,6 @@ static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, doubl
     }
     return stop ? HF_EINTERRUPTED : HF_OK;
 }
-
 
 /* The fraction of the run's wall time done, for the progress line's ETA. The discharge ends
  * at the first of: the latest end (frac: of run.duration, of the bed's drop to

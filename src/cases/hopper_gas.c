@@ -129,8 +129,8 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     {
         const double cells_all = (double)n[0] * n[1] * n[2];
         const double need = HF_MEM_PER_GAS_CELL * cells_all + g->fill_bytes + HF_MEM_PROGRAM;
-        const double have = hf_physical_memory();
-        if ((have > 0.0 && need > have) || cells_all > 2e9) {
+        double have;
+        if (hf_memory_exceeds(need, &have) || cells_all > 2e9) {
             hf_diag_error(diag, "gas: %d x %d x %d cells of gas.cell_size = %g m with the "
                                 "particles need about %.3g GB; this machine has %.3g GB: raise "
                                 "gas.cell_size",

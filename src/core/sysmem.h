@@ -22,4 +22,12 @@ static inline double hf_physical_memory(void)
     return pages > 0 && size > 0 ? (double)pages * (double)size : 0.0;
 }
 
+/* 1 when need bytes exceed the physical memory, which *have then holds (a memory the system
+ * does not report never refuses). */
+static inline int hf_memory_exceeds(double need, double *have)
+{
+    *have = hf_physical_memory();
+    return *have > 0.0 && need > *have;
+}
+
 #endif
