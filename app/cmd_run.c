@@ -458,10 +458,15 @@ static int run_settling(const hf_config *cfg, const char *out)
     hf_status st = hf_settling_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
-    if (rc == 0 && hf_settling_write(cfg, &r, out, wall_s, &diag) != HF_OK)
+    /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
+    const int root = hf_par_rank() == 0;
+    if (rc == 0 && root && hf_settling_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    flush_diag(&diag);
-    if (rc == 0) {
+    if (root || rc)
+        flush_diag(&diag);
+    hf_diag_free(&diag);
+    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    if (rc == 0 && root) {
         printf("settling         d = %g m, rho_p = %g kg/m^3, cells %d x %d x %d of %g m (%.3g d)\n",
                r.d, r.rho_p, r.n[0], r.n[1], r.n[2], r.h, r.h / r.d);
         printf("gas              drag law %s, %s, %s\n",
@@ -491,10 +496,15 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     hf_status st = hf_fixed_bed_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
-    if (rc == 0 && hf_fixed_bed_write(cfg, &r, out, wall_s, &diag) != HF_OK)
+    /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
+    const int root = hf_par_rank() == 0;
+    if (rc == 0 && root && hf_fixed_bed_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    flush_diag(&diag);
-    if (rc == 0) {
+    if (root || rc)
+        flush_diag(&diag);
+    hf_diag_free(&diag);
+    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    if (rc == 0 && root) {
         printf("fixed bed        %ld spheres of %g m, bed height %.5g m, voidage %.4f (interior "
                "cells %.4f)\n",
                r.particles, r.d, r.bed_height, r.bed_voidage, r.core_voidage);
@@ -651,20 +661,12 @@ int hf_cmd_run(int argc, char **argv)
     }
     static const char *const case_names[] = {"hopper", "box", "settling", "fixed_bed",
                                              "fluidised_bed"};
-    if (hf_par_size() > 1 && cfg.case_.type != HF_CASE_BOX &&
-        !(cfg.case_.type == HF_CASE_HOPPER && !cfg.gas.enabled)) {
-        if (hf_par_rank() == 0) {
-            if (cfg.case_.type == HF_CASE_HOPPER)
-                fprintf(stderr, "error: %s: gas.enabled = yes: the gas runs on one MPI rank so "
-                                "far (the hopper in vacuum and the box case run on several); run "
-                                "it without mpirun or with -np 1\n",
-                        cc.file ? cc.file : "the default case");
-            else
-                fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank so far (the "
-                                "box case and the hopper in vacuum run on several); run it "
-                                "without mpirun or with -np 1\n",
-                        cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
-        }
+    if (hf_par_size() > 1 && cfg.case_.type == HF_CASE_FLUIDISED_BED) {
+        if (hf_par_rank() == 0)
+            fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank so far (the "
+                            "other cases run on several); run it without mpirun or with -np "
+                            "1\n",
+                    cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
         return 2;
     }
     switch (cfg.case_.type) {

@@ -63,8 +63,7 @@ static const char sweep_help[] =
     "Under mpirun (or srun) the R ranks split into R/r groups of r (--ranks-per-run, default\n"
     "1): group 0 fills the bed, then group g runs the runs at places g, g + R/r, ... of the\n"
     "order above, one after another, each on its r ranks and T threads a rank (default: the\n"
-    "node's cores over its ranks); rank 0 writes sweep.csv and the figures. The runs in gas\n"
-    "need r = 1 (the gas runs on one rank so far).\n";
+    "node's cores over its ranks); rank 0 writes sweep.csv and the figures.\n";
 
 static const double paper_scales[] = {1.0, 1e-1, 1e-2, 5e-3, 2.5e-3, 1e-3, 7.5e-4, 5e-4, 2.5e-4, 1e-4};
 static const double quick_scales[] = {1.0, 1e-2, 1e-3, 5e-4, 2.5e-4, 6e-5};
@@ -422,13 +421,6 @@ int hf_cmd_sweep(int argc, char **argv)
         gas_lo = 0, gas_hi = 1;
     else {
         fprintf(stderr, "error: --gas %s: allowed on, off, both\n", gas);
-        return 2;
-    }
-    if (gas_hi && per_run > 1) {
-        if (hf_par_world_rank() == 0)
-            fprintf(stderr, "error: --ranks-per-run %d with --gas %s: the hopper with gas runs "
-                            "on one rank so far; use --ranks-per-run 1, or --gas off\n",
-                    per_run, gas);
         return 2;
     }
     const long cores = sysconf(_SC_NPROCESSORS_ONLN);

@@ -44,6 +44,7 @@
 #include "cases/packing.h"
 
 #include "dem/dem.h"
+#include "par/par.h"
 #include "io/csv.h"
 #include "io/json.h"
 
@@ -128,7 +129,7 @@ static double layer_pressure(const hf_gas *gas, const hf_cfd_grid *g, int k, dou
 }
 
 /* One steady gas solution with bottom pressure pb; returns U (m/s) through *U. */
-static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, int n[3],
+static hf_status steady_gas(const hf_config *cfg, const hf_particles *p, double pb, int n[3],
                             double lo[3], double h, hf_fixed_bed_result *r, double *U,
                             hf_gas **gas_out, hf_coupling **cpl_out, hf_cfd_grid *grid,
                             hf_diag *diag)
@@ -151,6 +152,7 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, 0.0, &cp);
     cp.exponential = 0; /* the spheres do not move: the plain drag at v = 0 */
+    cp.distributed = hf_par_size() > 1; /* p: this rank's share of the spheres */
     if (st == HF_OK)
         st = hf_coupling_init(&c, grid, &cp, NULL);
     *gas_out = gas;
@@ -158,7 +160,7 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
     if (st != HF_OK)
         return st;
     hf_coupling_attach_gas(c, gas);
-    st = hf_coupling_update_gas_voidage(c, gas, &s->p);
+    st = hf_coupling_update_gas_voidage(c, gas, p);
     const double area = grid->n[0] * grid->n[1] * h * h;
     double prev = NAN, dt = 1e-3 * hf_gas_stable_dt(gas);
     /* the drag the gas feels is linearised (beta, implicit) about the last state and the rest
@@ -178,7 +180,7 @@ static hf_status steady_gas(const hf_config *cfg, const hf_dem *s, double pb, in
                                                        : (1.5 * sqrt(re) + 0.42 * re) / P;
     const double dt_cap = fmin(0.05 * h / Uc, 0.25 / lag * cfg->gas.density / beta_est);
     for (long it = 0; it < 20000 && st == HF_OK; it++) {
-        st = hf_coupling_particle_forces(c, &s->p, NULL, NULL, 0, NULL, NULL, NULL);
+        st = hf_coupling_particle_forces(c, p, NULL, NULL, 0, NULL, NULL, NULL);
         if (st == HF_OK)
             st = hf_coupling_update_gas_forces(c, gas);
         if (st == HF_OK)
@@ -237,8 +239,27 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
     hf_coupling *cpl = NULL;
     hf_cfd_grid grid;
     memset(&grid, 0, sizeof grid);
+    hf_particles mine;
+    hf_particles_init(&mine, 0);
     if (st != HF_OK)
         goto done;
+    /* on several MPI ranks every rank packed the same bed (the same seed, the same DEM) and
+     * keeps every R-th sphere: the coupling sums the ranks' volumes and drag, and every rank
+     * holds and solves the same gas */
+    if (hf_par_size() > 1) {
+        double *rec = malloc(hf_particles_record_len(&s.p) * sizeof *rec);
+        if (!rec)
+            st = HF_ENOMEM;
+        for (size_t i = 0; rec && st == HF_OK && i < s.p.n; i++)
+            if ((int)(i % (size_t)hf_par_size()) == hf_par_rank()) {
+                hf_particles_pack(&s.p, i, rec);
+                st = hf_particles_unpack(&mine, rec);
+            }
+        free(rec);
+        if (st != HF_OK)
+            goto done;
+    }
+    const hf_particles *own = hf_par_size() > 1 ? &mine : &s.p;
 
     /* gas grid: 3 cells below the floor, 3 above the bed top */
     const int below = 3, above = 3;
@@ -265,7 +286,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
         hf_cfd_grid_free(&grid);
         gas = NULL;
         cpl = NULL;
-        st = steady_gas(cfg, &s, pa, r->n, lo, h, r, &Ua, &gas, &cpl, &grid, diag);
+        st = steady_gas(cfg, own, pa, r->n, lo, h, r, &Ua, &gas, &cpl, &grid, diag);
         if (st != HF_OK)
             goto done;
         if (fabs(Ua / U_t - 1.0) < 1e-5)
@@ -316,13 +337,14 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
     /* the model at each sphere's own voidage (the CIC voidage interpolated to its centre,
      * which is what its drag sees), with the 1-D interstitial velocity U / eps_i */
     double dp_sph = 0.0;
-    for (size_t i = 0; i < s.p.n; i++) {
-        const double e = hf_coupling_eps_at(cpl, s.p.x + 3 * i);
+    for (size_t i = 0; i < own->n; i++) {
+        const double e = hf_coupling_eps_at(cpl, own->x + 3 * i);
         const double slip[3] = {0.0, 0.0, Ua / e};
         double F[3];
-        hf_drag_force(rho, eta, 2.0 * s.p.radius[i], e, slip, law, F);
+        hf_drag_force(rho, eta, 2.0 * own->radius[i], e, slip, law, F);
         dp_sph += F[2] / e;
     }
+    hf_par_sum(&dp_sph, 1); /* over the ranks' shares */
     r->dp_model = dp_sph / (grid.n[0] * grid.n[1] * h * h);
     r->core_voidage = core_n ? core_sum / core_n : NAN;
     r->dpdz_core_model = core_n ? core_dp / core_n : NAN;
@@ -340,6 +362,7 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
     r->dp_ergun = hf_drag_ergun_dpdz(rho, eta, r->d, r->bed_voidage, Ua) * r->bed_height;
     r->width = grid.n[0] * h;
 done:
+    hf_particles_free(&mine);
     hf_gas_free(gas);
     hf_coupling_free(cpl);
     hf_cfd_grid_free(&grid);

@@ -10,7 +10,6 @@
  * step (the advective CFL limit tightens as the gas speeds up), at least 1.
  */
 #include "cases/gas_cases.h"
-#include "par/par.h"
 
 #include "io/json.h"
 
@@ -30,10 +29,11 @@ void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp)
     gp->eta = cfg->gas.viscosity;
     memcpy(gp->gravity, cfg->run.gravity, sizeof gp->gravity);
     gp->rtol = cfg->gas.solver_tolerance;
-    /* gas.pressure_solver picks the solver on one rank; on several, hypre always (the gas
-     * on several ranks is issue 17's next step: today every rank solves the whole grid on
-     * MPI_COMM_SELF, and the distributed grid will need hypre's parallel solve) */
-    gp->pressure_solver = hf_par_size() > 1 ? HF_POISSON_HYPRE : cfg->gas.pressure_solver;
+    /* gas.pressure_solver on any number of ranks: on several, every rank solves the whole
+     * grid (the gas is replicated, src/cases/hopper_gas.c), where our multigrid is the
+     * faster as on one rank; the distributed grid of issue 17's next step will need hypre's
+     * parallel solve */
+    gp->pressure_solver = cfg->gas.pressure_solver;
 }
 
 void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_params *cp)

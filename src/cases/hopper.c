@@ -764,8 +764,10 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
     else if (st != HF_OK)
         h->stop_reason = "stopped by an error (the messages say which; the results are those "
                          "of that moment)";
-    if (h->gas && hf_coupling_step_warning(h->gas->cpl)) {
-        const hf_coupling_stats *cs = hf_coupling_get_stats(h->gas->cpl);
+    const hf_coupling_stats cstats = h->gas ? hf_hopper_gas_coupling_stats(h->gas)
+                                            : (hf_coupling_stats){0};
+    if (h->gas && (cstats.neither > 0 || cstats.rot_neither > 0)) {
+        const hf_coupling_stats *cs = &cstats;
         hf_diag_warning(diag,
                         "gas: for %.2g %% of the particle evaluations (and %ld of the "
                         "rotational ones) the interval a gas force is held over resolves "
@@ -831,6 +833,8 @@ static hf_status save_ranks(const hf_hopper *h, hf_ckpt *c)
     hf_status st = mine ? hf_dem_save(&h->dem, mine) : HF_ENOMEM;
     if (st == HF_OK)
         st = hf_domain_save(h->dom, &h->dem, mine);
+    if (st == HF_OK && h->gas) /* the coupling's state of this rank's particles */
+        st = hf_coupling_save(h->gas->cpl, mine);
     size_t bytes = 0;
     unsigned char *img = st == HF_OK ? hf_ckpt_serialize(mine, &bytes) : NULL;
     hf_ckpt_free(mine);
@@ -914,7 +918,7 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
     for (size_t a = 0; a < sizeof arrays / sizeof arrays[0] && st == HF_OK; a++)
         st = hf_ckpt_put(c, arrays[a].name, arrays[a].p, arrays[a].bytes);
     if (st == HF_OK && h->gas)
-        st = hf_hopper_gas_save(h->gas, h->ns, c);
+        st = hf_hopper_gas_save(h->gas, h->ns, c, !h->dom);
     if (st == HF_OK && hf_par_rank() == 0)
         st = hf_ckpt_write(c, path, diag);
     hf_ckpt_free(c);
@@ -945,7 +949,8 @@ static hf_status get_array(const hf_ckpt *c, const char *name, double **dst, siz
 /* The engine from a checkpoint: written on as many ranks as this run has, each rank takes
  * its own image (bitwise the run that wrote it); else every image is merged and the set
  * decomposed afresh (hf_domain_load_merged: the same flow within its error, not bitwise). */
-static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, hf_diag *diag)
+static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, int gas_open,
+                             hf_diag *diag)
 {
     int64_t R = 1;
     const void *raw;
@@ -957,6 +962,15 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, h
     }
     if (!multi && !h->dom)
         return hf_dem_load(&h->dem, c, diag);
+    if (gas_open && (!multi || R != hf_par_size())) {
+        /* the coupling's per-particle state (held records, impulses not yet handed to the
+         * gas) is each rank's own and is not merged */
+        hf_diag_error(diag, "%s: written on %lld rank%s while discharging in gas; a run in gas "
+                            "resumes on the number of ranks that wrote it (mpirun -np %lld, or "
+                            "without mpirun for 1)",
+                      path, (long long)R, R == 1 ? "" : "s", (long long)R);
+        return HF_EINVAL;
+    }
     hf_ckpt **img = calloc((size_t)R, sizeof *img);
     if (!img)
         return HF_ENOMEM;
@@ -979,6 +993,8 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, h
         st = hf_dem_load(&h->dem, img[hf_par_rank()], diag);
         if (st == HF_OK)
             st = hf_domain_load(h->dom, &h->dem, img[hf_par_rank()], diag);
+        if (st == HF_OK && h->gas)
+            st = hf_coupling_load(h->gas->cpl, img[hf_par_rank()], diag);
     } else if (st == HF_OK) {
         const hf_ckpt *one = c;
         st = hf_domain_load_merged(&h->dem, multi ? (const hf_ckpt *const *)img : &one,
@@ -1038,7 +1054,7 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->dem.walls[2].p[2] = s.lid_z;
         h->dem.walls[0].zhi = s.cyl_zhi;
         h->dem.kill_hi[2] = s.kill_hi_z;
-        st = load_engine(h, c, path, diag);
+        st = load_engine(h, c, path, s.gas && s.phase >= 3, diag);
     }
     if (st == HF_OK) {
         h->phase = s.phase;
@@ -1084,8 +1100,15 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         }
         if (st == HF_OK && (s.gas != 0) != (h->gas != NULL))
             st = HF_ECORRUPT;
-        if (st == HF_OK && h->gas)
-            st = hf_hopper_gas_load(h->gas, h->ns, c, diag);
+        if (st == HF_OK && h->gas) {
+            /* the coupling's records: in this image on one rank (absent when a fill on
+             * several ranks wrote it: its coupling had not started) */
+            const void *rec;
+            size_t nrec;
+            const int cpl = !h->dom && (s.phase >= 3 ||
+                                        hf_ckpt_get(c, "cpl.scalars", &rec, &nrec) == HF_OK);
+            st = hf_hopper_gas_load(h->gas, h->ns, c, cpl, diag);
+        }
         h->resumed = 1;
     }
     hf_ckpt_free(c);
@@ -1291,6 +1314,8 @@ hf_status hf_hopper_write_results(hf_hopper *h, hf_diag *diag)
     hf_domain_stats ds = {1, 0, 0, 0, 1.0, 1.0, 0.0, 0.0};
     if (h->dom)
         ds = hf_domain_stats_get(h->dom);
+    if (h->gas)
+        h->gas->cstats = hf_hopper_gas_coupling_stats(h->gas);
     hf_particles all;
     const hf_particles *p = &h->dem.p;
     if (h->dom) {

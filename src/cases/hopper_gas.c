@@ -41,6 +41,16 @@
  * (for the streamline picture). After every gas step the gas volume sum(eps h^3) is compared
  * with its start minus the time integral of the net boundary outflow (Eq. 39 summed over the
  * domain): the largest difference is reported.
+ *
+ * On several MPI ranks (issue 17, first step): the particles are split over the ranks by the
+ * DEM's decomposition and the gas is replicated: every rank holds and solves the whole grid.
+ * The coupling sums the solid volumes and the drag on the vertices over the ranks
+ * (hf_coupling_params.distributed: hf_par_sum, the same bits on every rank), so every rank
+ * hands its gas the same voidage and forces and the gases stay bitwise equal; rank 0 decides
+ * the gas step interval for all. The hemisphere's particle sums and the coupling's counters
+ * are summed over the ranks; the coupling's per-particle state (held records, the impulses
+ * not yet handed to the gas) lives with each rank's particles and is checkpointed in each
+ * rank's image, the gas once. Splitting the gas grid itself is the next step.
  */
 #include "cases/hopper_gas.h"
 #include "core/sysmem.h"
@@ -51,6 +61,7 @@
 #include "io/checkpoint.h"
 #include "io/json.h"
 #include "io/vtk.h"
+#include "par/par.h"
 
 #include <errno.h>
 #include <math.h>
@@ -181,6 +192,7 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, dt, &cp);
     cp.threads = threads;
+    cp.distributed = hf_par_size() > 1; /* the hopper's DEM is decomposed on several ranks */
     if (st == HF_OK)
         st = hf_coupling_init(&hg->cpl, &hg->grid, &cp, NULL);
     if (st != HF_OK) {
@@ -290,8 +302,9 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
                           hf_diag *diag)
 {
     const double t0 = hf_clock_seconds();
-    const long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
-                                                   fmax(hg->v_bound, dem->vmax), 1L << 40);
+    long nst = hf_gascase_steps_per_gas_step(cfg, hg->gas, dem->dt,
+                                             fmax(hg->v_bound, dem->vmax), 1L << 40);
+    hf_par_bcast(&nst, sizeof nst, 0); /* (the same on every rank: rank 0's decides) */
     hf_status st = hf_coupling_update_gas_voidage(hg->cpl, hg->gas, &dem->p);
     /* gas.solve = no: the voidage only (the drag law's eps); the gas stays at rest */
     if (st == HF_OK && hg->solve)
@@ -308,6 +321,24 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
                       hg->run.gas_steps, dem->time, hf_status_message(st), gs->iterations,
                       gs->residual);
         return st;
+    }
+    if (st == HF_OK && hg->solve && hf_par_size() > 1) {
+        /* the replicated gas must stay the same on every rank (same voidage, same forces,
+         * same solver): a cheap check of that, once a gas step */
+        double sum[2] = {0.0, 0.0};
+        const hf_cfd_grid *g = &hg->grid;
+        for (int k = 0; k < g->n[2]; k++)
+            for (int j = 0; j < g->n[1]; j++)
+                for (int i = 0; i < g->n[0]; i++)
+                    sum[0] += hf_gas_cell_pressure(hg->gas, i, j, k);
+        sum[1] = -sum[0];
+        hf_par_max(sum, 2);
+        if (sum[0] != -sum[1]) {
+            hf_diag_error(diag, "gas step %ld: the gas differs between the MPI ranks (pressure "
+                                "sums %.17g and %.17g); an internal error",
+                          hg->run.gas_steps, sum[0], -sum[1]);
+            return HF_ECORRUPT;
+        }
     }
     const int it = hf_gas_get_stats(hg->gas)->iterations_max;
     hg->run.pcg_max = it > hg->run.pcg_max ? it : hg->run.pcg_max;
@@ -451,6 +482,10 @@ static void sample_hemisphere(const hf_hopper_gas *hg, const hf_particles *p, do
         pgf += -V * (gp[2] - hg->rho_g * hg->gvec[2]);
         n++;
     }
+    double sums[6] = {js, vz, slip, drag, pgf, (double)n}; /* over the ranks */
+    hf_par_sum(sums, 6);
+    js = sums[0], vz = sums[1], slip = sums[2], drag = sums[3], pgf = sums[4];
+    n = (long)sums[5];
     out[HF_HEMI_GAS_FLUX] = nin ? jg / (double)nin : NAN;
     out[HF_HEMI_SOLID_FLUX] = js / vol;
     out[HF_HEMI_VZ] = n ? vz / (double)n : NAN;
@@ -623,11 +658,24 @@ hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k
     return HF_OK;
 }
 
+hf_coupling_stats hf_hopper_gas_coupling_stats(const hf_hopper_gas *hg)
+{
+    hf_coupling_stats s = *hf_coupling_get_stats(hg->cpl);
+    /* (calls: the evaluations of one rank, as every rank makes the same) */
+    long n[6] = {s.particles, s.outside, s.resolved, s.equilibrium, s.neither, s.rot_neither};
+    hf_par_sum_long(n, 6);
+    s.particles = n[0], s.outside = n[1], s.resolved = n[2], s.equilibrium = n[3];
+    s.neither = n[4], s.rot_neither = n[5];
+    hf_par_min(&s.tau_min, 1);
+    hf_par_max(&s.tau_max, 1);
+    return s;
+}
+
 void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
 {
     const hf_cfd_grid *g = &hg->grid;
     const hf_gas_stats *gs = hf_gas_get_stats(hg->gas);
-    const hf_coupling_stats *cs = hf_coupling_get_stats(hg->cpl);
+    const hf_coupling_stats *cs = &hg->cstats;
     hf_json_begin_array(j, "gas_cells");
     for (int d = 0; d < 3; d++)
         hf_json_int(j, NULL, g->n[d]);
@@ -664,7 +712,7 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
 
 /* ---- checkpoint ------------------------------------------------------------------------- */
 
-hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
+hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck, int coupling)
 {
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     const size_t m = ns <= hg->cap ? ns : 0;
@@ -681,12 +729,13 @@ hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
         st = hf_ckpt_put(ck, "hgas.hemi", hg->s_hemi, m * HF_HEMI_N * sizeof(double));
     if (st == HF_OK)
         st = hf_gas_save(hg->gas, ck);
-    if (st == HF_OK)
+    if (st == HF_OK && coupling)
         st = hf_coupling_save(hg->cpl, ck);
     return st;
 }
 
-hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf_diag *diag)
+hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, int coupling,
+                             hf_diag *diag)
 {
     struct hf_hopper_gas_run run;
     hf_status st = hf_ckpt_get_exact(ck, "hgas.run", &run, sizeof run, diag);
@@ -706,7 +755,7 @@ hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf
         st = hf_ckpt_get_exact(ck, "hgas.hemi", hg->s_hemi, ns * HF_HEMI_N * sizeof(double), diag);
     if (st == HF_OK)
         st = hf_gas_load(hg->gas, ck, diag);
-    if (st == HF_OK)
+    if (st == HF_OK && coupling)
         st = hf_coupling_load(hg->cpl, ck, diag);
     if (st != HF_OK)
         return st;

@@ -72,6 +72,7 @@ typedef struct hf_hopper_gas {
     double *s_slice;        /* per sample 2 slice_n[0] slice_n[1] values: u_x, u_z (interstitial) */
     double *s_hemi;         /* per sample HF_HEMI_N values inside the free-fall hemisphere
                                (enum hf_hemi_value) */
+    hf_coupling_stats cstats; /* the coupling's counters over all ranks, for the summary */
 } hf_hopper_gas;
 
 /* Build the grid, gas and coupling for the hopper geometry g (lengths in m) from cfg ([gas]
@@ -110,12 +111,18 @@ hf_status hf_hopper_gas_write_vtk(const hf_hopper_gas *hg, const char *path, hf_
  * the share of solid cells around each point. */
 hf_status hf_hopper_gas_write_slice(const hf_hopper_gas *hg, size_t k0, size_t k1,
                                     const char *path, hf_diag *diag);
-/* summary.json members (after the case's own). */
+/* The coupling's counters summed over the ranks (tau_min, tau_max: over all); collective. */
+hf_coupling_stats hf_hopper_gas_coupling_stats(const hf_hopper_gas *hg);
+/* summary.json members (after the case's own; the coupling's counters from hg->cstats, set
+ * by the caller with hf_hopper_gas_coupling_stats). */
 struct hf_json;
 void hf_hopper_gas_summary(const hf_hopper_gas *hg, struct hf_json *j);
-/* Checkpoint records "hgas.*", "gas.*", "cpl.*" (ns samples). */
-hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, struct hf_ckpt *ck);
+/* Checkpoint records "hgas.*", "gas.*" (ns samples) and, with coupling = 1, "cpl.*" (on
+ * several ranks the coupling's records go into each rank's image instead:
+ * hf_coupling_save/load there). */
+hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, struct hf_ckpt *ck,
+                             int coupling);
 hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const struct hf_ckpt *ck,
-                             hf_diag *diag);
+                             int coupling, hf_diag *diag);
 
 #endif

@@ -55,6 +55,7 @@
 #include "cases/gas_cases.h"
 
 #include "dem/dem.h"
+#include "par/par.h"
 #include "io/json.h"
 
 #include <math.h>
@@ -257,6 +258,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
      * limit, until the next gas step: with cells of tens of d that is ~ tau) */
     if (!(cfg->gas.force_interval > 0.0))
         cp.hold = 1;
+    cp.distributed = hf_par_size() > 1; /* the sphere on rank 0 only (below) */
     if (st == HF_OK)
         st = hf_coupling_init(&cpl, &grid, &cp, NULL);
     if (st != HF_OK) {
@@ -277,7 +279,12 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     }
     s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
     const double zero[3] = {0.0, 0.0, 0.0};
-    st = hf_dem_add_particle(&s, x0, zero, zero, d, rho_p, NULL);
+    /* on several MPI ranks the sphere is rank 0's; every rank holds and steps the same gas
+     * (the coupling sums the ranks' volumes and drag: rank 0's and nothing) and records the
+     * sphere's state, which rank 0 sends after each step */
+    const int mine = hf_par_rank() == 0;
+    if (mine)
+        st = hf_dem_add_particle(&s, x0, zero, zero, d, rho_p, NULL);
     if (st != HF_OK)
         goto done;
 
@@ -294,6 +301,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     r->vz[0] = 0.0;
     vg[0] = 0.0;
     r->ns = 1;
+    double xs[3] = {x0[0], x0[1], x0[2]}; /* the sphere's position, on every rank */
     long done_steps = 0;
     while (done_steps < total && st == HF_OK) {
         const long nst = hf_gascase_steps_per_gas_step(cfg, gas, r->dt, r->vt_pred,
@@ -315,7 +323,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
         for (long k = 0; k < nst && st == HF_OK; k++) {
             st = hf_dem_run(&s, 1, diag);
-            if (st == HF_OK && s.p.n != 1) {
+            if (st == HF_OK && s.p.n != (size_t)mine) {
                 hf_diag_error(diag,
                               "settling: the sphere left the gas box at t = %g s, %.4g times "
                               "as fast on average as the drag law's v_t = %g m/s; the gas "
@@ -324,11 +332,20 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
                               s.time, (span - start) / (r->vt_pred * s.time), r->vt_pred, h / d, HF_SETTLING_CELL_AUTO);
                 st = HF_EINVAL;
             }
+            /* the sphere's state (and rank 0's status) on every rank */
+            double rec[7] = {(double)st, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+            if (mine && s.p.n == 1)
+                for (int q = 0; q < 3; q++)
+                    rec[1 + q] = s.p.v[q], rec[4 + q] = s.p.x[q];
+            hf_par_bcast(rec, sizeof rec, 0);
+            if (st == HF_OK && rec[0] != (double)HF_OK)
+                st = (hf_status)rec[0];
             if (st != HF_OK)
                 break;
             r->t[r->ns] = s.time;
-            r->vz[r->ns] = s.p.v[2];
-            vg[r->ns] = hf_contact_dot3(s.p.v, ghat);
+            r->vz[r->ns] = rec[3];
+            vg[r->ns] = hf_contact_dot3(rec + 1, ghat);
+            memcpy(xs, rec + 4, sizeof xs);
             r->ns++;
         }
         done_steps += nst;
@@ -350,8 +367,8 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
                 break;
             }
         double u[3];
-        r->eps_particle = hf_coupling_eps_at(cpl, s.p.x);
-        if (hf_coupling_gas_at(cpl, s.p.x, u, NULL, NULL) == HF_OK)
+        r->eps_particle = hf_coupling_eps_at(cpl, xs);
+        if (hf_coupling_gas_at(cpl, xs, u, NULL, NULL) == HF_OK)
             r->u_gas = hf_contact_dot3(u, ghat);
     }
     free(vg);

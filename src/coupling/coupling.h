@@ -212,6 +212,11 @@ typedef struct hf_coupling_params {
                                of the shortest m / (q dc/dq) (default 0.05) */
     int threads;            /* OpenMP threads of the particle loops (0: the OpenMP default;
                                serial below 2048 particles) */
+    int distributed;        /* 1: the particles are split over the MPI ranks of the run (each
+                               rank hands its own), the gas is the same on every rank: the
+                               solid volumes and the drag on the vertices are summed over the
+                               ranks (hf_par_sum: bitwise the same on all); 0 (default): one
+                               rank's particles are all of them */
 } hf_coupling_params;
 
 void hf_coupling_params_default(hf_coupling_params *par);
@@ -291,10 +296,6 @@ void hf_coupling_resume(hf_coupling *c);
 struct hf_ckpt;
 hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck);
 hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *diag);
-
-/* Nonzero when some evaluation since the last reset had a DEM step that resolves neither the
- * drag relaxation nor its equilibrium (stats.neither or stats.rot_neither > 0). */
-int hf_coupling_step_warning(const hf_coupling *c);
 
 /* The force density on the gas vertices for hf_gas_set_forces, from the drag impulses
  * accumulated since the last call (then cleared): f_g = beta u' + f_explicit with

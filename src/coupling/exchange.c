@@ -53,6 +53,7 @@
  */
 #include "coupling/coupling_internal.h"
 #include "io/checkpoint.h"
+#include "par/par.h"
 
 #include <math.h>
 #ifdef _OPENMP
@@ -236,6 +237,8 @@ const double *hf_coupling_eps(const hf_coupling *c) { return c->eps; }
 hf_status hf_coupling_voidage(hf_coupling *c, const hf_particles *p, double *eps)
 {
     hf_voidage_solid_volume(&c->grid, c->par.kernel, p, c->excl, c->vs, &c->stats.voidage);
+    if (c->par.distributed) /* every rank's particles, on every rank */
+        hf_par_sum(c->vs, c->grid.n_cells);
     hf_voidage_from_volume(&c->grid, c->vs, c->phi, c->par.eps_min, c->eps, &c->stats.voidage);
     c->eps_version++;
     for (size_t i = 0; i < c->grid.n_cells; i++)
@@ -818,8 +821,12 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
         all_forces(c, p, f, first, NULL, NULL, f); /* no memory to hold: every step */
         return;
     }
-    /* new particles (ids are never reused) are evaluated at once */
-    if (first || h->next_id != p->next_id || h->left <= 0 ||
+    /* new particles (ids are never reused) and, on several ranks, particles that arrived
+     * from another rank are evaluated at once */
+    int missing = 0;
+    if (c->par.distributed)
+        for (size_t i = 0; i < p->n && !missing; i++) missing = hold_find(c, p, i) == NULL;
+    if (first || missing || h->next_id != p->next_id || h->left <= 0 ||
         h->gas_steps != hf_gas_get_stats(c->gas)->steps || h->gas_time != hf_gas_time(c->gas) ||
         h->eps_version != c->eps_version)
         hold_evaluate(c, p);
@@ -897,16 +904,16 @@ void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, doubl
 
 void hf_coupling_set_threads(hf_coupling *c, int threads) { c->par.threads = threads; }
 
-int hf_coupling_step_warning(const hf_coupling *c)
-{
-    return c->stats.neither > 0 || c->stats.rot_neither > 0;
-}
-
 hf_status hf_coupling_gas_forces(hf_coupling *c, double *f_explicit, double *beta)
 {
     const hf_cfd_grid *g = &c->grid;
     const size_t nv = g->n_vertices;
     if (c->held) hold_flush(c);
+    if (c->par.distributed) { /* every rank's drag, on every rank (t_acc is the same on all:
+                                 each rank's hooks run at every DEM step) */
+        hf_par_sum(c->imp, 3 * nv);
+        hf_par_sum(c->bsum, nv);
+    }
     const double T = c->t_acc;
     if (c->gas && T > 0.0) hf_gas_copy_velocity(c->gas, c->uvert);
     else memset(c->uvert, 0, 3 * nv * sizeof(double));

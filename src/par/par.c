@@ -96,21 +96,58 @@ int hf_par_active(void) { return started; }
 double hf_par_comm_seconds(void) { return comm_s; }
 void hf_par_add_comm_seconds(double s) { comm_s += s; }
 
-void hf_par_sum(double *v, int n)
+/* Long arrays: a reduce-scatter and an allgather with O(n) memory a rank. Rank q owns the
+ * chunk [q n / R, (q + 1) n / R); every rank sends it its part of that chunk (MPI_Alltoallv),
+ * q adds the R parts in rank order (the same arithmetic as the short path, so the same bits)
+ * and the chunks are gathered back to every rank. */
+static void sum_long_array(double *v, size_t n)
 {
-    if (size_ == 1 || n <= 0)
+    const size_t R = (size_t)size_;
+    int *cnt = malloc(4 * R * sizeof *cnt);
+    const size_t lo = n * (size_t)rank_ / R, mine = n * (size_t)(rank_ + 1) / R - lo;
+    double *parts = malloc((mine ? mine : 1) * R * sizeof *parts);
+    if (!cnt || !parts)
+        hf_par_abort(1);
+    int *off = cnt + R, *rcnt = cnt + 2 * R, *roff = cnt + 3 * R;
+    for (size_t q = 0; q < R; q++) {
+        const size_t a = n * q / R, b = n * (q + 1) / R;
+        cnt[q] = (int)(b - a);
+        off[q] = (int)a;
+        rcnt[q] = (int)mine;
+        roff[q] = (int)(q * mine);
+    }
+    MPI_Alltoallv(v, cnt, off, MPI_DOUBLE, parts, rcnt, roff, MPI_DOUBLE, comm_);
+    for (size_t k = 0; k < mine; k++) {
+        double s = 0.0;
+        for (size_t r = 0; r < R; r++)
+            s += parts[r * mine + k];
+        v[lo + k] = s;
+    }
+    MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DOUBLE, v, cnt, off, MPI_DOUBLE, comm_);
+    free(parts);
+    free(cnt);
+}
+
+void hf_par_sum(double *v, size_t n)
+{
+    if (size_ == 1 || n == 0)
         return;
     const double t0 = hf_clock_seconds();
-    double stack[64 * 4], *all = (size_t)n * (size_t)size_ <= sizeof stack / sizeof *stack
+    if (n * (size_t)size_ > 4096 && n < (size_t)1 << 30) {
+        sum_long_array(v, n);
+        comm_s += hf_clock_seconds() - t0;
+        return;
+    }
+    double stack[64 * 4], *all = n * (size_t)size_ <= sizeof stack / sizeof *stack
                                      ? stack
-                                     : malloc((size_t)n * (size_t)size_ * sizeof *all);
+                                     : malloc(n * (size_t)size_ * sizeof *all);
     if (!all)
         hf_par_abort(1);
-    MPI_Allgather(v, n, MPI_DOUBLE, all, n, MPI_DOUBLE, comm_);
-    for (int k = 0; k < n; k++) {
+    MPI_Allgather(v, (int)n, MPI_DOUBLE, all, (int)n, MPI_DOUBLE, comm_);
+    for (size_t k = 0; k < n; k++) {
         double s = 0.0;
         for (int r = 0; r < size_; r++)
-            s += all[(size_t)r * (size_t)n + (size_t)k];
+            s += all[(size_t)r * n + k];
         v[k] = s;
     }
     if (all != stack)

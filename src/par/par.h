@@ -37,8 +37,10 @@ void hf_par_world_barrier(void);
 /* 1 on every rank of the world when flag is non-zero on any. */
 int hf_par_world_any(int flag);
 
-/* In place over all ranks: v[0..n) summed in rank order, maxima, minima, integer sums. */
-void hf_par_sum(double *v, int n);
+/* In place over all ranks: v[0..n) summed in rank order (bitwise the same on every rank, and
+ * the same bits whatever n: long arrays go through a reduce-scatter with O(n) memory), maxima,
+ * minima, integer sums. */
+void hf_par_sum(double *v, size_t n);
 void hf_par_max(double *v, int n);
 void hf_par_min(double *v, int n);
 void hf_par_sum_long(long *v, int n);

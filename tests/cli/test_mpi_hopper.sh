@@ -77,13 +77,9 @@ assert c["particles_initial"] == c["particles_discharged"] + c["particles_remain
 assert abs(c["discharge_time"] - a["discharge_time"]) < 0.01 and c["discharge_time"] > 0.59
 PY
 # what does not run on several ranks yet says so, with status 2
-out=$("${MPIRUN[@]}" -np 2 "$HF" run "${small[@]}" --set gas.enabled=yes --out "$tmp/g" 2>&1); rc=$?
-grep -q "gas.enabled = yes: the gas runs on one MPI rank so far" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "gas on 2 ranks: rc=$rc $out"
 out=$("${MPIRUN[@]}" -np 2 "$HF" analyse "$tmp/g" 2>&1); rc=$?
 grep -q "hopperflow analyse runs on one MPI rank" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "analyse on 2 ranks: rc=$rc $out"
-# (the sweep runs under mpirun: its groups, test_mpi_sweep.sh; gas with several ranks a run
-# is refused)
-out=$("${MPIRUN[@]}" -np 2 "$HF" sweep --preset tiny --ranks-per-run 2 --out "$tmp/w" 2>&1); rc=$?
-grep -q "the hopper with gas runs on one rank so far; use --ranks-per-run 1, or --gas off" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "sweep in gas on 2 ranks a run: rc=$rc $out"
+# (the sweep runs under mpirun: its groups, test_mpi_sweep.sh; the hopper in gas on several
+# ranks: test_mpi_hopper_gas.sh; the other gas cases: test_mpi_gas_cases.sh)
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
