@@ -547,22 +547,28 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     hf_fluidised_bed_result *r = calloc(1, sizeof *r);
     if (!r)
         return 1;
+    /* (on several MPI ranks rank 0 reports and writes; every rank holds the results) */
+    const int root = hf_par_rank() == 0;
     hf_cli_progress_state pst = {0.0};
-    hf_run_control ctl = {hf_cli_install_signals(), hf_cli_progress, &pst, 1.0};
+    hf_run_control ctl = {hf_cli_install_signals(), root ? hf_cli_progress : NULL, &pst, 1.0};
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
     const double wall_s = hf_clock_seconds() - t0;
-    if (r->stages_done > 0 || st != HF_EINVAL)
+    if (root && (r->stages_done > 0 || st != HF_EINVAL))
         fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     if (st == HF_EINTERRUPTED)
         hf_diag_error(&diag, "interrupted: the velocities done so far are written");
-    if (r->stages_done > 0 && rc != 2 &&
+    if (root && r->stages_done > 0 && rc != 2 &&
         hf_fluidised_bed_write(cfg, r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    flush_diag(&diag);
-    const int pic = r->stages_done > 0 && rc != 2 && cfg->output.plots && draw_fluidised(out);
-    if (r->stages_done > 0 && rc != 2) {
+    if (root || (rc && st != HF_EINTERRUPTED))
+        flush_diag(&diag);
+    hf_diag_free(&diag);
+    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    const int pic = root && r->stages_done > 0 && rc != 2 && cfg->output.plots &&
+                    draw_fluidised(out);
+    if (root && r->stages_done > 0 && rc != 2) {
         printf("fluidised bed    %ld particles of %g m, %g kg/m^3; column %.4g m square, cells "
                "%d x %d x %d of %g m; packed %.4g m, voidage %.4f\n",
                r->particles, r->d, r->rho_p, sqrt(r->area), r->n[0], r->n[1], r->n[2], r->h,
@@ -657,16 +663,6 @@ int hf_cmd_run(int argc, char **argv)
     }
     if (restart && bed) {
         fprintf(stderr, "error: give --restart or --bed, not both\n");
-        return 2;
-    }
-    static const char *const case_names[] = {"hopper", "box", "settling", "fixed_bed",
-                                             "fluidised_bed"};
-    if (hf_par_size() > 1 && cfg.case_.type == HF_CASE_FLUIDISED_BED) {
-        if (hf_par_rank() == 0)
-            fprintf(stderr, "error: %s: [case] type = %s runs on one MPI rank so far (the "
-                            "other cases run on several); run it without mpirun or with -np "
-                            "1\n",
-                    cc.file ? cc.file : "the default case", case_names[cfg.case_.type]);
         return 2;
     }
     switch (cfg.case_.type) {

@@ -425,6 +425,7 @@ hf_status hf_fixed_bed_write(const hf_config *cfg, const hf_fixed_bed_result *r,
     hf_json_int(&j, "gas_steps", r->gas_steps);
     hf_json_int(&j, "pressure_iterations", r->iterations);
     hf_json_number(&j, "wall_seconds", wall_seconds);
+    hf_json_int(&j, "ranks", hf_par_size());
     if (hf_json_finish(&j)) {
         hf_diag_error(diag, "%s: cannot write", path);
         return HF_EIO;

@@ -85,6 +85,8 @@
 #include "cases/packing.h"
 
 #include "dem/dem.h"
+#include "par/domain.h"
+#include "par/par.h"
 #include "io/json.h"
 #include "io/vtk.h"
 
@@ -284,6 +286,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     hf_dem s;
     hf_dem_init(&s, 6);
     s.threads = threads;
+    hf_domain *dom = NULL; /* on several MPI ranks: the DEM's slabs along the column */
     hf_gas *gas = NULL;
     hf_coupling *cpl = NULL;
     hf_cfd_grid grid;
@@ -303,6 +306,20 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         zsum += s.p.x[3 * i + 2];
     r->packed_height = 2.0 * zsum / (double)s.p.n;
     r->packed_voidage = 1.0 - (double)s.p.n * vp / (r->area * r->packed_height);
+    /* On several MPI ranks every rank poured the same bed (the same seed, the same DEM): the
+     * first build keeps each rank's own (slabs along z, as in the hopper), the coupling sums
+     * the ranks' volumes and drag, and every rank holds and solves the same gas. */
+    if (hf_par_size() > 1) {
+        if (!(dom = hf_domain_new())) {
+            st = HF_ENOMEM;
+            goto done;
+        }
+        hf_domain_attach(dom, &s, 1);
+        s.ready = 0;
+        st = hf_dem_prepare(&s, diag); /* (the build that splits the bed; forces again below) */
+        if (st != HF_OK)
+            goto done;
+    }
 
     /* the gas: from the floor (the inflow face: the distributor) to 2 cells above the lid */
     const int above = 2;
@@ -325,6 +342,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, r->dt, &cp);
     cp.threads = threads;
+    cp.distributed = dom != NULL;
     r->drag = cp.drag;
     if (st == HF_OK)
         st = hf_coupling_init(&cpl, &grid, &cp, NULL);
@@ -381,28 +399,34 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                 st = hf_dem_run(&s, 1, diag);
                 fw += wall_load(&s, zcol, r->kn);
             }
-            fw /= (double)nst;
-            if (st == HF_OK && s.p.n != (size_t)r->particles) {
+            /* one sample: the particle sums (and the floor's load) over the ranks */
+            double ps[7] = {fw / (double)nst, 0.0, 0.0, 0.0, 0.0, 0.0, (double)s.p.n};
+            for (size_t i = 0; i < s.p.n; i++) {
+                ps[1] += s.p.x[3 * i + 2];
+                for (int k = 0; k < 3; k++) {
+                    ps[2 + k] += s.p.v[3 * i + k];
+                    ps[5] += s.p.v[3 * i + k] * s.p.v[3 * i + k];
+                }
+            }
+            if (dom) {
+                st = hf_par_any(st != HF_OK) && st == HF_OK ? HF_ECONVERGE : st;
+                hf_par_sum(ps, 7);
+            }
+            fw = ps[0];
+            const size_t n = (size_t)ps[6];
+            if (st == HF_OK && n != (size_t)r->particles) {
                 hf_diag_error(diag, "fluidised_bed: %ld particles left the column at U = %g m/s",
-                              r->particles - (long)s.p.n, sg->U);
+                              r->particles - (long)n, sg->U);
                 st = HF_ECONVERGE;
             }
             if (st != HF_OK)
                 break;
-            /* one sample */
             double fl[6];
             hf_gas_boundary_flux(gas, fl);
-            double zs = 0.0, vm[3] = {0.0, 0.0, 0.0}, v2 = 0.0;
-            const size_t n = s.p.n;
-            for (size_t i = 0; i < n; i++) {
-                zs += s.p.x[3 * i + 2];
-                for (int k = 0; k < 3; k++) {
-                    vm[k] += s.p.v[3 * i + k];
-                    v2 += s.p.v[3 * i + k] * s.p.v[3 * i + k];
-                }
-            }
+            const double zs = ps[1], v2 = ps[5];
+            double vm[3];
             for (int k = 0; k < 3; k++)
-                vm[k] /= (double)n;
+                vm[k] = ps[2 + k] / (double)n;
             /* at the distributor: the two lowest layers extrapolated to the face */
             const double p_dist = 1.5 * layer_pressure(gas, 0, rho, cfg->run.gravity) -
                                   0.5 * layer_pressure(gas, 1, rho, cfg->run.gravity);
@@ -432,7 +456,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             memcpy(row + 2, sample, S_N * sizeof *sample);
             const int it = hf_gas_get_stats(gas)->iterations;
             r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
-            if (ctl && ctl->stop && *ctl->stop) {
+            if (ctl && ctl->stop && (dom ? hf_par_any(*ctl->stop) : *ctl->stop)) {
                 st = HF_EINTERRUPTED;
                 break;
             }
@@ -512,10 +536,12 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     }
     r->run_time = s.time - t_run0;
     r->steps = s.step;
-    const hf_coupling_stats *cs = hf_coupling_get_stats(cpl);
-    r->drag_neither = cs->particles > 0 ? (double)(cs->neither + cs->rot_neither) /
-                                              (double)cs->particles
-                                        : 0.0;
+    {
+        const hf_coupling_stats *cs = hf_coupling_get_stats(cpl);
+        long cn[2] = {cs->neither + cs->rot_neither, cs->particles};
+        hf_par_sum_long(cn, 2); /* over the ranks */
+        r->drag_neither = cn[1] > 0 ? (double)cn[0] / (double)cn[1] : 0.0;
+    }
     if (r->stages_done > 0) {
         /* the correlations and the curve's U_mf */
         r->umf_wen_yu = hf_drag_wen_yu_umf(rho, eta, d, rho_p, g);
@@ -536,8 +562,15 @@ done:
     hf_gas_free(gas);
     hf_coupling_free(cpl);
     hf_cfd_grid_free(&grid);
-    r->bed = s.p; /* the last state, for the VTK file */
-    hf_particles_init(&s.p, 0);
+    if (dom) { /* the last state of every rank's particles, on rank 0 */
+        if (hf_domain_gather(&s, &r->bed, 0) != HF_OK && st == HF_OK)
+            st = HF_ENOMEM;
+        hf_domain_free(dom);
+        s.dom = NULL;
+    } else {
+        r->bed = s.p; /* the last state, for the VTK file */
+        hf_particles_init(&s.p, 0);
+    }
     hf_dem_free(&s);
     return st;
 }
@@ -677,6 +710,7 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     }
     hf_json_end_array(&j);
     hf_json_number(&j, "wall_seconds", wall_seconds);
+    hf_json_int(&j, "ranks", hf_par_size());
     if (hf_json_finish(&j)) {
         hf_diag_error(diag, "%s: cannot write", path);
         return HF_EIO;

@@ -438,6 +438,7 @@ hf_status hf_settling_write(const hf_config *cfg, const hf_settling_result *r, c
     hf_json_int(&j, "gas_steps", r->gas_steps);
     hf_json_int(&j, "pcg_iterations_max", r->pcg_max);
     hf_json_number(&j, "wall_seconds", wall_seconds);
+    hf_json_int(&j, "ranks", hf_par_size());
     if (hf_json_finish(&j)) {
         hf_diag_error(diag, "%s: cannot write", path);
         return HF_EIO;

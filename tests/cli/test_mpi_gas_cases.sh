@@ -7,8 +7,10 @@
 #     only, so it is round-off; the difference is printed), and the model's prediction too;
 #   - settling (a 20 um sphere, Stokes regime; rank 0 owns it): the terminal velocity on 2
 #     ranks equal to the one-rank run's to 1e-6;
-#   - the fluidised bed is refused under mpirun with status 2 (its free particles need the
-#     DEM's decomposition in that case).
+#   - fluidised bed (the plateau case of test_run_fluidised_bed.sh: 1200 particles of 0.1 mm
+#     sand above minimum fluidisation) on 2 ranks, the DEM in slabs along the column: the
+#     pressure drop equals the bed's buoyant weight per area within 2 % and the one-rank
+#     run's within 0.5 %, every particle in the bed's VTK file.
 set -u
 HF=${1:?usage: test_mpi_gas_cases.sh path/to/hopperflow}
 tmp=$(mktemp -d); [[ -n ${KEEP:-} ]] || trap 'rm -rf "$tmp"' EXIT
@@ -45,7 +47,25 @@ r = s2["terminal_velocity"] / s1["terminal_velocity"] - 1
 print(f"settling on 2 ranks: v_t = {s2['terminal_velocity']:.10g} m/s, {r:.1e} from one rank's")
 assert abs(r) < 1e-6, r
 PY
-out=$("${MPIRUN[@]}" -np 2 "$HF" run "$HF_SOURCE_DIR/examples/fluidised_bed.ini" --out "$tmp/fl" 2>&1); rc=$?
-grep -q "type = fluidised_bed runs on one MPI rank so far" <<<"$out" && [[ $rc -eq 2 ]] && ok || bad "fluidised bed on 2 ranks: rc=$rc $out"
+FL=(--set case.type=fluidised_bed --set particles.diameter=1e-4 --set particles.density=2650
+    --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0
+    --set output.plots=no --threads 1 --set box.lo=0,0,0 --set box.hi=0.00256,0.00032,0.00128
+    --set gas.superficial_velocity=0.025 --set fluidised_bed.stage_time=0.15)
+"$HF" run "${FL[@]}" --out "$tmp/b1" >"$tmp/b1.out" 2>&1 && ok || bad "fluidised bed, one rank: $(tail -3 "$tmp/b1.out")"
+"${MPIRUN[@]}" -np 2 "$HF" run "${FL[@]}" --out "$tmp/b2" >"$tmp/b2.out" 2>&1 && ok || bad "fluidised bed, 2 ranks: $(tail -3 "$tmp/b2.out")"
+/usr/bin/python3 - "$tmp" <<'PY' && ok || bad "the fluidised bed across ranks"
+import json, math, re, sys
+t = sys.argv[1]
+a, b = (json.load(open(f"{t}/b{np}/summary.json")) for np in (1, 2))
+assert b["ranks"] == 2 and b["particles"] == a["particles"] > 1000
+d, n = b["particle_diameter"], b["particles"]
+W = (b["particle_density"] - b["gas_density"]) * b["gravity"] * n * math.pi * d**3 / 6 / b["column_area"]
+r, r1 = b["pressure_drop"] / W, a["pressure_drop"] / W
+print(f"fluidised bed on 2 ranks: dp/W = {r:.4f} +- {b['pressure_drop_stderr'] / W:.4f} "
+      f"(one rank {r1:.4f}), voidage {b['bed_voidage']:.4f} (one rank {a['bed_voidage']:.4f})")
+assert abs(r - 1) < 0.02 and abs(r / r1 - 1) < 5e-3, (r, r1)
+vtp = open(f"{t}/b2/bed.vtp", "rb").read()
+assert int(re.search(rb'NumberOfPoints="(\d+)"', vtp).group(1)) == n
+PY
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]
