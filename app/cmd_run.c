@@ -457,6 +457,8 @@ static int run_settling(const hf_config *cfg, const char *out)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_settling_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
+    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
+        hf_diag_error(&diag, "settling: %s", hf_status_message(st));
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
     const int root = hf_par_rank() == 0;
@@ -495,6 +497,8 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fixed_bed_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
+    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
+        hf_diag_error(&diag, "fixed_bed: %s", hf_status_message(st));
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
     const int root = hf_par_rank() == 0;
@@ -554,6 +558,8 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
     const double wall_s = hf_clock_seconds() - t0;
+    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
+        hf_diag_error(&diag, "fluidised_bed: %s", hf_status_message(st));
     if (root && (r->stages_done > 0 || st != HF_EINVAL))
         fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;

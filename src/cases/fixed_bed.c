@@ -231,6 +231,15 @@ hf_status hf_fixed_bed_run(const hf_config *cfg, hf_fixed_bed_result *r, hf_diag
         return HF_EINVAL;
     }
     r->U_target = cfg->gas.superficial_velocity;
+    {
+        const double vp = M_PI / 6.0 * r->d * r->d * r->d;
+        const double A = (double)r->n[0] * r->n[1] * h * h;
+        if (hf_gascase_check_memory("fixed_bed",
+                                    (double)r->n[0] * r->n[1] * (ceil(H_target / h) + 7.0),
+                                    cfg->fill.solid_fraction * A * H_target / vp, h,
+                                    diag) != HF_OK)
+            return HF_EINVAL;
+    }
 
     hf_dem s;
     hf_dem_init(&s, 6);

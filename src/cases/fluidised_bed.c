@@ -266,7 +266,18 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     const double W[2] = {r->n[0] * h, r->n[1] * h};
     r->area = W[0] * W[1];
     const double vp = M_PI / 6.0 * d * d * d;
-    const long np = (long)floor(cfg->fill.solid_fraction * r->area * H_target / vp + 0.5);
+    const double np_d = floor(cfg->fill.solid_fraction * r->area * H_target / vp + 0.5);
+    {
+        const double zc = fmax(cfg->fluidised_bed.column_height > 0.0
+                                   ? hf_config_length(cfg, cfg->fluidised_bed.column_height)
+                                   : 3.0 * H_target,
+                               np_d * vp / (0.3 * r->area) + 2.0 * d);
+        if (hf_gascase_check_memory("fluidised_bed",
+                                    (double)r->n[0] * r->n[1] * (ceil(zc / h) + 2.0), np_d, h,
+                                    diag) != HF_OK)
+            return HF_EINVAL;
+    }
+    const long np = (long)np_d;
     if (np < 1) {
         hf_diag_error(diag, "fluidised_bed: the bed would hold no particle");
         return HF_EINVAL;

@@ -37,6 +37,11 @@ void hf_gascase_json_drag(const hf_config *cfg, struct hf_json *j);
  * box's height as the target bed height; else 3 x 3 cells of hf_gascase_cell_size and
  * auto_cells_high cells. Sets n[0], n[1], *h; returns the target bed height, m. */
 double hf_gascase_column(const hf_config *cfg, double auto_cells_high, int n[2], double *h);
+/* Refuse (HF_EINVAL, a message naming gas.cell_size and the box) a gas grid of `cells` cells
+ * of side h with `particles` particles that would not fit in this machine's memory (the
+ * costs of src/core/sysmem.h) or that has more than 2e9 cells; who names the case. */
+hf_status hf_gascase_check_memory(const char *who, double cells, double particles, double h,
+                                  hf_diag *diag);
 
 /* ---- settling: one sphere falling from rest in still gas in a closed box ---------------- */
 typedef struct hf_settling_result {

@@ -11,6 +11,7 @@
  */
 #include "cases/gas_cases.h"
 
+#include "core/sysmem.h"
 #include "io/json.h"
 
 #include <math.h>
@@ -99,11 +100,28 @@ double hf_gascase_column(const hf_config *cfg, double auto_cells_high, int n[2],
     *h = hf_gascase_cell_size(cfg);
     if (hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) {
         const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
-        n[0] = (int)fmax(1.0, floor(wx / *h + 0.5));
+        /* (at most 1e7 across: hf_gascase_check_memory refuses what is beyond any machine) */
+        n[0] = (int)fmin(1e7, fmax(1.0, floor(wx / *h + 0.5)));
         *h = wx / n[0];
-        n[1] = (int)fmax(1.0, floor(wy / *h + 0.5));
+        n[1] = (int)fmin(1e7, fmax(1.0, floor(wy / *h + 0.5)));
         return cfg->box.hi[2] - cfg->box.lo[2];
     }
     n[0] = n[1] = 3;
     return auto_cells_high * *h;
+}
+
+hf_status hf_gascase_check_memory(const char *who, double cells, double particles, double h,
+                                  hf_diag *diag)
+{
+    const double need =
+        HF_MEM_PER_GAS_CELL * cells + HF_MEM_PER_PARTICLE * particles + HF_MEM_PROGRAM;
+    double have;
+    if (hf_memory_exceeds(need, &have) || cells > 2e9) {
+        hf_diag_error(diag, "%s: %.3g gas cells of gas.cell_size = %g m and %.3g particles "
+                            "need about %.3g GB; this machine has %.3g GB: raise gas.cell_size "
+                            "or shrink box.lo/box.hi",
+                      who, cells, h, particles, need / 1e9, have / 1e9);
+        return HF_EINVAL;
+    }
+    return HF_OK;
 }

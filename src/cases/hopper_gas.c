@@ -118,6 +118,22 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
                       below, -g->kill_z, -g->kill_z);
         return HF_EINVAL;
     }
+    /* the grid's size first (in doubles: a tiny gas.cell_size must be refused before
+     * anything loops over its cells), with the larger of the two parities across */
+    {
+        const double nxd = ceil(g->D / h - 1e-9) + 1.0;
+        const double nzd = ceil(below / h - 1e-9) + 1.0 + ceil(g->lid / h - 1e-9);
+        const double cells_all = nxd * nxd * nzd;
+        const double need = HF_MEM_PER_GAS_CELL * cells_all + g->fill_bytes + HF_MEM_PROGRAM;
+        double have;
+        if (hf_memory_exceeds(need, &have) || cells_all > 2e9) {
+            hf_diag_error(diag, "gas: %.0f x %.0f x %.0f cells of gas.cell_size = %g m with "
+                                "the particles need about %.3g GB; this machine has %.3g GB: "
+                                "raise gas.cell_size",
+                          nxd, nxd, nzd, h, need / 1e9, have / 1e9);
+            return HF_EINVAL;
+        }
+    }
     /* across: both parities, the one whose orifice area is closer to pi R0^2 */
     int nx = (int)ceil(g->D / h - 1e-9);
     const int nx_other = nx + 1;
@@ -137,18 +153,6 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     const int n_below = (int)ceil(below / h - 1e-9);
     const int n_in = (int)ceil(g->lid / h - 1e-9);
     const int n[3] = {nx, nx, n_below + 1 + n_in};
-    {
-        const double cells_all = (double)n[0] * n[1] * n[2];
-        const double need = HF_MEM_PER_GAS_CELL * cells_all + g->fill_bytes + HF_MEM_PROGRAM;
-        double have;
-        if (hf_memory_exceeds(need, &have) || cells_all > 2e9) {
-            hf_diag_error(diag, "gas: %d x %d x %d cells of gas.cell_size = %g m with the "
-                                "particles need about %.3g GB; this machine has %.3g GB: raise "
-                                "gas.cell_size",
-                          n[0], n[1], n[2], h, need / 1e9, have / 1e9);
-            return HF_EINVAL;
-        }
-    }
     hf_hopper_gas *hg = calloc(1, sizeof *hg);
     if (!hg)
         return HF_ENOMEM;

@@ -200,6 +200,9 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         r->lo[k] = lo[k];
         r->hi[k] = lo[k] + c * h;
     }
+    if (hf_gascase_check_memory("settling", (double)r->n[0] * r->n[1] * r->n[2], 1.0, h,
+                                diag) != HF_OK)
+        return HF_EINVAL;
     /* start on the axis, below the top along g */
     double ghat[3], x0[3];
     for (int k = 0; k < 3; k++)

@@ -77,5 +77,8 @@ out=$("$HF" run "${common[@]}" --set gas.solve=no --out "$tmp/x" 2>&1); rc=$?
 # bad input: gas cells smaller than the spheres
 out=$("$HF" run "${common[@]}" --set gas.cell_size=1e-3 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "smaller than the spheres" <<<"$out" && ok || bad "small cells: rc=$rc $out"
+# a grid beyond the machine's memory: refused at once, before the packing
+out=$(timeout 60 "$HF" run "${common[@]}" --set box.lo=0,0,0 --set box.hi=2,2,2 --set gas.cell_size=2e-3 --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "fixed_bed: .* gas cells of gas.cell_size = 0.002 m and .* particles need about .* GB; this machine has" <<<"$out" && ok || bad "grid beyond memory: rc=$rc $out"
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]

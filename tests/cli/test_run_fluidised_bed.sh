@@ -53,6 +53,8 @@ expect2() {  # name, grep pattern, args...
   out=$("$HF" run "${common[@]}" "$@" --out "$tmp/x" 2>&1); rc=$?
   [[ $rc -eq 2 ]] && grep -q -- "$pat" <<<"$out" && ok || bad "$name: rc=$rc $out"
 }
+expect2 "grid beyond memory" "fluidised_bed: .* gas cells of gas.cell_size = 0.0002 m and .* particles need about .* GB; this machine has" \
+  --set box.lo=0,0,0 --set box.hi=0.2,0.2,0.2 --set gas.cell_size=2e-4
 expect2 "velocities not numbers" "fluidised_bed.velocities = '0.3 fast'" \
   --set fluidised_bed.velocities="0.3 fast"
 expect2 "velocity negative" "fluidised_bed.velocities = 0.3 -0.1 is out of range" \

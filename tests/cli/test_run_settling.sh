@@ -128,6 +128,9 @@ PY
 # bad input: a box too short for the fall, exit 2
 out=$("$HF" run --set case.type=settling --set particles.diameter=2e-5 --set box.lo=0,0,0 --set box.hi=1e-3,1e-3,1e-3 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "box" <<<"$out" && ok || bad "short box: rc=$rc $out"
+# a grid beyond the machine's memory, exit 2 at once
+out=$(timeout 60 "$HF" run --set case.type=settling --set particles.diameter=5e-5 --set gas.cell_size=1e-4 --set box.lo=0,0,0 --set box.hi=0.1,0.1,0.1 --out "$tmp/x" 2>&1); rc=$?
+[[ $rc -eq 2 ]] && grep -q "settling: 1e+09 gas cells of gas.cell_size = 0.0001 m and 1 particles need about" <<<"$out" && ok || bad "grid beyond memory: rc=$rc $out"
 # gas cells below 2 d: the gas dragged along would outrun the auto box's allowance, exit 2
 out=$("$HF" run --set case.type=settling --set particles.diameter=5e-5 --set gas.cell_size=5e-5 --out "$tmp/x" 2>&1); rc=$?
 [[ $rc -eq 2 ]] && grep -q "gas.cell_size = 5e-05 m (1 d) is out of range .* allowed >= 0.0001 m (2 d)" <<<"$out" && ok || bad "cell 1 d: rc=$rc $out"
