@@ -191,7 +191,8 @@ typedef struct hf_config {
                               measure.min_bed_height or the error target is met; box: needed) */
         double max_steps;  /* hopper: most DEM steps of the discharge; 0 = auto (none) */
         double dt;         /* time step, s; 0 = auto (dt_fraction of the contact time) */
-        double dt_fraction; /* auto time step as a fraction of the shortest contact time, 0.02 */
+        double dt_fraction; /* auto time step as a fraction of the shortest contact time;
+                               0 = auto (hf_contact_dt_fraction_auto: 0.05 at e = 0.5) */
         double skin;       /* Verlet skin as a fraction of the largest diameter, default 0.1 */
         double overlap_limit; /* a blow-up above this overlap / smaller diameter; 0 = auto
                                  (max(0.05, 20 particles.max_overlap)) */

@@ -160,10 +160,12 @@ hf_status hf_box_setup(const hf_config *cfg, hf_dem *s, hf_box_info *info, hf_di
                             info->dt, info->tc);
     } else {
         info->dt_auto = 1;
-        info->dt = cfg->run.dt_fraction * info->tc;
-        if (cfg->run.dt_fraction > 0.1)
+        const double f = cfg->run.dt_fraction > 0.0 ? cfg->run.dt_fraction
+                                                    : hf_contact_dt_fraction_auto(&s->law);
+        info->dt = f * info->tc;
+        if (f > 0.1)
             hf_diag_warning(diag, "run.dt_fraction = %g gives dt = %g s > t_c/10 (t_c = %g s)",
-                            cfg->run.dt_fraction, info->dt, info->tc);
+                            f, info->dt, info->tc);
     }
     s->dt = info->dt;
     info->skin = cfg->run.skin * dmax;

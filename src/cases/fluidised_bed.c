@@ -349,7 +349,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     hf_gascase_gas_params(cfg, &gp);
     if (st == HF_OK)
         st = hf_gas_init(&gas, &grid, &gp);
-    r->dt = cfg->run.dt > 0.0 ? cfg->run.dt : cfg->run.dt_fraction * hf_dem_contact_time_min(&s);
+    r->dt = cfg->run.dt > 0.0 ? cfg->run.dt
+                              : (cfg->run.dt_fraction > 0.0 ? cfg->run.dt_fraction
+                                                            : hf_contact_dt_fraction_auto(&s.law)) *
+                                    hf_dem_contact_time_min(&s);
     hf_coupling_params cp;
     hf_gascase_coupling_params(cfg, r->dt, &cp);
     cp.threads = threads;

@@ -178,7 +178,9 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
 
     /* time step from the contact time of the particle (pair m* = m/2) */
     h->tc = hf_contact_time(h->kn, 0.5 * m, h->dem.law.zeta);
-    double dt = cfg->run.dt > 0.0 ? cfg->run.dt : cfg->run.dt_fraction * h->tc;
+    const double dtf = cfg->run.dt_fraction > 0.0 ? cfg->run.dt_fraction
+                                                  : hf_contact_dt_fraction_auto(&h->dem.law);
+    double dt = cfg->run.dt > 0.0 ? cfg->run.dt : dtf * h->tc;
     if (dt > h->tc / 10.0)
         hf_diag_warning(diag, "dt = %g s exceeds a tenth of the contact time t_c = %g s", dt,
                         h->tc);

@@ -75,19 +75,7 @@ void hf_rsa_free(hf_rsa *g)
 
 double hf_fill_dt_fraction(const hf_config *cfg, const hf_contact_law *law)
 {
-    if (cfg->fill.dt_fraction > 0.0)
-        return cfg->fill.dt_fraction;
-    /* With rotation the tangential oscillator of a pair has mass (2/7) m* (solid spheres),
-     * so its damping ratio is zeta_t = ct_frac zeta sqrt(k_n / (k_t 2/7)) (3.5 ct_frac zeta
-     * with the default k_t = 2/7 k_n); a particle with n contacts needs n 2 zeta_t omega dt < 2
-     * with omega dt ~ pi f: f < 1 / (n pi zeta_t), here with n = 8, more contacts than a
-     * particle of a poured frictional bed has. (At f = 0.05 a bed with e = 0.3, zeta_t = 1.25,
-     * never settled: 6 * 2 * 1.25 * pi * 0.05 = 2.4; this rule gives it f = 0.032. The
-     * default bed, e = 0.5, zeta_t = 0.75, settles at f = 0.05 in the same simulated time as
-     * at 1/(12 pi zeta_t) = 0.035, to the same solid fraction: 0.578 and 0.577.) */
-    const double zeta_t =
-        law->kt > 0.0 ? law->ct_frac * law->zeta * sqrt(law->kn / (law->kt * 2.0 / 7.0)) : 0.0;
-    return zeta_t > 0.0 ? fmin(0.05, 1.0 / (8.0 * M_PI * zeta_t)) : 0.05;
+    return cfg->fill.dt_fraction > 0.0 ? cfg->fill.dt_fraction : hf_contact_dt_fraction_auto(law);
 }
 
 hf_status hf_rsa_add_to_dem(const hf_rsa *g, hf_dem *s, double d, double rho)

@@ -182,8 +182,10 @@ const hf_cfg_key hf_cfg_keys[] = {
      NULL},
     {"run", "dt", HF_CFG_REAL_AUTO, F(run.dt), "auto", "s", POS, 0,
      "DEM time step, or auto (dt_fraction of the shortest contact time)", NULL},
-    {"run", "dt_fraction", HF_CFG_REAL, F(run.dt_fraction), "0.02", "", 0.0, 1.0, 0, 1, 0,
-     "auto time step as a fraction of the contact time t_c of the smallest particle", NULL},
+    {"run", "dt_fraction", HF_CFG_REAL_AUTO, F(run.dt_fraction), "auto", "", 0.0, 1.0, 0, 1, 0,
+     "auto time step as a fraction of the contact time t_c of the smallest particle, or auto "
+     "(as fill.dt_fraction: min(0.05, 1/(8 pi zeta_t)), t_c/20 at e = 0.5)",
+     NULL},
     {"run", "skin", HF_CFG_REAL, F(run.skin), "0.1", "", POS, 0,
      "Verlet neighbour-list skin as a fraction of the largest particle diameter", NULL},
     {"run", "overlap_limit", HF_CFG_REAL_AUTO, F(run.overlap_limit), "auto", "", UNIT01, 0,

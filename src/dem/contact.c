@@ -42,3 +42,18 @@ double hf_contact_stiffness_auto(double mass, double delta_max, double v, double
     const double k_f = load / delta_max;
     return k_v > k_f ? k_v : k_f;
 }
+
+double hf_contact_dt_fraction_auto(const hf_contact_law *law)
+{
+    /* With rotation the tangential oscillator of a pair has mass (2/7) m* (solid spheres),
+     * so its damping ratio is zeta_t = ct_frac zeta sqrt(k_n / (k_t 2/7)) (3.5 ct_frac zeta
+     * with the default k_t = 2/7 k_n); a particle with n contacts needs n 2 zeta_t omega dt < 2
+     * with omega dt ~ pi f: f < 1 / (n pi zeta_t), here with n = 8, more contacts than a
+     * particle of a poured frictional bed has. (At f = 0.05 a bed with e = 0.3, zeta_t = 1.25,
+     * never settled: 6 * 2 * 1.25 * pi * 0.05 = 2.4; this rule gives it f = 0.032. The
+     * default bed, e = 0.5, zeta_t = 0.75, settles at f = 0.05 in the same simulated time as
+     * at 1/(12 pi zeta_t) = 0.035, to the same solid fraction: 0.578 and 0.577.) */
+    const double zeta_t =
+        law->kt > 0.0 ? law->ct_frac * law->zeta * sqrt(law->kn / (law->kt * 2.0 / 7.0)) : 0.0;
+    return zeta_t > 0.0 ? fmin(0.05, 1.0 / (8.0 * M_PI * zeta_t)) : 0.05;
+}

@@ -65,6 +65,12 @@ double hf_contact_max_overlap(double kn, double meff, double zeta, double v0);
 /* Stiffness that keeps the largest overlap at delta_max, given a velocity scale v (impacts,
  * k = m v^2 / delta^2, m* = m of a wall impact) and a static load F (k = F / delta), whichever is larger. */
 double hf_contact_stiffness_auto(double mass, double delta_max, double v, double load);
+/* The largest stable step as a fraction of t_c for the explicit tangential damping of a
+ * particle with 8 contacts: min(0.05, 1/(8 pi zeta_t)), zeta_t = ct_frac zeta sqrt(k_n /
+ * (k_t 2/7)) the damping ratio of a pair's tangential oscillator (mass (2/7) m* with
+ * rotation); 0.05 (t_c/20) for e = 0.5, 0.032 for e = 0.3 with the default k_t = 2/7 k_n.
+ * The default of both fill.dt_fraction and run.dt_fraction (docs/validation.md). */
+double hf_contact_dt_fraction_auto(const hf_contact_law *law);
 
 static inline double hf_contact_dot3(const double a[3], const double b[3])
 {

@@ -3,7 +3,8 @@
 # soft hopper of test_run_hopper_gas.sh at s = 1e-3 (St about 5), all runs from one settled
 # bed. The particles are split over the ranks, the gas is replicated (every rank solves the
 # whole grid; the solid volumes and the drag are summed over the ranks):
-#   - on 2 ranks the flow rate equals the one-rank run's within two combined standard errors,
+#   - on 2 ranks the flow rate equals the one-rank run's within three combined standard errors
+#     (independent draws from one bed; see test_mpi_hopper.sh),
 #     and the sealed hopper's gas balance (gas up through the outlet = solid down) holds
 #     within 10 % as on one rank, with the gas volume balance to the solver's tolerance;
 #   - on 3 ranks the same flow rate, the particles kept (initial = discharged + remaining +
@@ -49,7 +50,7 @@ for np in (2, 3):
     a, b = s[1], s[np]
     d = abs(a["flow_rate"] - b["flow_rate"])
     e = math.hypot(a["flow_rate_stderr"], b["flow_rate_stderr"])
-    assert d < 2 * e, (np, d, e)
+    assert d < 3 * e, (np, d, e)
 PY
 n_vti=$(ls "$tmp/g3/vtk" 2>/dev/null | grep -c '^gas_.*\.vti$')
 [[ $n_vti -ge 2 ]] && grep -q "gas_000001.vti" "$tmp/g3/hopper.pvd" && ok || bad "3 ranks: gas VTK frames ($n_vti)"

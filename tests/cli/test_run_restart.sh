@@ -15,10 +15,16 @@ S=(--set hopper.outlet_diameter=0.375 --set hopper.diameter=0.75 --set hopper.fi
    --set output.plots=no)
 
 "$HF" run "${S[@]}" --out "$tmp/a" >/dev/null 2>&1 && ok || bad "reference run"
-# interrupt after 0.6 s (filling) and after 2 s (discharging), then resume
+# SIGINT after 0.6 s (filling), and a stop as by SIGINT at sample 100 of the discharge (the
+# test hook HF_STOP_AT_SAMPLE: a wall-clock interrupt lands in the discharge only on a slow
+# enough machine), then resume
 for t in 0.6 2; do
   d="$tmp/b$t"
-  timeout --preserve-status -s INT "$t" "$HF" run "${S[@]}" --out "$d" >"$d.out" 2>&1; rc=$?
+  if [[ $t == 0.6 ]]; then
+    timeout --preserve-status -s INT "$t" "$HF" run "${S[@]}" --out "$d" >"$d.out" 2>&1; rc=$?
+  else
+    HF_STOP_AT_SAMPLE=100 "$HF" run "${S[@]}" --out "$d" >"$d.out" 2>&1; rc=$?
+  fi
   if [[ $rc -ne 0 ]] || ! grep -q "resume with: hopperflow run .*--restart $d/checkpoint.chk" "$d.out"; then
     bad "interrupt at $t s: rc=$rc $(tail -2 "$d.out")"; continue
   fi

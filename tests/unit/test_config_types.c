@@ -37,7 +37,7 @@ static void test_defaults(void **st)
     assert_true(cfg.particles.stiffness == 0.0 && cfg.run.dt == 0.0); /* auto */
     assert_true(isnan(cfg.particles.tangential_stiffness));
     assert_true(cfg.particles.restitution == 0.5 && cfg.particles.max_overlap == 0.001);
-    assert_true(cfg.run.dt_fraction == 0.02);
+    assert_true(cfg.run.dt_fraction == 0.0); /* auto: hf_contact_dt_fraction_auto */
     hf_diag d;
     hf_diag_init(&d);
     assert_int_equal(hf_config_validate(&cfg, &d), HF_OK);

@@ -104,7 +104,10 @@ static void test_box_run(void **st)
     assert_true(summary_number("zhi") == 1);
     assert_true(summary_number("steps") >= 1);
     const double dt = summary_number("dt"), tc = summary_number("contact_time");
-    assert_true(fabs(dt / tc - 0.02) < 1e-12);
+    /* dt = auto: run.dt_fraction = auto, the stability bound of the explicit tangential
+     * damping min(0.05, 1/(8 pi zeta_t)), zeta_t = 3.5 zeta at k_t = 2/7 k_n, e = 0.5 */
+    const double le = log(0.5), zeta = -le / sqrt(M_PI * M_PI + le * le);
+    assert_true(fabs(dt / tc - fmin(0.05, 1.0 / (8.0 * M_PI * 3.5 * zeta))) < 1e-12);
     /* final.csv: header and the resting particle at z = r - m g / k_n */
     char path[512], line[1024];
     snprintf(path, sizeof path, "%s/out/final.csv", dir);
