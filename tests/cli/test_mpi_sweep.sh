@@ -4,7 +4,8 @@
 # in its own process, from the plain sweep's bed: sweep.csv holds the same rows as the plain
 # sweep's (every run on one thread gives bitwise the same numbers; the plain sweep's first
 # run, alone on two threads, within three combined errors), and the figures. A rerun skips
-# what is done; bad --ranks-per-run is refused with status 2. About 80 s.
+# what is done; bad --ranks-per-run is refused with status 2. The runs in gas on one group of
+# 2 ranks (--ranks-per-run 2) within three combined errors of the plain sweep's. About 90 s.
 set -u
 HF=${1:?usage: test_mpi_sweep.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -42,6 +43,22 @@ print("the same rows under mpirun -np 2 --ranks-per-run 1")
 PY
 "${MPIRUN[@]}" -np 2 "$HF" sweep --preset tiny --gas both --threads 1 --ranks-per-run 1 \
   --out "$tmp/mpi" >/dev/null 2>"$tmp/e3" && ! grep -q "group .: s = " "$tmp/e3" && ok || bad "rerun ran again: $(cat "$tmp/e3")"
+# one group of 2 ranks, the runs in gas on both (the particles split, the gas replicated),
+# from the same bed: within three combined errors of the plain sweep's
+mkdir -p "$tmp/g2" && cp -r "$tmp/plain/bed" "$tmp/g2/"
+"${MPIRUN[@]}" -np 2 "$HF" sweep --preset tiny --gas on --threads 1 --ranks-per-run 2 \
+  --out "$tmp/g2" >/dev/null 2>"$tmp/e4" && grep -q "2 runs on 1 groups of 2 ranks" "$tmp/e4" \
+  && ok || bad "gas runs on 2 ranks each: $(tail -3 "$tmp/e4")"
+/usr/bin/python3 - "$tmp/plain/sweep.csv" "$tmp/g2/sweep.csv" <<'PY' && ok || bad "gas rows on 2 ranks a run"
+import csv, math, sys
+a, b = (list(csv.DictReader(open(p))) for p in sys.argv[1:3])
+a = [x for x in a if x["gas"] == "1"]
+assert len(a) == len(b) == 2, (a, b)
+for x, y in zip(a, b):
+    assert (x["scale"], x["gas"]) == (y["scale"], y["gas"]), (x, y)
+    e = math.hypot(float(x["flow_rate_stderr"]), float(y["flow_rate_stderr"]))
+    assert abs(float(x["flow_rate"]) - float(y["flow_rate"])) < 3 * e, (x, y)
+PY
 out=$("${MPIRUN[@]}" -np 2 "$HF" sweep --preset tiny --ranks-per-run 3 --out "$tmp/x" 2>&1); rc=$?
 grep -q "ranks-per-run 3: allowed a divisor of the MPI ranks (2)" <<<"$out" && ok || bad "ranks-per-run 3: rc=$rc $out"
 out=$("$HF" sweep --preset tiny --ranks-per-run 2 --out "$tmp/x" 2>&1); rc=$?
