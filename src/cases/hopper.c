@@ -964,15 +964,6 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, i
     }
     if (!multi && !h->dom)
         return hf_dem_load(&h->dem, c, diag);
-    if (gas_open && (!multi || R != hf_par_size())) {
-        /* the coupling's per-particle state (held records, impulses not yet handed to the
-         * gas) is each rank's own and is not merged */
-        hf_diag_error(diag, "%s: written on %lld rank%s while discharging in gas; a run in gas "
-                            "resumes on the number of ranks that wrote it (mpirun -np %lld, or "
-                            "without mpirun for 1)",
-                      path, (long long)R, R == 1 ? "" : "s", (long long)R);
-        return HF_EINVAL;
-    }
     hf_ckpt **img = calloc((size_t)R, sizeof *img);
     if (!img)
         return HF_ENOMEM;
@@ -1001,6 +992,11 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, i
         const hf_ckpt *one = c;
         st = hf_domain_load_merged(&h->dem, multi ? (const hf_ckpt *const *)img : &one,
                                    multi ? (int)R : 1, h->dom, diag);
+        /* the coupling's state of every image merged (rank 0 keeps the sums) */
+        if (st == HF_OK && h->gas && gas_open)
+            st = hf_coupling_load_merged(h->gas->cpl,
+                                         multi ? (const hf_ckpt *const *)img : &one,
+                                         multi ? (int)R : 1, hf_par_rank() == 0, diag);
         if (st == HF_OK && hf_par_rank() == 0)
             hf_diag_warning(diag, "%s: written on %lld rank%s, resumed on %d: the particles "
                                   "are decomposed afresh (the same flow within its error, not "
@@ -1103,12 +1099,13 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         if (st == HF_OK && (s.gas != 0) != (h->gas != NULL))
             st = HF_ECORRUPT;
         if (st == HF_OK && h->gas) {
-            /* the coupling's records: in this image on one rank (absent when a fill on
-             * several ranks wrote it: its coupling had not started) */
+            /* the coupling's records: in this image when one rank wrote it and one
+             * resumes (load_engine loads them otherwise: from each rank's image, or merged) */
             const void *rec;
             size_t nrec;
-            const int cpl = !h->dom && (s.phase >= 3 ||
-                                        hf_ckpt_get(c, "cpl.scalars", &rec, &nrec) == HF_OK);
+            const int multi = hf_ckpt_get(c, "ranks", &rec, &nrec) == HF_OK;
+            const int cpl = !h->dom && !multi &&
+                            (s.phase >= 3 || hf_ckpt_get(c, "cpl.scalars", &rec, &nrec) == HF_OK);
             st = hf_hopper_gas_load(h->gas, h->ns, c, cpl, diag);
         }
         h->resumed = 1;

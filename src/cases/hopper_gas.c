@@ -50,7 +50,8 @@
  * the gas step interval for all. The hemisphere's particle sums and the coupling's counters
  * are summed over the ranks; the coupling's per-particle state (held records, the impulses
  * not yet handed to the gas) lives with each rank's particles and is checkpointed in each
- * rank's image, the gas once. Splitting the gas grid itself is the next step.
+ * rank's image, the gas once (merged when a run resumes on another rank count:
+ * hf_coupling_load_merged). Splitting the gas grid itself is the next step.
  */
 #include "cases/hopper_gas.h"
 #include "core/sysmem.h"

@@ -296,6 +296,16 @@ void hf_coupling_resume(hf_coupling *c);
 struct hf_ckpt;
 hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck);
 hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *diag);
+/* The coupling of a run resumed on another number of MPI ranks (or on one) from the images
+ * of the n ranks that wrote it (one image for a run written on one rank): the voidage, the
+ * time accumulated and the flags from the first; the drag impulses and beta accumulated for
+ * the gas summed over the images, each image's held records first handed to its vertices
+ * (so the gas receives exactly the drag the particles received); the held state dropped
+ * (the next step evaluates every particle afresh); the counters summed. keep = 1 on one
+ * rank (rank 0): it holds the sums; keep = 0 on the others: zero sums and counters, as the
+ * gas reads the sum over the ranks. Not bitwise the run that wrote it. */
+hf_status hf_coupling_load_merged(hf_coupling *c, const struct hf_ckpt *const *img, int n,
+                                  int keep, hf_diag *diag);
 
 /* The force density on the gas vertices for hf_gas_set_forces, from the drag impulses
  * accumulated since the last call (then cleared): f_g = beta u' + f_explicit with

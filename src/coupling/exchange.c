@@ -1052,3 +1052,55 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
     free(bsum);
     return st;
 }
+
+/* The held records handed to the vertices and dropped: their impulses go into imp (so the
+ * gas still receives exactly what the particles received), and the next hook call evaluates
+ * every particle afresh. */
+static void hold_drop(hf_coupling *c)
+{
+    hold_flush(c);
+    for (size_t r = 0; r < c->n_held; r++)
+        if (c->held[r].id >= 0 && (size_t)c->held[r].id < c->n_slot) c->slot[c->held[r].id] = -1;
+    c->n_held = 0;
+    memset(&c->hold, 0, sizeof c->hold);
+    memset(c->rate_b, 0, c->grid.n_vertices * sizeof(double));
+}
+
+hf_status hf_coupling_load_merged(hf_coupling *c, const struct hf_ckpt *const *img, int n,
+                                  int keep, hf_diag *diag)
+{
+    if (n < 1) return HF_EINVAL;
+    hf_status st = hf_coupling_load(c, img[0], diag);
+    if (st != HF_OK) return st;
+    hold_drop(c);
+    const size_t nv = c->grid.n_vertices;
+    for (int k = 1; k < n && st == HF_OK; k++) {
+        hf_coupling *o = NULL;
+        st = hf_coupling_init(&o, &c->grid, &c->par, c->phi);
+        if (st == HF_OK) st = hf_coupling_load(o, img[k], diag);
+        if (st == HF_OK) {
+            hold_drop(o);
+            for (size_t q = 0; q < 3 * nv; q++) c->imp[q] += o->imp[q];
+            for (size_t q = 0; q < nv; q++) c->bsum[q] += o->bsum[q];
+            hf_coupling_stats *a = &c->stats;
+            const hf_coupling_stats *b = &o->stats;
+            a->particles += b->particles, a->outside += b->outside;
+            a->resolved += b->resolved, a->equilibrium += b->equilibrium;
+            a->neither += b->neither, a->rot_neither += b->rot_neither;
+            a->tau_min = fmin(a->tau_min, b->tau_min);
+            a->tau_max = fmax(a->tau_max, b->tau_max);
+        }
+        hf_coupling_free(o);
+    }
+    if (st == HF_OK && !keep) {
+        /* the sums are kept once, on the keeping rank; the others start from zero (the gas
+         * reads the sum over the ranks) */
+        memset(c->imp, 0, 3 * nv * sizeof(double));
+        memset(c->bsum, 0, nv * sizeof(double));
+        const double tmin = c->stats.tau_min, tmax = c->stats.tau_max;
+        const long calls = c->stats.calls;
+        hf_coupling_reset_stats(c);
+        c->stats.tau_min = tmin, c->stats.tau_max = tmax, c->stats.calls = calls;
+    }
+    return st;
+}

@@ -12,9 +12,11 @@ fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 export OMP_NUM_THREADS=1
+# (run.dt_fraction = 0.02, t_c/50: the work of a run long enough for 20 random kills of 0.1
+# to 1 s each; at the default t_c/20 the run ended after 18)
 S=(--set hopper.outlet_diameter=0.375 --set hopper.diameter=0.75 --set hopper.fill_height=0.75
    --set particles.max_overlap=0.01 --threads 1 --set run.duration=1.2 --set output.vtk=no
-   --set output.plots=no --set output.checkpoint_interval=0.3)
+   --set output.plots=no --set output.checkpoint_interval=0.3 --set run.dt_fraction=0.02)
 # killed NAME FIRST... : run the case of S (plus FIRST... on the first start) into $tmp/NAME,
 # killing it 20 times at random moments and resuming it from its checkpoint, to the end; then
 # compare with $tmp/NAME.ref

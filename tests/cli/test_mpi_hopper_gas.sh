@@ -11,8 +11,9 @@
 #     removed elsewhere) and gas VTK frames written once (rank 0);
 #   - the same 2 ranks twice: bitwise the same;
 #   - stopped at a sample and resumed on the same 2 ranks: bitwise the run never stopped;
-#     resumed on another rank count: refused with status 2 (the coupling's per-particle state
-#     is each rank's own).
+#     resumed on 3 ranks and on 1 (the particles decomposed afresh, the coupling's state
+#     merged): to the end, with the flow rate within three combined errors and the gas
+#     balance as before.
 set -u
 HF=${1:?usage: test_mpi_hopper_gas.sh path/to/hopperflow}
 tmp=$(mktemp -d); [[ -n ${KEEP:-} ]] || trap 'rm -rf "$tmp"' EXIT
@@ -65,8 +66,27 @@ cp "$tmp/b/checkpoint.chk" "$tmp/b.chk"
 "${MPIRUN[@]}" -np 2 "$HF" run "${R[@]}" --restart "$tmp/b/checkpoint.chk" --out "$tmp/b" >"$tmp/b2.out" 2>&1 && ok || bad "resume on 2: $(tail -3 "$tmp/b2.out")"
 cmp -s "$tmp/g2/final.csv" "$tmp/b/final.csv" && cmp -s "$tmp/g2/timeseries.csv" "$tmp/b/timeseries.csv" \
   && cmp -s "$tmp/g2/gas_slice.csv" "$tmp/b/gas_slice.csv" && ok || bad "resumed on 2 ranks: not bitwise the run never stopped"
-out=$("${MPIRUN[@]}" -np 3 "$HF" run "${R[@]}" --restart "$tmp/b.chk" --out "$tmp/c" 2>&1); rc=$?
-grep -q "b.chk: written on 2 ranks while discharging in gas; a run in gas resumes on the number of ranks that wrote it" <<<"$out" \
-  && [[ $rc -eq 2 ]] && ok || bad "resume in gas on 3 ranks: rc=$rc $out"
+# on another rank count the particles are decomposed afresh and the coupling's state merged
+# (each rank's held records handed to the gas, the sums kept once): the run goes on to the end
+# with the flow rate of the run never stopped, within three combined errors
+cp "$tmp/b.chk" "$tmp/b1.chk"
+"${MPIRUN[@]}" -np 3 "$HF" run "${R[@]}" --restart "$tmp/b.chk" --out "$tmp/c" >"$tmp/c.out" 2>&1 && ok || bad "resume on 3: $(tail -3 "$tmp/c.out")"
+grep -q "b.chk: written on 2 ranks, resumed on 3: the particles are decomposed afresh" "$tmp/c.out" && ok || bad "resume on 3: no word of the new decomposition"
+"$HF" run "${R[@]}" --restart "$tmp/b1.chk" --out "$tmp/c1" >"$tmp/c1.out" 2>&1 && ok || bad "resume on 1: $(tail -3 "$tmp/c1.out")"
+/usr/bin/python3 - "$tmp" <<'PY' && ok || bad "resumed on 3 and on 1 rank"
+import json, math, sys
+t = sys.argv[1]
+a = json.load(open(f"{t}/g2/summary.json"))
+for d, np in (("c", 3), ("c1", 1)):
+    c = json.load(open(f"{t}/{d}/summary.json"))
+    r = c["gas_volume_flux_outlet"] / c["solid_volume_flux_outlet"]
+    e = math.hypot(a["flow_rate_stderr"], c["flow_rate_stderr"])
+    print(f"resumed on {np}: Q = {c['flow_rate']:.5g} +- {c['flow_rate_stderr']:.2g} (never stopped "
+          f"{a['flow_rate']:.5g}), gas/solid volume flux {r:.4f}")
+    assert c["ranks"] == np and c["particles_initial"] == a["particles_initial"]
+    assert c["particles_initial"] == c["particles_discharged"] + c["particles_remaining"] + c["particles_removed_elsewhere"]
+    assert abs(c["flow_rate"] - a["flow_rate"]) < 3 * e, (np, c["flow_rate"], a["flow_rate"], e)
+    assert 0.9 < r < 1.1 and c["gas_volume_balance_rel"] < 1e-6, (np, r)
+PY
 echo "$passes passed, $fails failed"
 [[ $fails -eq 0 ]]

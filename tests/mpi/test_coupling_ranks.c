@@ -14,11 +14,15 @@
  *     steps (the records stay with the rank that evaluated them; an arrival is evaluated at
  *     once): every particle inside the gas box feels its drag at every step, and the drag
  *     impulse the particles received over 12 steps, summed over the ranks, is the impulse the
- *     gas receives to 1e-13.
+ *     gas receives to 1e-13;
+ *   - the same state checkpointed on every rank and merged on one (a run resumed on another
+ *     rank count, hf_coupling_load_merged): the gas receives the same impulse to 1e-13 (the
+ *     held records' impulses handed to the vertices, the ranks' sums added).
  */
 #include "cfd/cfd.h"
 #include "coupling/coupling.h"
 #include "dem/particles.h"
+#include "io/checkpoint.h"
 #include "par/par.h"
 
 #include <math.h>
@@ -228,6 +232,59 @@ int main(int argc, char **argv)
     hf_par_sum(J, 4);
     hf_par_sum_long(&dropped, 1);
     CHECK(dropped == 0, "%ld particle-steps inside the gas box without drag", dropped);
+    {
+        /* every rank's coupling in an image, the images merged on rank 0 */
+        hf_ckpt *ck = hf_ckpt_create();
+        size_t bytes = 0;
+        void *img = NULL;
+        if (ck && hf_coupling_save(cd, ck) == HF_OK) img = hf_ckpt_serialize(ck, &bytes);
+        hf_ckpt_free(ck);
+        const int R = hf_par_size();
+        unsigned char *blk = malloc(bytes + 8);
+        const uint64_t len = bytes;
+        memcpy(blk, &len, 8);
+        if (bytes) memcpy(blk + 8, img, bytes);
+        void *gathered = NULL;
+        const size_t total = hf_par_gather_bytes(blk, bytes + 8, &gathered, 0);
+        if (hf_par_rank() == 0) {
+            hf_ckpt **imgs = calloc((size_t)R, sizeof *imgs);
+            size_t at = 0;
+            int okr = total != (size_t)-1;
+            for (int r = 0; r < R && okr; r++) {
+                uint64_t m;
+                memcpy(&m, (unsigned char *)gathered + at, 8);
+                okr = hf_ckpt_from_memory((unsigned char *)gathered + at + 8, m, "rank", &imgs[r],
+                                          NULL) == HF_OK;
+                at += 8 + m;
+            }
+            hf_coupling *cm = NULL;
+            par.distributed = 0; /* one process holds it all */
+            okr = okr && hf_coupling_init(&cm, &g, &par, NULL) == HF_OK;
+            okr = okr && hf_coupling_load_merged(cm, (const hf_ckpt *const *)imgs, R, 1, NULL) ==
+                             HF_OK;
+            CHECK(okr, "merging the ranks' coupling images failed");
+            if (okr) {
+                hf_coupling_attach_gas(cm, gas);
+                double fm[3];
+                hf_coupling_gas_forces(cm, fe, be);
+                gas_side(cm, &g, u, fe, be, T, fm);
+                double em = 0.0;
+                for (int k = 0; k < 3; k++)
+                    em = fmax(em, fabs(J[k] - fm[k]));
+                printf("merged on one rank from %d: impulse particles - gas %.2e of sum |J|\n",
+                       R, em / J[3]);
+                CHECK(em < 1e-13 * J[3], "merged: impulse particles - gas = %.2e of sum |J|",
+                      em / J[3]);
+            }
+            hf_coupling_free(cm);
+            for (int r = 0; r < R; r++)
+                hf_ckpt_free(imgs[r]);
+            free(imgs);
+        }
+        free(gathered);
+        free(blk);
+        free(img);
+    }
     hf_coupling_gas_forces(cd, fe, be);
     gas_side(cd, &g, u, fe, be, T, sg);
     err = 0.0;
