@@ -253,12 +253,6 @@ int hf_cmd_bench(int argc, char **argv)
             fputs(bench_help, stdout);
             return 0;
         } else if (!strcmp(a, "gas") && !which) {
-            if (hf_par_size() > 1) {
-                if (hf_par_rank() == 0)
-                    fprintf(stderr, "error: bench gas runs on one MPI rank (the gas is not "
-                                    "decomposed yet); run it without mpirun\n");
-                return 2;
-            }
             return hf_cmd_bench_gas(argc - i, argv + i);
         } else if (!strcmp(a, "dem")) {
             which = 1;

@@ -13,6 +13,8 @@
  * on timing.
  */
 #include "commands.h"
+#include "par/domain.h"
+#include "par/par.h"
 #include "core/clock.h"
 
 #include "cases/hopper.h"
@@ -156,20 +158,27 @@ int hf_cmd_bench_gas(int argc, char **argv)
         st = HF_EINVAL;
     }
     int rc = 0;
+    /* under mpirun: the hopper's decomposition (the particles split, the gas on every rank);
+     * rank 0 prints its clocks */
+    const int root = hf_par_rank() == 0;
+    if (st == HF_OK && hf_par_size() > 1 && !(h->dom = hf_domain_new()))
+        st = HF_ENOMEM;
     if (st == HF_OK) {
         h->dem.threads = threads;
         h->cfg.run.duration = (double)steps * h->dt;
-        fprintf(stderr, "bench gas: D0 = %g m, d = %g m (scale %g), %s\n", h->geo.D0, h->geo.d,
-                cfg.run.scale, bed ? bed : "filling the bed first");
+        if (root)
+            fprintf(stderr, "bench gas: D0 = %g m, d = %g m (scale %g), %s%s\n", h->geo.D0,
+                    h->geo.d, cfg.run.scale, bed ? bed : "filling the bed first",
+                    h->dom ? ", on several MPI ranks (rank 0's clocks)" : "");
         st = bed ? hf_hopper_load_bed(h, bed, NULL, &diag) : hf_hopper_fill(h, NULL, &diag);
     }
     if (st == HF_OK)
         st = hf_hopper_discharge(h, NULL, &diag);
-    if (diag.text)
+    if (diag.text && (root || st != HF_OK))
         fputs(diag.text, stderr);
     if (st != HF_OK) {
         rc = st == HF_EINVAL || st == HF_EIO || st == HF_ECORRUPT ? 2 : 1;
-    } else {
+    } else if (root) {
         const hf_hopper_gas *g = h->gas;
         const double total = g->run.time_stepping + g->run.time_gas;
         const double dem = g->run.time_stepping - g->run.time_coupling;

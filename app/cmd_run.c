@@ -291,9 +291,10 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     if (root)
         fprintf(stderr,
             "run: hopper D0 = %g m, D = %g m, H = %g m, d = %g m; k_n = %.4g N/m%s, dt = %.4g s "
-            "(t_c/%.0f), sampling every %.3g s\n",
+            "(t_c/%.0f%s), sampling every %.3g s\n",
             g->D0, g->D, g->H, g->d, h->kn, h->kn_auto ? " (auto)" : "", h->dem.dt,
-            h->tc / h->dem.dt, h->sample_dt);
+            h->tc / h->dem.dt, h->dt_drag_bound ? ", lowered to resolve the drag relaxation" : "",
+            h->sample_dt);
     if (root && h->dom)
         fprintf(stderr, "run: on %d MPI ranks of %d thread%s\n", hf_par_size(),
                 threads ? threads : hf_dem_threads(&h->dem), threads == 1 ? "" : "s");

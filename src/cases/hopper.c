@@ -181,6 +181,22 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
     const double dtf = cfg->run.dt_fraction > 0.0 ? cfg->run.dt_fraction
                                                   : hf_contact_dt_fraction_auto(&h->dem.law);
     double dt = cfg->run.dt > 0.0 ? cfg->run.dt : dtf * h->tc;
+    h->dt_drag_bound = 0;
+    if (cfg->gas.enabled && !(cfg->run.dt > 0.0) && !(cfg->run.dt_fraction > 0.0)) {
+        /* in gas the auto step also resolves the drag relaxation of the densest packing
+         * (Stokes drag at the coupling's voidage floor): dt <= regime_resolve tau_p, so that
+         * no particle falls in the regime the exponential update cannot vouch for (at
+         * t_c/20 and s = 6e-5, St 0.04, 5.9 % of the evaluations did; t_c/50 resolved them) */
+        hf_coupling_params cp;
+        hf_coupling_params_default(&cp);
+        const double c = hf_drag_coeff(cfg->gas.density, cfg->gas.viscosity, g->d, cp.eps_min,
+                                       0.0, (hf_drag_law)cfg->gas.drag, NULL);
+        const double bound = c > 0.0 ? cp.regime_resolve * m / c : INFINITY;
+        if (bound < dt) {
+            dt = bound;
+            h->dt_drag_bound = 1;
+        }
+    }
     if (dt > h->tc / 10.0)
         hf_diag_warning(diag, "dt = %g s exceeds a tenth of the contact time t_c = %g s", dt,
                         h->tc);

@@ -33,6 +33,7 @@ typedef struct hf_hopper {
     double settle_t0;       /* DEM time at which the current settling began, s */
     double settle_min;      /* least settling time of the current settling, s */
     double fill_dt;         /* time step of the fill, s */
+    int dt_drag_bound;      /* 1: the auto step was lowered to resolve the drag relaxation (gas) */
     double dt;              /* time step of the discharge, s */
     int resumed;            /* the state came from a checkpoint */
     double next_checkpoint; /* wall seconds (since the process started the run) of the next one */
