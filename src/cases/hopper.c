@@ -187,8 +187,8 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
          * (Stokes drag at the coupling's voidage floor): dt <= regime_resolve tau_p, so that
          * no particle falls in the regime the exponential update cannot vouch for (at
          * t_c/20 and s = 6e-5, St 0.04, 5.9 % of the evaluations did; t_c/50 resolved them) */
-        hf_coupling_params cp;
-        hf_coupling_params_default(&cp);
+        hf_coupling_params cp; /* the coupling's voidage floor and regime bound */
+        hf_gascase_coupling_params(cfg, 0.0, &cp);
         const double c = hf_drag_coeff(cfg->gas.density, cfg->gas.viscosity, g->d, cp.eps_min,
                                        0.0, (hf_drag_law)cfg->gas.drag, NULL);
         const double bound = c > 0.0 ? cp.regime_resolve * m / c : INFINITY;
@@ -914,6 +914,8 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
         st = hf_ckpt_put(c, "hopper.state", &s, sizeof s);
     if (st == HF_OK && !h->dom)
         st = hf_dem_save(&h->dem, c);
+    if (st == HF_OK && !h->dom && h->gas) /* (on several ranks: in each rank's image) */
+        st = hf_coupling_save(h->gas->cpl, c);
     if (h->dom) { /* each rank's engine in an image of its own, gathered on rank 0 */
         hf_status sr = save_ranks(h, c);
         if (st == HF_OK)
@@ -936,7 +938,7 @@ hf_status hf_hopper_checkpoint(const hf_hopper *h, const char *path, hf_diag *di
     for (size_t a = 0; a < sizeof arrays / sizeof arrays[0] && st == HF_OK; a++)
         st = hf_ckpt_put(c, arrays[a].name, arrays[a].p, arrays[a].bytes);
     if (st == HF_OK && h->gas)
-        st = hf_hopper_gas_save(h->gas, h->ns, c, !h->dom);
+        st = hf_hopper_gas_save(h->gas, h->ns, c);
     if (st == HF_OK && hf_par_rank() == 0)
         st = hf_ckpt_write(c, path, diag);
     hf_ckpt_free(c);
@@ -964,11 +966,12 @@ static hf_status get_array(const hf_ckpt *c, const char *name, double **dst, siz
     return hf_ckpt_get_exact(c, name, *dst, n * sizeof(double), diag);
 }
 
-/* The engine from a checkpoint: written on as many ranks as this run has, each rank takes
- * its own image (bitwise the run that wrote it); else every image is merged and the set
- * decomposed afresh (hf_domain_load_merged: the same flow within its error, not bitwise). */
-static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, int gas_open,
-                             hf_diag *diag)
+/* The engine from a checkpoint (the DEM, its decomposition and, in gas, the coupling's state
+ * of the particles): written on as many ranks as this run has, each rank takes its own image
+ * (bitwise the run that wrote it); else every image is merged and the set decomposed afresh
+ * (hf_domain_load_merged, hf_coupling_load_merged: the same flow within its error, not
+ * bitwise). */
+static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, hf_diag *diag)
 {
     int64_t R = 1;
     const void *raw;
@@ -978,8 +981,12 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, i
         hf_diag_error(diag, "%s: the record 'ranks' is corrupt", path);
         return HF_ECORRUPT;
     }
-    if (!multi && !h->dom)
-        return hf_dem_load(&h->dem, c, diag);
+    if (!multi && !h->dom) {
+        hf_status st = hf_dem_load(&h->dem, c, diag);
+        if (st == HF_OK && h->gas)
+            st = hf_coupling_load(h->gas->cpl, c, diag);
+        return st;
+    }
     hf_ckpt **img = calloc((size_t)R, sizeof *img);
     if (!img)
         return HF_ENOMEM;
@@ -1009,7 +1016,7 @@ static hf_status load_engine(hf_hopper *h, const hf_ckpt *c, const char *path, i
         st = hf_domain_load_merged(&h->dem, multi ? (const hf_ckpt *const *)img : &one,
                                    multi ? (int)R : 1, h->dom, diag);
         /* the coupling's state of every image merged (rank 0 keeps the sums) */
-        if (st == HF_OK && h->gas && gas_open)
+        if (st == HF_OK && h->gas)
             st = hf_coupling_load_merged(h->gas->cpl,
                                          multi ? (const hf_ckpt *const *)img : &one,
                                          multi ? (int)R : 1, hf_par_rank() == 0, diag);
@@ -1068,7 +1075,7 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         h->dem.walls[2].p[2] = s.lid_z;
         h->dem.walls[0].zhi = s.cyl_zhi;
         h->dem.kill_hi[2] = s.kill_hi_z;
-        st = load_engine(h, c, path, s.gas && s.phase >= 3, diag);
+        st = load_engine(h, c, path, diag);
     }
     if (st == HF_OK) {
         h->phase = s.phase;
@@ -1114,16 +1121,8 @@ hf_status hf_hopper_restart(hf_hopper *h, const char *path, hf_diag *diag)
         }
         if (st == HF_OK && (s.gas != 0) != (h->gas != NULL))
             st = HF_ECORRUPT;
-        if (st == HF_OK && h->gas) {
-            /* the coupling's records: in this image when one rank wrote it and one
-             * resumes (load_engine loads them otherwise: from each rank's image, or merged) */
-            const void *rec;
-            size_t nrec;
-            const int multi = hf_ckpt_get(c, "ranks", &rec, &nrec) == HF_OK;
-            const int cpl = !h->dom && !multi &&
-                            (s.phase >= 3 || hf_ckpt_get(c, "cpl.scalars", &rec, &nrec) == HF_OK);
-            st = hf_hopper_gas_load(h->gas, h->ns, c, cpl, diag);
-        }
+        if (st == HF_OK && h->gas)
+            st = hf_hopper_gas_load(h->gas, h->ns, c, diag);
         h->resumed = 1;
     }
     hf_ckpt_free(c);

@@ -50,8 +50,8 @@
  * the gas step interval for all. The hemisphere's particle sums and the coupling's counters
  * are summed over the ranks; the coupling's per-particle state (held records, the impulses
  * not yet handed to the gas) lives with each rank's particles and is checkpointed in each
- * rank's image, the gas once (merged when a run resumes on another rank count:
- * hf_coupling_load_merged). Splitting the gas grid itself is the next step.
+ * rank's image with the rank's engine, the gas once (merged when a run resumes on another
+ * rank count: hf_coupling_load_merged). Splitting the gas grid itself is the next step.
  */
 #include "cases/hopper_gas.h"
 #include "core/sysmem.h"
@@ -717,7 +717,7 @@ void hf_hopper_gas_summary(const hf_hopper_gas *hg, hf_json *j)
 
 /* ---- checkpoint ------------------------------------------------------------------------- */
 
-hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck, int coupling)
+hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck)
 {
     const size_t per = 2 * (size_t)hg->slice_n[0] * (size_t)hg->slice_n[1];
     const size_t m = ns <= hg->cap ? ns : 0;
@@ -734,13 +734,10 @@ hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, hf_ckpt *ck, in
         st = hf_ckpt_put(ck, "hgas.hemi", hg->s_hemi, m * HF_HEMI_N * sizeof(double));
     if (st == HF_OK)
         st = hf_gas_save(hg->gas, ck);
-    if (st == HF_OK && coupling)
-        st = hf_coupling_save(hg->cpl, ck);
     return st;
 }
 
-hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, int coupling,
-                             hf_diag *diag)
+hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, hf_diag *diag)
 {
     struct hf_hopper_gas_run run;
     hf_status st = hf_ckpt_get_exact(ck, "hgas.run", &run, sizeof run, diag);
@@ -760,8 +757,6 @@ hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const hf_ckpt *ck, in
         st = hf_ckpt_get_exact(ck, "hgas.hemi", hg->s_hemi, ns * HF_HEMI_N * sizeof(double), diag);
     if (st == HF_OK)
         st = hf_gas_load(hg->gas, ck, diag);
-    if (st == HF_OK && coupling)
-        st = hf_coupling_load(hg->cpl, ck, diag);
     if (st != HF_OK)
         return st;
     hg->run = run;

@@ -117,12 +117,11 @@ hf_coupling_stats hf_hopper_gas_coupling_stats(const hf_hopper_gas *hg);
  * by the caller with hf_hopper_gas_coupling_stats). */
 struct hf_json;
 void hf_hopper_gas_summary(const hf_hopper_gas *hg, struct hf_json *j);
-/* Checkpoint records "hgas.*", "gas.*" (ns samples) and, with coupling = 1, "cpl.*" (on
- * several ranks the coupling's records go into each rank's image instead:
- * hf_coupling_save/load there). */
-hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, struct hf_ckpt *ck,
-                             int coupling);
+/* Checkpoint records "hgas.*", "gas.*" (ns samples). The coupling's "cpl.*" go with the
+ * engine (the DEM and its decomposition: src/cases/hopper.c), as they hold the state of the
+ * particles of one rank. */
+hf_status hf_hopper_gas_save(const hf_hopper_gas *hg, size_t ns, struct hf_ckpt *ck);
 hf_status hf_hopper_gas_load(hf_hopper_gas *hg, size_t ns, const struct hf_ckpt *ck,
-                             int coupling, hf_diag *diag);
+                             hf_diag *diag);
 
 #endif
