@@ -450,6 +450,23 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     return rc;
 }
 
+/* The end of a gas verification case on every rank: a failure without a message says why
+ * (out of memory, say); the messages are printed where show is set (rank 0, and a rank that
+ * failed); the status is agreed on by all ranks (1 where another rank failed). */
+static void name_failure(hf_diag *d, hf_status st, const char *who)
+{
+    if (st != HF_OK && st != HF_EINTERRUPTED && d->n_errors == 0)
+        hf_diag_error(d, "%s: %s", who, hf_status_message(st));
+}
+
+static int agree_status(hf_diag *d, int show, int rc)
+{
+    if (show)
+        flush_diag(d);
+    hf_diag_free(d);
+    return hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+}
+
 static int run_settling(const hf_config *cfg, const char *out)
 {
     hf_diag diag;
@@ -458,17 +475,13 @@ static int run_settling(const hf_config *cfg, const char *out)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_settling_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
-    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
-        hf_diag_error(&diag, "settling: %s", hf_status_message(st));
+    name_failure(&diag, st, "settling");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
     const int root = hf_par_rank() == 0;
     if (rc == 0 && root && hf_settling_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    if (root || rc)
-        flush_diag(&diag);
-    hf_diag_free(&diag);
-    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    rc = agree_status(&diag, root || rc, rc);
     if (rc == 0 && root) {
         printf("settling         d = %g m, rho_p = %g kg/m^3, cells %d x %d x %d of %g m (%.3g d)\n",
                r.d, r.rho_p, r.n[0], r.n[1], r.n[2], r.h, r.h / r.d);
@@ -498,17 +511,13 @@ static int run_fixed_bed(const hf_config *cfg, const char *out)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fixed_bed_run(cfg, &r, &diag);
     const double wall_s = hf_clock_seconds() - t0;
-    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
-        hf_diag_error(&diag, "fixed_bed: %s", hf_status_message(st));
+    name_failure(&diag, st, "fixed_bed");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     /* (on several MPI ranks every rank holds the results: rank 0 writes them) */
     const int root = hf_par_rank() == 0;
     if (rc == 0 && root && hf_fixed_bed_write(cfg, &r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    if (root || rc)
-        flush_diag(&diag);
-    hf_diag_free(&diag);
-    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    rc = agree_status(&diag, root || rc, rc);
     if (rc == 0 && root) {
         printf("fixed bed        %ld spheres of %g m, bed height %.5g m, voidage %.4f (interior "
                "cells %.4f)\n",
@@ -559,8 +568,7 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
     const double wall_s = hf_clock_seconds() - t0;
-    if (st != HF_OK && st != HF_EINTERRUPTED && diag.n_errors == 0) /* (out of memory, say) */
-        hf_diag_error(&diag, "fluidised_bed: %s", hf_status_message(st));
+    name_failure(&diag, st, "fluidised_bed");
     if (root && (r->stages_done > 0 || st != HF_EINVAL))
         fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
@@ -569,10 +577,7 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
     if (root && r->stages_done > 0 && rc != 2 &&
         hf_fluidised_bed_write(cfg, r, out, wall_s, &diag) != HF_OK)
         rc = 1;
-    if (root || (rc && st != HF_EINTERRUPTED))
-        flush_diag(&diag);
-    hf_diag_free(&diag);
-    rc = hf_par_any(rc != 0) && rc == 0 ? 1 : rc;
+    rc = agree_status(&diag, root || (rc && st != HF_EINTERRUPTED), rc);
     const int pic = root && r->stages_done > 0 && rc != 2 && cfg->output.plots &&
                     draw_fluidised(out);
     if (root && r->stages_done > 0 && rc != 2) {
