@@ -47,7 +47,7 @@ static void compare_solvers(const hf_gas *gas, double rtol, int max_iter)
     typedef struct { const char *name; hf_poisson_solver s; hf_poisson_hypre_opts o; } variant;
     variant v[8];
     int nv = 0;
-    v[nv++] = (variant){"multigrid (ours)", HF_POISSON_MULTIGRID, {0, 0, 0, 0, 0, 0}};
+    v[nv++] = (variant){"multigrid (ours)", HF_POISSON_MULTIGRID, {0, 0, 0, 0, 0, 0, 0}};
     const struct { const char *name; int precond, relax, rap, skip, pre, post; } hv[] = {
         {"hypre PFMG rb-GS 1/1", 0, 2, 0, 0, 1, 1},
         {"hypre PFMG rb-GS 2/2", 0, 2, 0, 0, 2, 2},
@@ -60,7 +60,7 @@ static void compare_solvers(const hf_gas *gas, double rtol, int max_iter)
     for (size_t q = 0; q < sizeof hv / sizeof hv[0]; q++)
         v[nv++] = (variant){hv[q].name, HF_POISSON_HYPRE,
                             {hv[q].precond, hv[q].relax, hv[q].rap, hv[q].skip, hv[q].pre,
-                             hv[q].post}};
+                             hv[q].post, 0}};
     const size_t N = gas->grid.n_cells;
     double *x = malloc(N * sizeof *x), *x0 = malloc(N * sizeof *x0);
     if (!x || !x0) { free(x); free(x0); return; }
@@ -194,8 +194,9 @@ int hf_cmd_bench_gas(int argc, char **argv)
         printf("gas + coupling   %.1f %% of the discharge's time; %.3g particle-steps/s\n",
                100.0 * (g->run.time_gas + g->run.time_coupling) / total, ps / total);
         const hf_gas_stats *gs = hf_gas_get_stats(g->gas);
-        printf("pressure solve   %s: %ld solves, %.2f iterations a solve (most %d)\n",
-               cfg.gas.pressure_solver ? "hypre" : "multigrid", gs->solves,
+        printf("pressure solve   %s%s: %ld solves, %.2f iterations a solve (most %d)\n",
+               g->gas->par.pressure_solver == HF_POISSON_HYPRE ? "hypre" : "multigrid",
+               g->gas->par.distributed ? " (the gas's work split over the ranks)" : "", gs->solves,
                gs->solves ? (double)gs->iterations_total / (double)gs->solves : 0.0,
                gs->iterations_max);
         if (solvers)

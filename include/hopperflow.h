@@ -169,7 +169,8 @@ typedef struct hf_config {
                              incompressible, only differences act */
         double solver_tolerance; /* pressure solve: relative residual, default 1e-8 */
         int pressure_solver; /* pressure solve: 0 multigrid (our PCG with a geometric V-cycle),
-                                1 hypre (PCG with PFMG); default multigrid (docs/gas.md) */
+                                1 hypre (PCG with PFMG, distributed over the ranks), 2 auto:
+                                multigrid on 1-2 ranks, hypre on more (default; docs/gas.md) */
     } gas;
     struct {
         hf_real_list velocities; /* superficial velocities of the ramp, m/s, up then down;

@@ -12,6 +12,7 @@
 #include "cases/gas_cases.h"
 
 #include "core/sysmem.h"
+#include "par/par.h"
 #include "io/json.h"
 
 #include <math.h>
@@ -30,11 +31,18 @@ void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp)
     gp->eta = cfg->gas.viscosity;
     memcpy(gp->gravity, cfg->run.gravity, sizeof gp->gravity);
     gp->rtol = cfg->gas.solver_tolerance;
-    /* gas.pressure_solver on any number of ranks: on several, every rank solves the whole
-     * grid (the gas is replicated, src/cases/hopper_gas.c), where our multigrid is the
-     * faster as on one rank; the distributed grid of issue 17's next step will need hypre's
-     * parallel solve */
-    gp->pressure_solver = cfg->gas.pressure_solver;
+    /* every gas case steps its gas on all of the run's ranks with the same inputs (the
+     * particles' sums are the coupling's, hf_coupling_params.distributed): the ranks share
+     * the work of each step. gas.pressure_solver = auto: our multigrid, which solves the
+     * whole grid on every rank, on one or two ranks; hypre's distributed solve from three
+     * (measured on 2 ranks: the multigrid as fast or faster up to 64 x 64 x 128 cells;
+     * hypre's solve costs about twice ours on one rank, so it wins once the ranks divide
+     * it by more than 2: docs/gas.md, "On several ranks") */
+    const int ranks = hf_par_size();
+    gp->distributed = ranks > 1;
+    gp->pressure_solver = cfg->gas.pressure_solver == 2
+                              ? (ranks > 2 ? HF_POISSON_HYPRE : HF_POISSON_MULTIGRID)
+                              : cfg->gas.pressure_solver;
 }
 
 void hf_gascase_coupling_params(const hf_config *cfg, double dt, hf_coupling_params *cp)

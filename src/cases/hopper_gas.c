@@ -42,8 +42,9 @@
  * with its start minus the time integral of the net boundary outflow (Eq. 39 summed over the
  * domain): the largest difference is reported.
  *
- * On several MPI ranks (issue 17, first step): the particles are split over the ranks by the
- * DEM's decomposition and the gas is replicated: every rank holds and solves the whole grid.
+ * On several MPI ranks (issue 17): the particles are split over the ranks by the DEM's
+ * decomposition and every rank holds the whole gas grid (the ranks share its step's work:
+ * hf_gas_params.distributed, docs/gas.md).
  * The coupling sums the solid volumes and the drag on the vertices over the ranks
  * (hf_coupling_params.distributed: hf_par_sum, the same bits on every rank), so every rank
  * hands its gas the same voidage and forces and the gases stay bitwise equal; rank 0 decides

@@ -110,6 +110,13 @@ typedef struct hf_gas_params {
                             h^3 dissipation, the order of the upwind advection's own); default
                             0.25; 0: off, and a grid-scale jet can then grow without bound
                             (docs/gas.md, "Pressure-invisible modes") */
+    int distributed;     /* 1: the ranks of the run (src/par/par.h) share each step's work;
+                            every rank holds the whole grid, calls every function with the
+                            same arguments, and gets the same bits: with the multigrid solver
+                            those of one rank, with hypre its distributed solve's. The explicit
+                            terms are split by z-planes of vertices, hypre's pressure solve by
+                            z-planes of cells (docs/gas.md, "On several ranks"); 0 (default):
+                            this rank alone */
 } hf_gas_params;
 
 void hf_gas_params_default(hf_gas_params *p);
@@ -237,6 +244,9 @@ typedef struct hf_poisson_hypre_opts {
     int skip_relax; /* PFMG: skip relaxation on levels where the coarsening is
                        semi-coarsening in one direction only (1) or not (0) */
     int pre, post;  /* relaxation sweeps before and after the coarse correction */
+    int distributed; /* 1: the grid's z-planes of cells split over the run's ranks
+                        (hf_par_comm()), each rank hypre's box of its planes; every rank passes
+                        the whole b and receives the whole x; 0 (default): this rank alone */
 } hf_poisson_hypre_opts;
 void hf_poisson_hypre_default(hf_poisson_hypre_opts *o);
 /* Select the solver (before hf_poisson_set_coeffs; default multigrid); o: hypre's settings

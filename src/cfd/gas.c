@@ -83,6 +83,7 @@
 #include <string.h>
 
 #include "cfd/gas_internal.h"
+#include "par/par.h"
 
 void hf_gas_params_default(hf_gas_params *p)
 {
@@ -99,6 +100,7 @@ void hf_gas_params_default(hf_gas_params *p)
     p->project_stages = 0;
     p->implicit_viscous = 0;
     p->mode_damping = 0.25;
+    p->distributed = 0;
 }
 
 void hf_gas_free(hf_gas *g)
@@ -112,7 +114,7 @@ void hf_gas_free(hf_gas *g)
     for (int s = 0; s < 6; s++) free(g->sig[s]);
     free(g->fix); free(g->inflow_free); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
     free(g->p); free(g->pc); free(g->rhs); free(g->sol); free(g->s_new); free(g->s_used);
-    free(g->csum); free(g->cabs);
+    free(g->csum); free(g->cabs); free(g->vb);
     hf_poisson_free(g->ps);
     hf_cfd_grid_free(&g->grid);
     free(g);
@@ -124,19 +126,27 @@ void hf_gas_free(hf_gas *g)
 static hf_cfd_bc_type bc_of(const hf_gas *g, int d, int hi) { return g->grid.bc[2 * d + hi].type; }
 
 /* Vector vertex field: fill the ghost layers face by face (x, then y, then z, each over the
- * whole padded extent of the other two directions, so edges and corners come out right). */
-static void fill_vertex_ghosts(const hf_gas *g, double *a[3])
+ * whole padded extent of the other two directions, so edges and corners come out right).
+ * The x and y faces only on the z-planes [zlo, zhi] (clipped to the padded extent): a rank
+ * that computes part of the planes fills what it reads (the z faces are always filled). */
+static void fill_vertex_ghosts_in(const hf_gas *g, double *a[3], int zlo, int zhi)
 {
+    if (zlo < -GV) zlo = -GV;
+    if (zhi > g->n[2] + GV) zhi = g->n[2] + GV;
     for (int d = 0; d < 3; d++) {
         int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+        /* the padded range of the two directions across d; z limited on the x and y faces */
+        int lo1 = -GV, hi1 = g->n[e1] + GV, lo2 = -GV, hi2 = g->n[e2] + GV;
+        if (e1 == 2) lo1 = zlo, hi1 = zhi;
+        if (e2 == 2) lo2 = zlo, hi2 = zhi;
         for (int hi = 0; hi < 2; hi++) {
             hf_cfd_bc_type t = bc_of(g, d, hi);
             const int inflow = t == HF_CFD_BC_INFLOW;
             double sgn[3];
             for (int c = 0; c < 3; c++)
                 sgn[c] = t == HF_CFD_BC_WALL ? -1.0 : (t == HF_CFD_BC_SLIP && c == d) ? -1.0 : 1.0;
-            for (int b = -GV; b <= g->n[e2] + GV; b++)
-                for (int a2 = -GV; a2 <= g->n[e1] + GV; a2++)
+            for (int b = lo2; b <= hi2; b++)
+                for (int a2 = lo1; a2 <= hi1; a2++)
                     for (int m = 1; m <= GV; m++) {
                         int ig[3], is[3];
                         ig[e1] = is[e1] = a2;
@@ -214,7 +224,8 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         (P.project_stages != 0 && P.project_stages != 1) ||
         (P.pressure_solver != HF_POISSON_MULTIGRID && P.pressure_solver != HF_POISSON_HYPRE) ||
         (P.implicit_viscous != 0 && P.implicit_viscous != 1) ||
-        !(P.mode_damping >= 0.0) || !isfinite(P.mode_damping))
+        !(P.mode_damping >= 0.0) || !isfinite(P.mode_damping) ||
+        (P.distributed != 0 && P.distributed != 1))
         return HF_EINVAL;
     for (int d = 0; d < 3; d++) if (!isfinite(P.gravity[d])) return HF_EINVAL;
 
@@ -271,9 +282,24 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     ok &= (g->cabs = calloc(grid->n_cells, sizeof(double))) != NULL;
     ok &= (g->sol = calloc(grid->n_cells, sizeof(double))) != NULL;
     if (!ok) { hf_gas_free(g); return HF_ENOMEM; }
+    /* the planes of the explicit terms: all, or this rank's share */
+    g->kv0 = 0;
+    g->kv1 = g->n[2] + 1;
+    const int R = P.distributed ? hf_par_size() : 1;
+    if (R > 1) {
+        const size_t planes = (size_t)g->n[2] + 1, plane = (size_t)g->NV[0] * g->NV[1];
+        g->kv0 = (int)hf_par_part(planes, hf_par_rank(), R);
+        g->kv1 = (int)hf_par_part(planes, hf_par_rank() + 1, R);
+        if (!(g->vb = malloc(((size_t)R + 1) * sizeof *g->vb))) { hf_gas_free(g); return HF_ENOMEM; }
+        for (int q = 0; q <= R; q++) g->vb[q] = VI(g, -GV, -GV, 0) + hf_par_part(planes, q, R) * plane;
+    }
     hf_status st = hf_poisson_init(&g->ps, g->n);
-    if (st == HF_OK && P.pressure_solver != HF_POISSON_MULTIGRID)
-        st = hf_poisson_set_solver(g->ps, (hf_poisson_solver)P.pressure_solver, NULL);
+    if (st == HF_OK && P.pressure_solver != HF_POISSON_MULTIGRID) {
+        hf_poisson_hypre_opts ho;
+        hf_poisson_hypre_default(&ho);
+        ho.distributed = P.distributed;
+        st = hf_poisson_set_solver(g->ps, (hf_poisson_solver)P.pressure_solver, &ho);
+    }
     if (st != HF_OK) { hf_gas_free(g); return st; }
 
     /* fixed components */
@@ -512,8 +538,12 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
     const double ih2 = 1.0 / (h * h), i6h = 1.0 / (6.0 * h), i2h = 0.5 / h, i4h = 0.25 / h;
     const size_t sv[3] = {1, (size_t)g->NV[0], (size_t)g->NV[0] * g->NV[1]};
     const size_t sc[3] = {1, (size_t)g->NC[0], (size_t)g->NC[0] * g->NC[1]};
-    fill_vertex_ghosts(g, u);
-    for (int k = 0; k <= g->n[2]; k++)
+    /* this rank's planes [k0, k1) read u' two planes beyond them, w, md and the stresses one
+     * (the windows below; all planes on one rank) */
+    const int k0 = g->kv0, k1 = g->kv1;
+    const int wlo = k0 - 1 < 0 ? 0 : k0 - 1, whi = k1 > g->n[2] ? g->n[2] : k1;
+    fill_vertex_ghosts_in(g, u, k0 - 2, k1 + 1);
+    for (int k = wlo; k <= whi; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t q = VI(g, i, j, k);
@@ -521,22 +551,22 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
                 for (int d = 0; d < 3; d++)
                     g->w[d][q] = (g->fix[q] >> d & 1 ? g->ufix[d][q] : u[d][q]) * ie;
             }
-    fill_vertex_ghosts(g, g->w);
+    fill_vertex_ghosts_in(g, g->w, k0 - 1, k1);
     const double cmd = g->par.mode_damping;
     if (cmd > 0.0) {
         for (int c = 0; c < 3; c++) {
             const size_t s1 = sv[(c + 1) % 3], s2 = sv[(c + 2) % 3];
-            for (int k = 0; k <= g->n[2]; k++)
+            for (int k = wlo; k <= whi; k++)
                 for (int j = 0; j <= g->n[1]; j++)
                     for (int i = 0; i <= g->n[0]; i++) {
                         const size_t q = VI(g, i, j, k);
                         g->md[c][q] = invisible_part(u[c], q, s1, s2);
                     }
         }
-        fill_vertex_ghosts(g, g->md);
+        fill_vertex_ghosts_in(g, g->md, k0 - 1, k1);
     }
     if (nu > 0.0) {
-        for (int k = -1; k <= g->n[2]; k++)
+        for (int k = k0 - 1; k < k1; k++)
             for (int j = -1; j <= g->n[1]; j++) {
                 size_t c = CP(g, -1, j, k), v0 = VI(g, -1, j, k);
                 for (int i = -1; i <= g->n[0]; i++, c++, v0++) {
@@ -546,7 +576,7 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
             }
     }
     const double gx[3] = {g->par.gravity[0], g->par.gravity[1], g->par.gravity[2]};
-    for (int k = 0; k <= g->n[2]; k++)
+    for (int k = k0; k < k1; k++)
         for (int j = 0; j <= g->n[1]; j++) {
             size_t q = VI(g, 0, j, k), c0 = CP(g, 0, j, k);
             for (int i = 0; i <= g->n[0]; i++, q++, c0++) {
@@ -596,6 +626,13 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
                 }
             }
         }
+}
+
+/* Distributed: every rank's planes of a vertex field to every rank. */
+static void share_planes(const hf_gas *g, double *a[3])
+{
+    if (!g->vb) return;
+    for (int c = 0; c < 3; c++) hf_par_share(a[c], g->vb);
 }
 
 /* The largest interstitial speed over the free vertices (*wmax) and the viscous step limit
@@ -806,7 +843,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
     int it1 = 0, iters = 0;
     double rel = 0.0, absr = 0.0;
     rhs(g, g->eps_prev, g->epsv_prev, g->u, g->R0); /* at t^n: eps^n */
-    for (int k = 0; k <= nz; k++)
+    for (int k = g->kv0; k < g->kv1; k++) /* this rank's planes, then shared */
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
                 size_t q = VI(g, i, j, k);
@@ -816,13 +853,14 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                                       ? g->ufix[c][q]
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] + dt * g->R0[c][q]) / den;
             }
+    share_planes(g, g->ua);
     if (g->par.project_stages) {
         st = project(g, dt, g->ua, g->ua, &it1, &rel, &absr);
         if (st != HF_OK) { g->stats.iterations = it1; g->stats.residual = rel; g->stats.residual_abs = absr; return st; }
     }
     /* stage 2 */
     rhs(g, g->eps, g->epsv, g->ua, g->R1); /* at t^{n+1}: eps^{n+1} */
-    for (int k = 0; k <= nz; k++)
+    for (int k = g->kv0; k < g->kv1; k++)
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
                 size_t q = VI(g, i, j, k);
@@ -833,6 +871,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                                       : ((1.0 + dt * g->dvis) * g->u[c][q] +
                                          0.5 * dt * (g->R0[c][q] + g->R1[c][q])) / den;
             }
+    share_planes(g, g->us);
     /* 2-4. projection of the predicted field */
     st = project(g, dt, g->us, g->un, &iters, &rel, &absr);
     g->stats.iterations = iters;

@@ -31,6 +31,10 @@ struct hf_gas {
     int have_deps;
     double dvis;                /* this step's implicit viscous diagonal, 1/s (0: explicit) */
     hf_poisson *ps;
+    int kv0, kv1;               /* this rank's z-planes of vertices [kv0, kv1) for the explicit
+                                   terms (all of them, 0 .. n[2] + 1, unless distributed) */
+    size_t *vb;                 /* distributed: the ranks' first padded vertex of their planes,
+                                   size + 1 (hf_par_share); NULL on one rank */
     hf_gas_stats stats;
     double t;
     double p_ref, x_ref[3];     /* hydrostatic reference */

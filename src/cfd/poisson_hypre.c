@@ -3,9 +3,12 @@
  * hypre; see poisson.c for the operator and docs/gas.md for the comparison with our own
  * multigrid).
  *
- * Grid: one box, the cells (0, 0, 0) .. (nx-1, ny-1, nz-1), on MPI_COMM_SELF (each rank
- * solves the whole gas grid, as the multigrid does today; the distributed gas will give each
- * rank its own box on MPI_COMM_WORLD). Matrix: the 7-point stencil (centre, -x, +x, -y, +y,
+ * Grid: one box, the cells (0, 0, 0) .. (nx-1, ny-1, nz-1), on MPI_COMM_SELF; distributed
+ * (hf_poisson_hypre_opts.distributed on several ranks): on the run's communicator
+ * (hf_par_comm()), each rank the box of its z-planes of cells [k0, k1) (near-equal parts;
+ * none when there are more ranks than planes). Every rank passes the whole b and gets the
+ * whole x (its planes from hypre, the others shared from their ranks: hf_par_share), so the
+ * caller stays replicated. Matrix: the 7-point stencil (centre, -x, +x, -y, +y,
  * -z, +z), full storage; row c: diagonal diag_c (the sum of the six face coefficients, so a
  * boundary face with k > 0 is the Dirichlet neighbour x = 0 and one with k = 0 is Neumann,
  * plus poisson.c's pin of a closed component), off-diagonals -k_f towards the neighbours in
@@ -21,6 +24,8 @@
  * every gas step).
  */
 #include "cfd/poisson_internal.h"
+#include "par/par.h"
+#include "par/par_mpi.h"
 
 #include <HYPRE.h>
 #include <HYPRE_struct_ls.h>
@@ -33,6 +38,9 @@
 struct hf_hypre {
     int n[3];
     size_t N;
+    MPI_Comm comm;    /* MPI_COMM_SELF, or the run's ranks (distributed) */
+    int k0, k1;       /* this rank's z-planes of cells [k0, k1) (all of them: 0, n[2]) */
+    size_t *bounds;   /* distributed: the ranks' first cells, size + 1 (hf_par_share) */
     hf_poisson_hypre_opts o;
     HYPRE_StructGrid grid;
     HYPRE_StructStencil stencil;
@@ -51,6 +59,7 @@ void hf_poisson_hypre_default(hf_poisson_hypre_opts *o)
     o->skip_relax = 1; /* the fastest on the hopper's grids (docs/gas.md) */
     o->pre = 1;
     o->post = 1;
+    o->distributed = 0;
 }
 
 /* MPI and hypre, started once per process. When this file started MPI, it ends it (and
@@ -102,6 +111,7 @@ void hf_hypre_free(hf_hypre *h)
     if (h->stencil) HYPRE_StructStencilDestroy(h->stencil);
     if (h->grid) HYPRE_StructGridDestroy(h->grid);
     free(h->values);
+    free(h->bounds);
     free(h);
 }
 
@@ -110,7 +120,8 @@ hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre
     if (!out || !n || !o || n[0] < 1 || n[1] < 1 || n[2] < 1) return HF_EINVAL;
     if (o->precond < 0 || o->precond > 2 || o->relax_type < 0 || o->relax_type > 3 ||
         o->rap_type < 0 || o->rap_type > 1 || o->skip_relax < 0 || o->skip_relax > 1 ||
-        o->pre < 0 || o->pre > 10 || o->post < 0 || o->post > 10)
+        o->pre < 0 || o->pre > 10 || o->post < 0 || o->post > 10 ||
+        (o->distributed != 0 && o->distributed != 1))
         return HF_EINVAL;
     *out = NULL;
     if (!start_once()) return HF_EINVAL;
@@ -119,21 +130,36 @@ hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre
     memcpy(h->n, n, sizeof h->n);
     h->N = (size_t)n[0] * n[1] * n[2];
     h->o = *o;
+    h->comm = MPI_COMM_SELF;
+    h->k0 = 0;
+    h->k1 = n[2];
+    const int R = o->distributed ? hf_par_size() : 1;
+    if (R > 1) {
+        const int r = hf_par_rank();
+        h->comm = hf_par_comm();
+        h->k0 = (int)hf_par_part((size_t)n[2], r, R);
+        h->k1 = (int)hf_par_part((size_t)n[2], r + 1, R);
+        h->bounds = malloc(((size_t)R + 1) * sizeof *h->bounds);
+        if (!h->bounds) { free(h); return HF_ENOMEM; }
+        for (int q = 0; q <= R; q++)
+            h->bounds[q] = hf_par_part((size_t)n[2], q, R) * (size_t)n[0] * (size_t)n[1];
+    }
     h->values = malloc(7 * h->N * sizeof(double));
-    if (!h->values) { free(h); return HF_ENOMEM; }
-    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {n[0] - 1, n[1] - 1, n[2] - 1};
-    int err = HYPRE_StructGridCreate(MPI_COMM_SELF, 3, &h->grid);
-    err |= HYPRE_StructGridSetExtents(h->grid, lo, hi);
+    if (!h->values) { free(h->bounds); free(h); return HF_ENOMEM; }
+    HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {n[0] - 1, n[1] - 1, h->k1 - 1};
+    int err = HYPRE_StructGridCreate(h->comm, 3, &h->grid);
+    if (h->k1 > h->k0) /* (a rank with no planes holds no box) */
+        err |= HYPRE_StructGridSetExtents(h->grid, lo, hi);
     err |= HYPRE_StructGridAssemble(h->grid);
     err |= HYPRE_StructStencilCreate(3, 7, &h->stencil);
     static HYPRE_Int off[7][3] = {{0, 0, 0}, {-1, 0, 0}, {1, 0, 0}, {0, -1, 0},
                                   {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
     for (HYPRE_Int e = 0; e < 7; e++) err |= HYPRE_StructStencilSetElement(h->stencil, e, off[e]);
-    err |= HYPRE_StructMatrixCreate(MPI_COMM_SELF, h->grid, h->stencil, &h->A);
+    err |= HYPRE_StructMatrixCreate(h->comm, h->grid, h->stencil, &h->A);
     err |= HYPRE_StructMatrixInitialize(h->A);
-    err |= HYPRE_StructVectorCreate(MPI_COMM_SELF, h->grid, &h->b);
+    err |= HYPRE_StructVectorCreate(h->comm, h->grid, &h->b);
     err |= HYPRE_StructVectorInitialize(h->b);
-    err |= HYPRE_StructVectorCreate(MPI_COMM_SELF, h->grid, &h->x);
+    err |= HYPRE_StructVectorCreate(h->comm, h->grid, &h->x);
     err |= HYPRE_StructVectorInitialize(h->x);
     if (err) {
         HYPRE_ClearAllErrors();
@@ -153,8 +179,8 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
 {
     const int nx = h->n[0], ny = h->n[1], nz = h->n[2];
     double *v = h->values;
-    size_t c = 0;
-    for (int k = 0; k < nz; k++)
+    size_t c = (size_t)h->k0 * (size_t)nx * (size_t)ny;
+    for (int k = h->k0; k < h->k1; k++)
         for (int j = 0; j < ny; j++)
             for (int i = 0; i < nx; i++, c++, v += 7) {
                 if (!(diag[c] > 0.0)) {
@@ -170,24 +196,25 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
                 v[5] = k > 0 ? -kz[FZI(i, j, k)] : 0.0;
                 v[6] = k < nz - 1 ? -kz[FZI(i, j, k + 1)] : 0.0;
             }
-    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {nx - 1, ny - 1, nz - 1};
+    HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {nx - 1, ny - 1, h->k1 - 1};
     HYPRE_Int ent[7] = {0, 1, 2, 3, 4, 5, 6};
+    const int mine = h->k1 > h->k0;
     drop_solver(h);
-    int err = HYPRE_StructMatrixSetBoxValues(h->A, lo, hi, 7, ent, h->values);
+    int err = mine ? HYPRE_StructMatrixSetBoxValues(h->A, lo, hi, 7, ent, h->values) : 0;
     err |= HYPRE_StructMatrixAssemble(h->A);
     /* PCG's set-up wants the vectors; their values do not matter here */
     memset(h->values, 0, h->N * sizeof(double));
-    err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
+    if (mine) err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
     err |= HYPRE_StructVectorAssemble(h->b);
-    err |= HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
+    if (mine) err |= HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
     err |= HYPRE_StructVectorAssemble(h->x);
-    err |= HYPRE_StructPCGCreate(MPI_COMM_SELF, &h->pcg);
+    err |= HYPRE_StructPCGCreate(h->comm, &h->pcg);
     err |= HYPRE_StructPCGSetTwoNorm(h->pcg, 1);
     err |= HYPRE_StructPCGSetRelChange(h->pcg, 0);
     err |= HYPRE_StructPCGSetLogging(h->pcg, 0);
     err |= HYPRE_StructPCGSetPrintLevel(h->pcg, 0);
     if (h->o.precond == 0) {
-        err |= HYPRE_StructPFMGCreate(MPI_COMM_SELF, &h->pre);
+        err |= HYPRE_StructPFMGCreate(h->comm, &h->pre);
         err |= HYPRE_StructPFMGSetMaxIter(h->pre, 1);
         err |= HYPRE_StructPFMGSetTol(h->pre, 0.0);
         err |= HYPRE_StructPFMGSetZeroGuess(h->pre);
@@ -199,7 +226,7 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
         err |= HYPRE_StructPCGSetPrecond(h->pcg, HYPRE_StructPFMGSolve, HYPRE_StructPFMGSetup,
                                          h->pre);
     } else if (h->o.precond == 1) {
-        err |= HYPRE_StructSMGCreate(MPI_COMM_SELF, &h->pre);
+        err |= HYPRE_StructSMGCreate(h->comm, &h->pre);
         err |= HYPRE_StructSMGSetMemoryUse(h->pre, 0);
         err |= HYPRE_StructSMGSetMaxIter(h->pre, 1);
         err |= HYPRE_StructSMGSetTol(h->pre, 0.0);
@@ -223,12 +250,15 @@ hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, d
                          int max_iter, int *iters, int *converged)
 {
     if (!h->have_solver) return HF_EINVAL;
-    HYPRE_Int lo[3] = {0, 0, 0}, hi[3] = {h->n[0] - 1, h->n[1] - 1, h->n[2] - 1};
-    memset(h->values, 0, h->N * sizeof(double));
-    int err = HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
+    HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {h->n[0] - 1, h->n[1] - 1, h->k1 - 1};
+    const int mine = h->k1 > h->k0;
+    const size_t c0 = (size_t)h->k0 * (size_t)h->n[0] * (size_t)h->n[1];
+    const size_t nc = (size_t)(h->k1 - h->k0) * (size_t)h->n[0] * (size_t)h->n[1];
+    memset(h->values, 0, nc * sizeof(double));
+    int err = mine ? HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values) : 0;
     err |= HYPRE_StructVectorAssemble(h->x);
-    memcpy(h->values, b, h->N * sizeof(double));
-    err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
+    memcpy(h->values, b + c0, nc * sizeof(double));
+    if (mine) err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
     err |= HYPRE_StructVectorAssemble(h->b);
     err |= HYPRE_StructPCGSetTol(h->pcg, rtol);
     err |= HYPRE_StructPCGSetAbsoluteTol(h->pcg, atol);
@@ -249,7 +279,12 @@ hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, d
     /* hypre's own test, as PCG's last recursive residual met it (the slack covers the square
      * root of its <r, r> / <b, b>) */
     *converged = bn == 0.0 || rel * bn <= fmax(rtol * bn, atol) * (1.0 + 1e-12);
-    err = HYPRE_StructVectorGetBoxValues(h->x, lo, hi, x);
+    err = mine ? HYPRE_StructVectorGetBoxValues(h->x, lo, hi, x + c0) : 0;
+    /* (every rank reaches the share: an error is reported after it, on every rank) */
+    if (h->bounds) {
+        err = hf_par_any(err != 0);
+        hf_par_share(x, h->bounds);
+    }
     if (err) { HYPRE_ClearAllErrors(); return HF_EINVAL; }
     return HF_OK;
 }

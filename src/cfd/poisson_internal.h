@@ -8,7 +8,9 @@
 typedef struct hf_hypre hf_hypre;
 
 /* hypre objects for an n[0] x n[1] x n[2] cell grid on one rank (MPI_COMM_SELF; MPI is
- * started here, once, when nobody has started it). HF_EINVAL on a bad setting or when MPI or
+ * started here, once, when nobody has started it), or with o->distributed on the run's
+ * ranks, each the box of its z-planes of cells (hf_hypre_solve still takes and gives the
+ * whole b and x on every rank). HF_EINVAL on a bad setting or when MPI or
  * hypre cannot start, HF_ENOMEM. */
 hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre_opts *o);
 void hf_hypre_free(hf_hypre *h);

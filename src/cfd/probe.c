@@ -143,8 +143,37 @@ static double p_probe(const hf_gas *g, int i, int j, int k)
     return g->p[CP(g, c[0], c[1], c[2])];
 }
 
+/* Are the 8 cells around vertex (i, j, k) inside the grid and fluid? Then every cell of its
+ * gradient is its own p (the fast path below, the same arithmetic in the same order). */
+static int interior_fluid(const hf_gas *g, int i, int j, int k)
+{
+    if (i < 1 || j < 1 || k < 1 || i >= g->n[0] || j >= g->n[1] || k >= g->n[2]) return 0;
+    for (int c = 0; c < 2; c++)
+        for (int b = 0; b < 2; b++)
+            for (int a = 0; a < 2; a++)
+                if (solid_at(g, i - 1 + a, j - 1 + b, k - 1 + c)) return 0;
+    return 1;
+}
+
 static void vertex_gradp(const hf_gas *g, int i, int j, int k, double gp[3])
 {
+    if (interior_fluid(g, i, j, k)) {
+        for (int d = 0; d < 3; d++) {
+            int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+            double s = 0.0;
+            for (int b = 0; b < 2; b++)
+                for (int a = 0; a < 2; a++) {
+                    int c[3] = {i, j, k};
+                    c[e1] += a - 1;
+                    c[e2] += b - 1;
+                    const size_t q = CP(g, c[0], c[1], c[2]);
+                    c[d] -= 1;
+                    s += g->p[q] - g->p[CP(g, c[0], c[1], c[2])];
+                }
+            gp[d] = s / (4 * g->h);
+        }
+        return;
+    }
     for (int d = 0; d < 3; d++) {
         int e1 = (d + 1) % 3, e2 = (d + 2) % 3, m = 0;
         double s = 0.0;

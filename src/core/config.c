@@ -150,10 +150,12 @@ const hf_cfg_key hf_cfg_keys[] = {
      "paper's grid)", NULL},
     {"gas", "solver_tolerance", HF_CFG_REAL, F(gas.solver_tolerance), "1e-8", "", OPEN01, 0,
      "pressure solve: relative residual |b - A p| / |b| reached every gas step", NULL},
-    {"gas", "pressure_solver", HF_CFG_ENUM, F(gas.pressure_solver), "multigrid", "", ANY, 0,
-     "pressure solve: multigrid (our CG with a geometric multigrid V-cycle) or hypre (hypre's "
-     "structured-grid CG with PFMG); the same operator and residual, docs/gas.md",
-     "multigrid hypre"},
+    {"gas", "pressure_solver", HF_CFG_ENUM, F(gas.pressure_solver), "auto", "", ANY, 0,
+     "pressure solve: multigrid (our CG with a geometric multigrid V-cycle, every rank the "
+     "whole grid), hypre (hypre's structured-grid CG with PFMG, the grid's planes split over "
+     "the ranks) or auto (multigrid on one or two ranks, hypre on three or more, where it is "
+     "the faster); the same operator and residual, docs/gas.md",
+     "multigrid hypre auto"},
     {"fluidised_bed", "velocities", HF_CFG_LIST, F(fluidised_bed.velocities), "", "m/s", POS,
      0, "a ramp of superficial velocities, rising then falling; empty: "
      "gas.superficial_velocity alone", NULL},

@@ -175,6 +175,30 @@ int hf_par_any(int flag)
     return f;
 }
 
+void hf_par_share(double *v, const size_t *bounds)
+{
+    if (size_ == 1)
+        return;
+    const double t0 = hf_clock_seconds();
+    if (bounds[size_] - bounds[0] <= (size_t)INT32_MAX) {
+        int stack[2 * 64], *cnt = size_ <= 64 ? stack : malloc(2 * (size_t)size_ * sizeof *cnt);
+        if (!cnt)
+            hf_par_abort(1);
+        int *off = cnt + size_;
+        for (int r = 0; r < size_; r++) {
+            cnt[r] = (int)(bounds[r + 1] - bounds[r]);
+            off[r] = (int)(bounds[r] - bounds[0]);
+        }
+        MPI_Allgatherv(MPI_IN_PLACE, 0, MPI_DOUBLE, v + bounds[0], cnt, off, MPI_DOUBLE, comm_);
+        if (cnt != stack)
+            free(cnt);
+        comm_s += hf_clock_seconds() - t0;
+    } else { /* counts are ints: each block in turn, in pieces (timed by hf_par_bcast) */
+        for (int r = 0; r < size_; r++)
+            hf_par_bcast(v + bounds[r], (bounds[r + 1] - bounds[r]) * sizeof *v, r);
+    }
+}
+
 void hf_par_bcast(void *buf, size_t bytes, int root)
 {
     if (size_ == 1 || bytes == 0)

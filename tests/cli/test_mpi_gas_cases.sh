@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The gas verification cases on several MPI ranks (issue 17; oversubscribed on two cores). The
-# gas is replicated (every rank solves the whole grid), the particles are the ranks' shares, and
+# gas is on every rank (the ranks share its work; hypre's distributed solve from 3 ranks), the
+# particles are the ranks' shares, and
 # the coupling sums their solid volumes and drag over the ranks:
 #   - fixed bed (d = 2 mm in air, 2 x 2 cells across, 375 spheres) on 1, 2 and 4
 #     ranks: the pressure drop within 0.5 % of the one-rank run (the sums differ in order

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The hopper with gas on several MPI ranks (issue 17; oversubscribed on two cores): the small
 # soft hopper of test_run_hopper_gas.sh at s = 1e-3 (St about 5), all runs from one settled
-# bed. The particles are split over the ranks, the gas is replicated (every rank solves the
-# whole grid; the solid volumes and the drag are summed over the ranks):
+# bed. The particles are split over the ranks, the gas is on every rank (the ranks share its
+# work, hypre's distributed solve on 3; the solid volumes and the drag are summed over the
+# ranks):
 #   - on 2 ranks the flow rate equals the one-rank run's within three combined standard errors
 #     (independent draws from one bed; see test_mpi_hopper.sh),
 #     and the sealed hopper's gas balance (gas up through the outlet = solid down) holds
