@@ -347,6 +347,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     st = hf_cfd_grid_init(&grid, r->n, lo, h, bc, NULL, NULL);
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
+    gp.threads = threads;
     if (st == HF_OK)
         st = hf_gas_init(&gas, &grid, &gp);
     r->dt = cfg->run.dt > 0.0 ? cfg->run.dt

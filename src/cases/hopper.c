@@ -713,12 +713,14 @@ hf_status hf_hopper_discharge(hf_hopper *h, const hf_run_control *ctl, hf_diag *
         h->next_vtk = 0.0;
         if (h->gas) {
             hf_coupling_set_threads(h->gas->cpl, h->dem.threads);
+            hf_gas_set_threads(h->gas->gas, h->dem.threads);
             st = hf_hopper_gas_start(h->gas, &h->dem);
         }
         if (st == HF_OK)
             st = sample(h);
     } else if (h->gas) {
         hf_coupling_set_threads(h->gas->cpl, h->dem.threads);
+        hf_gas_set_threads(h->gas->gas, h->dem.threads);
         hf_hopper_gas_attach(h->gas, &h->dem);
     }
     const long steps0 = h->dem.step - h->discharge_steps;

@@ -117,6 +117,8 @@ typedef struct hf_gas_params {
                             terms are split by z-planes of vertices, hypre's pressure solve by
                             z-planes of cells (docs/gas.md, "On several ranks"); 0 (default):
                             this rank alone */
+    int threads;         /* OpenMP threads of the explicit terms (0: the OpenMP default);
+                            default 1; the results do not depend on it */
 } hf_gas_params;
 
 void hf_gas_params_default(hf_gas_params *p);
@@ -169,6 +171,8 @@ hf_status hf_gas_step(hf_gas *gas, double dt);
 double hf_gas_stable_dt(const hf_gas *gas);
 
 const hf_gas_stats *hf_gas_get_stats(const hf_gas *gas);
+/* The explicit terms' OpenMP threads from the next step on (hf_gas_params.threads). */
+void hf_gas_set_threads(hf_gas *gas, int threads);
 
 /* Checkpoint (gas_io.c, records "gas.*" of src/io/checkpoint.h): the state a step carries to
  * the next, so that a restored gas continues bit for bit. load wants gas made by hf_gas_init

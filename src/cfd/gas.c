@@ -78,6 +78,7 @@
 #include "cfd/cfd.h"
 
 #include <float.h>
+#include <omp.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -101,6 +102,12 @@ void hf_gas_params_default(hf_gas_params *p)
     p->implicit_viscous = 0;
     p->mode_damping = 0.25;
     p->distributed = 0;
+    p->threads = 1;
+}
+
+void hf_gas_set_threads(hf_gas *g, int threads)
+{
+    if (g && threads >= 0) g->par.threads = threads;
 }
 
 void hf_gas_free(hf_gas *g)
@@ -225,7 +232,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         (P.pressure_solver != HF_POISSON_MULTIGRID && P.pressure_solver != HF_POISSON_HYPRE) ||
         (P.implicit_viscous != 0 && P.implicit_viscous != 1) ||
         !(P.mode_damping >= 0.0) || !isfinite(P.mode_damping) ||
-        (P.distributed != 0 && P.distributed != 1))
+        (P.distributed != 0 && P.distributed != 1) || P.threads < 0)
         return HF_EINVAL;
     for (int d = 0; d < 3; d++) if (!isfinite(P.gravity[d])) return HF_EINVAL;
 
@@ -541,6 +548,12 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
     /* this rank's planes [k0, k1) read u' two planes beyond them, w, md and the stresses one
      * (the windows below; all planes on one rank) */
     const int k0 = g->kv0, k1 = g->kv1;
+    /* the stresses and the terms of each plane are independent of the others': threads
+     * share the planes, the results do not depend on their number. Below about 2e4 vertices
+     * a thread team costs more than it saves (measured: 2 threads break even at 16 x 16 x 60
+     * cells, 8 % faster a step at 24 x 24 x 72, 22 % at 64 x 64 x 128; docs/gas.md) */
+    const size_t mine = (size_t)(k1 - k0) * (size_t)(g->n[0] + 1) * (size_t)(g->n[1] + 1);
+    const int nt = mine < 20000 ? 1 : g->par.threads > 0 ? g->par.threads : omp_get_max_threads();
     const int wlo = k0 - 1 < 0 ? 0 : k0 - 1, whi = k1 > g->n[2] ? g->n[2] : k1;
     fill_vertex_ghosts_in(g, u, k0 - 2, k1 + 1);
     for (int k = wlo; k <= whi; k++)
@@ -566,6 +579,7 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
         fill_vertex_ghosts_in(g, g->md, k0 - 1, k1);
     }
     if (nu > 0.0) {
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
         for (int k = k0 - 1; k < k1; k++)
             for (int j = -1; j <= g->n[1]; j++) {
                 size_t c = CP(g, -1, j, k), v0 = VI(g, -1, j, k);
@@ -576,6 +590,7 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
             }
     }
     const double gx[3] = {g->par.gravity[0], g->par.gravity[1], g->par.gravity[2]};
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
     for (int k = k0; k < k1; k++)
         for (int j = 0; j <= g->n[1]; j++) {
             size_t q = VI(g, 0, j, k), c0 = CP(g, 0, j, k);

@@ -1273,6 +1273,52 @@ static void test_invisible_modes(void **state)
     }
 }
 
+/* The explicit terms on 2 OpenMP threads (hf_gas_params.threads): bitwise the one-thread gas
+ * (the threads share the planes; 25 x 25 x 41 vertices, above the size where threads start). */
+static void test_threads(void **state)
+{
+    (void)state;
+    const int n[3] = {24, 24, 40};
+    const double lo[3] = {0.0, 0.0, 0.0}, h = 2e-3;
+    hf_cfd_bc bc[6] = {{HF_CFD_BC_WALL, 0.0}, {HF_CFD_BC_SLIP, 0.0}, {HF_CFD_BC_WALL, 0.0},
+                       {HF_CFD_BC_SLIP, 0.0}, {HF_CFD_BC_INFLOW, 0.3}, {HF_CFD_BC_OPEN, 0.0}};
+    hf_cfd_grid grid;
+    assert_int_equal(hf_cfd_grid_init(&grid, n, lo, h, bc, NULL, NULL), HF_OK);
+    double *eps = malloc(grid.n_cells * sizeof *eps), *beta = calloc(grid.n_vertices, sizeof *beta);
+    double *u[2], *p[2];
+    for (int k = 0; k < n[2]; k++)
+        for (int j = 0; j < n[1]; j++)
+            for (int i = 0; i < n[0]; i++)
+                eps[hf_cfd_cell_index(&grid, i, j, k)] = k < n[2] / 2 ? 0.45 + 0.05 * sin(i + 2.0 * j + 3.0 * k) : 1.0;
+    for (int k = 0; k <= n[2] / 2; k++)
+        for (int j = 0; j <= n[1]; j++)
+            for (int i = 0; i <= n[0]; i++) beta[hf_cfd_vertex_index(&grid, i, j, k)] = 2e3;
+    for (int t = 0; t < 2; t++) {
+        hf_gas_params gp;
+        hf_gas_params_default(&gp);
+        gp.threads = t + 1;
+        hf_gas *gas = NULL;
+        assert_int_equal(hf_gas_init(&gas, &grid, &gp), HF_OK);
+        assert_int_equal(hf_gas_set_voidage(gas, eps, NULL), HF_OK);
+        assert_int_equal(hf_gas_set_forces(gas, NULL, beta), HF_OK);
+        for (int s = 0; s < 3; s++) assert_int_equal(hf_gas_step(gas, 2e-4), HF_OK);
+        u[t] = malloc(3 * grid.n_vertices * sizeof(double));
+        p[t] = malloc(grid.n_cells * sizeof(double));
+        hf_gas_copy_velocity(gas, u[t]);
+        hf_gas_copy_pressure(gas, p[t]);
+        hf_gas_free(gas);
+    }
+    assert_memory_equal(u[0], u[1], 3 * grid.n_vertices * sizeof(double));
+    assert_memory_equal(p[0], p[1], grid.n_cells * sizeof(double));
+    double um = 0.0;
+    for (size_t q = 0; q < 3 * grid.n_vertices; q++) um = fmax(um, fabs(u[0][q]));
+    assert_true(um > 0.1); /* the gas moves */
+    for (int t = 0; t < 2; t++) { free(u[t]); free(p[t]); }
+    free(eps);
+    free(beta);
+    hf_cfd_grid_free(&grid);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1290,6 +1336,7 @@ int main(void)
         cmocka_unit_test(test_checkpoint),
         cmocka_unit_test(test_implicit_viscous),
         cmocka_unit_test(test_invisible_modes),
+        cmocka_unit_test(test_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
