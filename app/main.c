@@ -67,7 +67,8 @@ static const char theory_help[] =
     "\n"
     "Discharge rate of a flat-based cylindrical hopper from the paper's laws, for the\n"
     "configuration (default: the paper's base case, D0 = 1 m, d = 62.5 mm):\n"
-    "  Eq. (14)  Beverloo with C = pi/5 (theory.beverloo_c)\n"
+    "  Eq. (14)  Beverloo with C = pi/5 (theory.beverloo_c); with hopper.cone_half_angle < 90\n"
+    "            also times the hopper-angle factor of Rose & Tanaka (docs/theory.md)\n"
     "  Eq. (25)  gas drag, Lambert-W profile, by quadrature; Eq. (26) its closed form\n"
     "  Eq. (28)  terminal-velocity rate\n"
     "  Eq. (4)   Crewdson (C0 = theory.beverloo_c), Eq. (6)-(7) Altenkirch, alpha = -1, 0, 1\n"
@@ -114,6 +115,9 @@ static void print_theory_json(const hf_config *cfg, const hf_theory_result *r)
     hf_json_number(&j, "k", r->k);
     hf_json_number(&j, "stokes_number", r->stokes);
     hf_json_number(&j, "Q_beverloo", r->Q_beverloo);
+    hf_json_number(&j, "cone_half_angle", cfg->hopper.cone_half_angle);
+    hf_json_number(&j, "hopper_angle_factor", r->F_hopper);
+    hf_json_number(&j, "Q_beverloo_hopper", r->Q_beverloo_hopper);
     hf_json_number(&j, "Q_gas", r->Q_gas);
     hf_json_number(&j, "Q_gas_closed_form", r->Q_gas_closed);
     hf_json_number(&j, "Q_terminal", r->Q_terminal);
@@ -157,6 +161,11 @@ static void print_theory_text(const hf_config *cfg, const hf_theory_result *r)
     char label[96];
     snprintf(label, sizeof label, "Beverloo, Eq. (14), C = %.6g", cfg->theory.beverloo_c);
     printf("  %-46s %14.7g %12.6f\n", label, qb, 1.0);
+    if (cfg->hopper.cone_half_angle < 90.0) {
+        snprintf(label, sizeof label, "Beverloo, cone %g deg (F = %.4f, Rose-Tanaka)",
+                 cfg->hopper.cone_half_angle, r->F_hopper);
+        printf("  %-46s %14.7g %12.6f\n", label, r->Q_beverloo_hopper, r->F_hopper);
+    }
     printf("  %-46s %14.7g %12.6f\n", "gas law, Eq. (25), quadrature", r->Q_gas, r->Q_gas / qb);
     printf("  %-46s %14.7g %12.6f\n", "gas law, Eq. (26), closed form", r->Q_gas_closed,
            r->Q_gas_closed / qb);

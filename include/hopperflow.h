@@ -106,6 +106,8 @@ typedef struct hf_config {
         double diameter;        /* D, m, default 3.0 */
         double fill_height;     /* H, m, default 6.0 */
         double beverloo_k;      /* k in D_B = D0 - k d, default 1.5 */
+        double cone_half_angle; /* half-angle of a conical bottom from the vertical, degrees,
+                                   (0, 90]; default 90: the flat base */
         double lid_height;      /* height of the closed lid above the base, m; 0 = auto (1.2 H) */
         double plane_depth;     /* depth of the measurement plane below the outlet, m; 0 = auto
                                    (D0, the paper's 1 m for D0 = 1 m) */
@@ -303,6 +305,8 @@ typedef struct hf_theory_params {
     double beta;       /* cone angle of the stagnant zone, radians */
     double c;          /* Crewdson's compressibility index */
     double C;          /* Beverloo constant for Eq. (1), pi/5 from Eq. (14) */
+    double hopper_angle; /* half-angle of a conical bottom from the vertical, radians (pi/2,
+                            or 0 as left by an initialiser: the flat base) */
 } hf_theory_params;
 
 #define HF_THEORY_N_ALTENKIRCH 3
@@ -315,6 +319,8 @@ typedef struct hf_theory_result {
     double bracket_quad;    /* bracket of Eq. (25) by quadrature */
     double bracket_closed;  /* bracket of Eq. (26), corrected sign */
     double Q_beverloo;      /* Eq. (1) with C, kg/s */
+    double F_hopper;        /* the hopper-angle factor (Rose & Tanaka; 1 for a flat base) */
+    double Q_beverloo_hopper; /* Q_beverloo F_hopper: the conical hopper's rate, kg/s */
     double Q_gas;           /* Eq. (25), kg/s */
     double Q_gas_closed;    /* Eq. (26), kg/s */
     double Q_terminal;      /* Eq. (28), kg/s */
@@ -338,6 +344,11 @@ double hf_theory_profile_free(double rbar);
 double hf_theory_profile_drag(double k, double rbar);
 /* Eq. (1)/(14): Q = C rho_b sqrt(g) D_B^(5/2). */
 double hf_theory_beverloo(double C, double rho_b, double g, double D_B);
+/* The hopper-angle factor of the Beverloo rate for a conical hopper of half-angle theta from
+ * the vertical when the stagnant zone of a flat base would stand at beta from the vertical
+ * (radians): (tan beta / tan theta)^0.35 for theta < beta, 1 otherwise (Rose & Tanaka 1956,
+ * F = (tan theta tan phi_d)^-0.35 with phi_d = pi/2 - beta from the horizontal; docs/theory.md). */
+double hf_theory_hopper_angle_factor(double theta, double beta);
 /* Eq. (6)-(7): Altenkirch's C for a given gamma and cone angle beta (radians). */
 double hf_theory_altenkirch_C(double gamma, double beta);
 /* Fill p from a validated configuration (lengths times run.scale). */

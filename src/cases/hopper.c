@@ -63,11 +63,39 @@
 
 static double auto_or(double value, double fallback) { return value > 0.0 ? value : fallback; }
 
+double hf_hopper_volume(const hf_hopper_geom *g, double z)
+{
+    if (z <= 0.0)
+        return 0.0;
+    const double R0 = 0.5 * g->D0, R = 0.5 * g->D, zc = fmin(z, g->zc);
+    double V = 0.0;
+    if (zc > 0.0) { /* the frustum from R0 up to the radius at zc */
+        const double r = R0 + (R - R0) * zc / g->zc;
+        V = M_PI / 3.0 * zc * (R0 * R0 + R0 * r + r * r);
+    }
+    return V + (z > g->zc ? M_PI * R * R * (z - g->zc) : 0.0);
+}
+
+double hf_hopper_height_of_volume(const hf_hopper_geom *g, double V)
+{
+    double lo = 0.0, hi = g->zc + 1.0;
+    while (hf_hopper_volume(g, hi) < V)
+        hi *= 2.0;
+    for (int k = 0; k < 200 && hi - lo > 1e-14 * hi; k++) {
+        const double mid = 0.5 * (lo + hi);
+        if (hf_hopper_volume(g, mid) < V)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
 hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
 {
     memset(h, 0, sizeof *h);
     h->cfg = *cfg;
-    hf_dem_init(&h->dem, 3);
+    hf_dem_init(&h->dem, cfg->hopper.cone_half_angle < 90.0 ? 4 : 3); /* a slot per wall */
     hf_hopper_geom *g = &h->geo;
     g->D0 = hf_config_length(cfg, cfg->hopper.outlet_diameter);
     g->D = hf_config_length(cfg, cfg->hopper.diameter);
@@ -87,6 +115,17 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         hf_diag_error(diag, "run.gravity: the hopper case needs gravity (|g| > 0)");
         return HF_EINVAL;
     }
+    /* the conical bottom: from D0 at the base up to D at zc */
+    g->cone = cfg->hopper.cone_half_angle >= 90.0 ? 0.5 * M_PI : cfg->hopper.cone_half_angle * M_PI / 180.0;
+    g->zc = g->cone < 0.5 * M_PI ? 0.5 * (g->D - g->D0) / tan(g->cone) : 0.0;
+    if (g->zc > g->H - g->d) {
+        hf_diag_error(diag,
+                      "hopper.cone_half_angle = %g degrees makes the cone from D0 = %g m to D = "
+                      "%g m %g m high, above hopper.fill_height - one particle diameter = %g m: "
+                      "give a larger angle or a taller fill",
+                      cfg->hopper.cone_half_angle, g->D0, g->D, g->zc, g->H - g->d);
+        return HF_EINVAL;
+    }
     if (g->lid <= g->H + g->d) {
         hf_diag_error(diag,
                       "hopper.lid_height = %g m must exceed hopper.fill_height + one particle "
@@ -98,8 +137,8 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         /* memory: the fill's particles at the fill's measured 850 B a particle
          * (docs/architecture.md, "Memory"), against what this machine has (per rank: all
          * ranks of a node share it, and the fill places every particle on every rank) */
-        const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
-        const double n = 1.08 * cfg->fill.solid_fraction * M_PI * R * R * g->H / vp;
+        const double vp = M_PI / 6.0 * g->d * g->d * g->d;
+        const double n = 1.08 * cfg->fill.solid_fraction * hf_hopper_volume(g, g->H) / vp;
         g->fill_bytes = HF_MEM_PER_PARTICLE * n;
         const double need = g->fill_bytes + HF_MEM_PROGRAM;
         double have;
@@ -153,9 +192,15 @@ hf_status hf_hopper_setup(const hf_config *cfg, hf_hopper *h, hf_diag *diag)
         hf_contact_law_make(h->kn, h->kt, e_w, cfg->particles.tangential_damping, mu_w);
     wlaw.mu_r = cfg->particles.rolling_friction;
 
-    hf_wall walls[3] = {hf_wall_cylinder(0.0, 0.0, 0.5 * g->D, 0.0, g->lid),
-                        hf_wall_base(0.0, 0.0, 0.0, 0.5 * g->D0, 1), hf_wall_lid(g->lid)};
-    for (int i = 0; i < 3; i++) {
+    /* walls 0-2: the cylinder, the base, the lid (the fill moves the lid and the cylinder's
+     * top); 3: the cone, whose base is the plug alone */
+    hf_wall walls[4] = {hf_wall_cylinder(0.0, 0.0, 0.5 * g->D, g->zc, g->lid),
+                        hf_wall_base(0.0, 0.0, 0.0, 0.5 * g->D0, 1), hf_wall_lid(g->lid),
+                        hf_wall_cone(0.0, 0.0, 0.5 * g->D0, 0.0, 0.5 * g->D, g->zc)};
+    const int n_walls = g->zc > 0.0 ? 4 : 3;
+    if (n_walls == 4)
+        walls[1].plate = 0;
+    for (int i = 0; i < n_walls; i++) {
         walls[i].law = wlaw;
         hf_status st = hf_dem_add_wall(&h->dem, &walls[i], diag);
         if (st != HF_OK)
@@ -277,15 +322,53 @@ long hf_hopper_particles(const hf_hopper *h)
 static hf_status maybe_checkpoint(hf_hopper *h, const hf_run_control *ctl, double t_wall0,
                                   hf_diag *diag);
 
+/* Can a particle's centre be placed at x: clear of the cone by half a diameter (the column's
+ * radius and z range are the caller's)? */
+static int clear_of_cone(const hf_hopper *h, const double x[3])
+{
+    if (h->geo.zc <= 0.0 || x[2] >= h->geo.zc + h->geo.d)
+        return 1;
+    double e[2], a, s, dist;
+    hf_wall_cone_frame(&h->dem.walls[3], x, e, &a, &s, &dist);
+    return a > h->dem.walls[3].cs[2] || (a >= 0.0 && s >= 0.5 * h->geo.d * 1.001);
+}
+
+/* The column's volume open to the placed centres from z = zlo up to z (the cone's radius
+ * less d / (2 cos t), the cylinder's rmax), by slices of d/8, m^3. */
+static double placement_volume(const hf_hopper_geom *g, double rmax, double zlo, double z)
+{
+    const double R0 = 0.5 * g->D0, dz = g->d / 8.0, t = tan(g->cone);
+    double V = 0.0;
+    for (double a = zlo; a < z; a += dz) {
+        const double zm = a + 0.5 * fmin(dz, z - a);
+        double r = zm < g->zc ? R0 + zm * t - 0.5 * g->d / cos(g->cone) : rmax;
+        r = fmin(fmax(r, 0.0), rmax);
+        V += M_PI * r * r * fmin(dz, z - a);
+    }
+    return V;
+}
+
 /* Random sequential addition (src/cases/packing.c) in the column r <= D/2 - d/2,
- * z in [d/2, ztop]. */
+ * z in [d/2, ztop], clear of the cone. */
 static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
 {
     const hf_hopper_geom *g = &h->geo;
     const double rmax = 0.5 * g->D - 0.5 * g->d * 1.001;
     const double area = M_PI * rmax * rmax, vp = M_PI / 6.0 * g->d * g->d * g->d;
     const double phi0 = 0.3; /* random sequential addition jams near 0.38; stay well below */
-    const double zlo = 0.5 * g->d * 1.001, ztop = zlo + n * vp / (phi0 * area) + g->d;
+    const double zlo = 0.5 * g->d * 1.001;
+    double ztop = zlo + n * vp / (phi0 * area) + g->d;
+    if (g->zc > 0.0) { /* as high as the open volume holds n at phi0 */
+        double lo = zlo, hi = ztop + g->zc;
+        for (int k = 0; k < 100; k++) {
+            const double mid = 0.5 * (lo + hi);
+            if (placement_volume(g, rmax, zlo, mid) * phi0 < n * vp)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        ztop = hi + g->d;
+    }
     if (ztop > g->lid - 0.5 * g->d) {
         /* room above the lid is not there: place higher, the lid moves up while filling */
         h->dem.walls[2].p[2] = ztop + g->d;
@@ -308,7 +391,8 @@ static hf_status place_particles(hf_hopper *h, long n, hf_diag *diag)
             p[1] = (2.0 * gsl_rng_uniform(rng) - 1.0) * rmax;
         } while (p[0] * p[0] + p[1] * p[1] > rmax * rmax);
         p[2] = zlo + gsl_rng_uniform(rng) * (ztop - zlo);
-        hf_rsa_try(&grid, p);
+        if (clear_of_cone(h, p))
+            hf_rsa_try(&grid, p);
     }
     const long placed = grid.placed;
     gsl_rng_free(rng);
@@ -367,11 +451,11 @@ static hf_status settle(hf_hopper *h, double max_time, const hf_run_control *ctl
 static void finish_fill(hf_hopper *h)
 {
     const hf_hopper_geom *g = &h->geo;
-    const double vp = M_PI / 6.0 * g->d * g->d * g->d, R = 0.5 * g->D;
+    const double vp = M_PI / 6.0 * g->d * g->d * g->d;
     h->dem.dt = h->dt;
     h->dem.ready = 0; /* forces and predictions again with the discharge's step */
     h->n_initial = hf_hopper_particles(h);
-    h->bed_solid_fraction = h->n_initial * vp / (M_PI * R * R * g->H);
+    h->bed_solid_fraction = h->n_initial * vp / hf_hopper_volume(g, g->H);
     h->fill_sim_time = h->dem.time;
     h->fill_steps = h->dem.step;
     double ov = h->dem.max_overlap;
@@ -391,9 +475,8 @@ hf_status hf_hopper_fill(hf_hopper *h, const hf_run_control *ctl, hf_diag *diag)
     const double t_wall0 = hf_clock_seconds();
     const hf_hopper_geom *g = &h->geo;
     const double vp = M_PI / 6.0 * g->d * g->d * g->d;
-    const double R = 0.5 * g->D;
     /* enough for height H at the expected packing, plus 8 % to trim */
-    const long n = (long)ceil(1.08 * h->cfg.fill.solid_fraction * M_PI * R * R * g->H / vp);
+    const long n = (long)ceil(1.08 * h->cfg.fill.solid_fraction * hf_hopper_volume(g, g->H) / vp);
     const double max_time = auto_or(h->cfg.fill.max_time, 30.0 * sqrt(g->H / g->g));
     hf_status st = HF_OK;
     if (h->phase == 0) {
@@ -544,7 +627,10 @@ static hf_status sample(hf_hopper *h)
     memcpy(h->prof_n + k * (size_t)nb, pn, (size_t)nb * sizeof *pn);
     h->n_now = (long)acc[5];
     h->phi[k] = acc[3] / (2.0 / 3.0 * M_PI * g->RB * g->RB * g->RB);
-    h->bed[k] = g->H * acc[4] / (double)h->n_initial;
+    /* the bed's height from the particles still above the outlet (the cone: its volume) */
+    h->bed[k] = g->zc > 0.0 ? hf_hopper_height_of_volume(g, hf_hopper_volume(g, g->H) * acc[4] /
+                                                                 (double)h->n_initial)
+                            : g->H * acc[4] / (double)h->n_initial;
     h->ns++;
     return HF_OK;
 }
@@ -1156,6 +1242,7 @@ static void bed_meta(const hf_hopper *h, hf_bed_meta *m)
     m->diameter = h->geo.D;
     m->fill_height = h->geo.H;
     m->particle_diameter = h->geo.d;
+    m->cone_half_angle = h->cfg.hopper.cone_half_angle;
     m->n = (long)h->dem.p.n; /* (this rank's) */
 }
 
@@ -1193,6 +1280,13 @@ hf_status hf_hopper_load_bed(hf_hopper *h, const char *path, const hf_run_contro
                             want.particle_diameter};
     static const char *const what[4] = {"hopper.outlet_diameter", "hopper.diameter",
                                         "hopper.fill_height", "particles.diameter"};
+    if (m.cone_half_angle != want.cone_half_angle) {
+        hf_diag_error(diag,
+                      "%s: the bed was made for hopper.cone_half_angle = %g degrees, this run "
+                      "has %g: only the scale may differ",
+                      path, m.cone_half_angle, want.cone_half_angle);
+        return HF_EINVAL;
+    }
     for (int k = 0; k < 4; k++)
         if (fabs(got[k] - need[k]) > 1e-9 * need[k]) {
             hf_diag_error(diag,
@@ -1224,9 +1318,10 @@ static hf_status write_walls(hf_hopper *h, const char *path, hf_diag *diag)
     const hf_hopper_geom *g = &h->geo;
     hf_mesh m;
     hf_mesh_init(&m);
-    hf_status st = hf_mesh_cylinder(&m, 0, 0, 0.5 * g->D, 0.0, g->lid, 96);
-    if (st == HF_OK)
-        st = hf_mesh_annulus(&m, 0, 0, 0.0, 0.5 * g->D0, 0.5 * g->D, 96);
+    hf_status st = hf_mesh_cylinder(&m, 0, 0, 0.5 * g->D, g->zc, g->lid, 96);
+    if (st == HF_OK) /* the flat base's plate, or the cone */
+        st = g->zc > 0.0 ? hf_mesh_frustum(&m, 0, 0, 0.5 * g->D0, 0.0, 0.5 * g->D, g->zc, 96)
+                         : hf_mesh_annulus(&m, 0, 0, 0.0, 0.5 * g->D0, 0.5 * g->D, 96);
     if (st == HF_OK)
         st = hf_mesh_annulus(&m, 0, 0, g->lid, 0.0, 0.5 * g->D, 96);
     if (st == HF_OK)
@@ -1445,6 +1540,12 @@ static hf_status write_results(hf_hopper *h, const hf_particles *p, const long c
     hf_json_number(&j, "beverloo_C", Q / norm);
     hf_json_number(&j, "beverloo_C_stderr", Qerr / norm);
     hf_json_number(&j, "Q_beverloo", hf_theory_beverloo(M_PI / 5.0, rho_b, g->g, g->DB));
+    {
+        const double F = hf_theory_hopper_angle_factor(g->cone, h->cfg.theory.cone_angle * M_PI / 180.0);
+        hf_json_number(&j, "cone_half_angle", h->cfg.hopper.cone_half_angle);
+        hf_json_number(&j, "hopper_angle_factor", F);
+        hf_json_number(&j, "Q_beverloo_hopper", F * hf_theory_beverloo(M_PI / 5.0, rho_b, g->g, g->DB));
+    }
     hf_json_number(&j, "bed_solid_fraction", h->bed_solid_fraction);
     hf_json_int(&j, "particles_initial", h->n_initial);
     hf_json_int(&j, "particles_discharged", discharged);

@@ -17,7 +17,14 @@ typedef struct hf_hopper_geom {
     double min_bed;      /* the run ends when the bed is lower */
     double rho_p, g;     /* particle density, |g| */
     double fill_bytes;   /* the fill's estimated memory, bytes (HF_MEM_PER_PARTICLE each) */
+    double cone;         /* half-angle of the conical bottom from the vertical, rad (pi/2: flat) */
+    double zc;           /* height of the cone's top, where the cylinder begins (0: flat), m */
 } hf_hopper_geom;
+
+/* The container's volume below height z (cone and cylinder), m^3; and the height below which
+ * it holds the volume V (the inverse). */
+double hf_hopper_volume(const hf_hopper_geom *g, double z);
+double hf_hopper_height_of_volume(const hf_hopper_geom *g, double V);
 
 typedef struct hf_hopper {
     hf_config cfg;      /* the validated configuration */

@@ -74,9 +74,11 @@
 
 typedef struct fluid_ctx {
     double lo[3], h, R, R0, lid;
+    double zc, tan_cone; /* a conical bottom: its top (0: flat) and tan of its half-angle */
 } fluid_ctx;
 
-/* Is x fluid (inside the hopper, under the plate, or in an orifice cell of the plate)? */
+/* Is x fluid (inside the hopper (its cone below zc), under the plate, or in an orifice cell of
+ * the plate)? */
 static int fluid_at(const double x[3], void *ctx)
 {
     const fluid_ctx *f = ctx;
@@ -89,7 +91,8 @@ static int fluid_at(const double x[3], void *ctx)
         const double cy = f->lo[1] + (floor((x[1] - f->lo[1]) / f->h) + 0.5) * f->h;
         return cx * cx + cy * cy < f->R0 * f->R0;
     }
-    return z < f->lid && x[0] * x[0] + x[1] * x[1] < f->R * f->R;
+    const double r = z < f->zc ? f->R0 + z * f->tan_cone : f->R;
+    return z < f->lid && x[0] * x[0] + x[1] * x[1] < r * r;
 }
 
 /* Cells of a square of nx cells (centred on the axis) whose centre lies within R0. */
@@ -179,7 +182,8 @@ hf_status hf_hopper_gas_init(hf_hopper_gas **out, const hf_config *cfg,
     hf_status st = hf_cfd_grid_init(&hg->grid, n, lo, h, bc, NULL, NULL);
     if (st == HF_OK)
         st = (hg->phi = malloc(hg->grid.n_cells * sizeof(double))) ? HF_OK : HF_ENOMEM;
-    fluid_ctx fc = {{lo[0], lo[1], lo[2]}, h, R, R0, g->lid};
+    fluid_ctx fc = {{lo[0], lo[1], lo[2]}, h, R, R0, g->lid, g->zc,
+                    g->zc > 0.0 ? tan(g->cone) : 0.0};
     if (st == HF_OK)
         st = hf_voidage_fluid_fraction(&hg->grid, fluid_at, &fc, 8, hg->phi);
     if (st == HF_OK)

@@ -45,6 +45,10 @@ const hf_cfg_key hf_cfg_keys[] = {
      "hopper (cylinder) diameter D", NULL},
     {"hopper", "fill_height", HF_CFG_REAL, F(hopper.fill_height), "6.0", "m", POS, HF_CFG_LENGTH,
      "fill height H of the packed bed", NULL},
+    {"hopper", "cone_half_angle", HF_CFG_REAL, F(hopper.cone_half_angle), "90", "deg", 0.0,
+     90.0, 0, 1, 0,
+     "half-angle of a conical bottom from the vertical, from the outlet D0 up to the cylinder "
+     "D (90: the flat base)", NULL},
     {"hopper", "beverloo_k", HF_CFG_REAL, F(hopper.beverloo_k), "1.5", "", NONNEG, 0,
      "k in the Beverloo diameter D_B = D0 - k d", NULL},
     {"hopper", "lid_height", HF_CFG_REAL_AUTO, F(hopper.lid_height), "auto", "m", POS,

@@ -218,6 +218,7 @@ typedef struct hf_bed_meta {
     double diameter;          /* hopper diameter D, m */
     double fill_height;       /* fill height H, m */
     double particle_diameter; /* nominal particle diameter d, m */
+    double cone_half_angle;   /* half-angle of the conical bottom, degrees (90: flat) */
     long n;                   /* particles in the bed (set by write and read) */
 } hf_bed_meta;
 

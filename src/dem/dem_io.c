@@ -20,7 +20,8 @@
  * rebuild schedule (displacement since x0) would change. With the arrays, the loaded object is
  * the saved one except for capacities and scratch (perm, tmp, fbuf), which no result reads.
  *
- * Bed ("bed.*" records, its own file): bed.format, bed.scale, bed.meta (D0, D, H, d), bed.n,
+ * Bed ("bed.*" records, its own file): bed.format, bed.scale, bed.meta (D0, D, H, d), bed.cone
+ * (the conical bottom's half-angle, degrees; absent in older beds: 90, flat), bed.n,
  * bed.next_id, bed.x, bed.v, bed.omega, bed.radius, bed.mass, bed.id.
  * Rescaling by f (Froude similarity, g fixed): lengths f, velocities sqrt(f) (v/sqrt(g L)
  * fixed), angular velocities 1/sqrt(f) (omega sqrt(L/g) fixed), times sqrt(f), masses f^3.
@@ -626,6 +627,7 @@ hf_status hf_dem_write_bed(const hf_dem *s, const char *path, const hf_bed_meta 
     TRY(hf_ckpt_put(c, "bed.format", &fmt, sizeof fmt));
     TRY(hf_ckpt_put(c, "bed.scale", &meta->scale, sizeof meta->scale));
     TRY(hf_ckpt_put(c, "bed.meta", m, sizeof m));
+    TRY(hf_ckpt_put(c, "bed.cone", &meta->cone_half_angle, sizeof meta->cone_half_angle));
     TRY(hf_ckpt_put(c, "bed.n", &nn, sizeof nn));
     TRY(hf_ckpt_put(c, "bed.next_id", &next, sizeof next));
     TRY(hf_ckpt_put(c, "bed.x", p->x, 3 * n * sizeof(double)));
@@ -731,6 +733,12 @@ hf_status hf_dem_read_bed(hf_dem *s, const char *path, hf_bed_meta *meta, hf_dia
         meta->diameter = m[1];
         meta->fill_height = m[2];
         meta->particle_diameter = m[3];
+        /* bed.cone: beds written before conical hoppers have none, and a flat base */
+        const void *cone;
+        size_t cb;
+        meta->cone_half_angle = 90.0;
+        if (hf_ckpt_get(c, "bed.cone", &cone, &cb) == HF_OK && cb == sizeof(double))
+            memcpy(&meta->cone_half_angle, cone, sizeof(double));
         meta->n = (long)n;
     }
 done:

@@ -272,6 +272,12 @@ static inline int wall_may_touch(const hf_wall *w, const double x[3], double r, 
         const double h = x[2] - w->p[2];
         return !(h >= r || h <= -r);
     }
+    case HF_WALL_CONE: { /* the distance to the slant segment: 1-Lipschitz, no pad needed */
+        double e[2], a, s, dist;
+        (void)zpad;
+        hf_wall_cone_frame(w, x, e, &a, &s, &dist);
+        return dist < r;
+    }
     }
     return 1;
 }

@@ -12,6 +12,17 @@
  *     rho < R0 (over the hole): the nearest solid point is on the rim circle,
  *       q = (cx, cy, z0) + R0 rho_hat, contact when |x - q| < r, delta = r - |x - q|,
  *       normal (q - x)/|q - x|. A particle over the edge touches the edge, not the plane.
+ *     With plate = 0 (a conical hopper's outlet) only the plug acts: a disc over the orifice
+ *     while it is closed, nothing once it is pulled.
+ *   Inner surface of a conical frustum about the axis, widening upwards at the half-angle t
+ *     from the vertical from the rim circle (radius R0 at zlo) to zhi: in the meridional plane
+ *     through x, with q = (rho - R0, z - zlo), the slant direction (sin t, cos t) and the
+ *     inward normal m = (-cos t, sin t): a = q.(sin t, cos t) along the slant, s = q.m.
+ *     0 <= a <= L (the slant's length): surface contact when -r < s < r, delta = r - s,
+ *       normal -m (in 3D cos t rho_hat - sin t z_hat);
+ *     a < 0 (below the rim): the nearest solid point is on the rim circle, as the base's rim;
+ *     a > L: none (the junction with the cylinder above is a concave corner: the sphere
+ *       touches the two surfaces there, never the edge).
  *   Lid: a plane facing down (-z).
  * Walls are at rest; the same contact law as between particles is used with the wall's own
  * coefficients and m* = m, r_wall = 0.
@@ -68,7 +79,42 @@ hf_wall hf_wall_base(double cx, double cy, double z, double orifice_radius, int 
     w.n[2] = 1.0;
     w.radius = orifice_radius;
     w.plug = plug;
+    w.plate = 1;
     return w;
+}
+
+hf_wall hf_wall_cone(double cx, double cy, double r_lo, double z_lo, double r_hi, double z_hi)
+{
+    hf_wall w = blank(HF_WALL_CONE, "cone");
+    w.p[0] = cx;
+    w.p[1] = cy;
+    w.p[2] = z_lo;
+    w.radius = r_lo;
+    w.zlo = z_lo;
+    w.zhi = z_hi;
+    const double dr = r_hi - r_lo, dz = z_hi - z_lo, L = sqrt(dr * dr + dz * dz);
+    w.cs[0] = dz / L; /* cos t: t from the vertical */
+    w.cs[1] = dr / L;
+    w.cs[2] = L;
+    return w;
+}
+
+/* Contact with the rim circle of radius R0 about the axis at height z0 (base, cone): the
+ * nearest solid point q = axis + R0 e; returns 1 when |x - q| < r. */
+static int rim_contact(const hf_wall *w, double z0, const double x[3], double r0, double r,
+                       const double e[2], double n[3], double *delta)
+{
+    const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
+    const double sx = w->radius * e[0] - dx, sy = w->radius * e[1] - dy, sz = z0 - x[2];
+    const double d2 = sx * sx + sy * sy + sz * sz;
+    if (d2 >= r * r || d2 == 0.0)
+        return 0;
+    const double d = sqrt(d2);
+    *delta = r0 - d;
+    n[0] = sx / d;
+    n[1] = sy / d;
+    n[2] = sz / d;
+    return 1;
 }
 
 int hf_wall_contact(const hf_wall *w, const double x[3], double r0, double margin, double n[3],
@@ -110,6 +156,8 @@ int hf_wall_contact(const hf_wall *w, const double x[3], double r0, double margi
             return 0;
         const double dx = x[0] - w->p[0], dy = x[1] - w->p[1];
         const double rho2 = dx * dx + dy * dy, R0 = w->radius;
+        if (!w->plate && (!w->plug || rho2 >= R0 * R0))
+            return 0; /* the plug alone, pulled or not under it */
         if (w->plug || rho2 >= R0 * R0) {
             *delta = r0 - fabs(h);
             n[0] = n[1] = 0.0;
@@ -118,21 +166,29 @@ int hf_wall_contact(const hf_wall *w, const double x[3], double r0, double margi
         }
         /* over the hole: the nearest solid point is on the rim */
         const double rho = sqrt(rho2);
-        double ex = 1.0, ey = 0.0;
-        if (rho > 0.0) {
-            ex = dx / rho;
-            ey = dy / rho;
-        }
-        const double sx = R0 * ex - dx, sy = R0 * ey - dy, sz = -h; /* x -> q */
-        const double d2 = sx * sx + sy * sy + sz * sz;
-        if (d2 >= r * r || d2 == 0.0)
+        const double e[2] = {rho > 0.0 ? dx / rho : 1.0, rho > 0.0 ? dy / rho : 0.0};
+        if (!rim_contact(w, w->p[2], x, r0, r, e, n, delta))
             return 0;
-        const double d = sqrt(d2);
-        *delta = r0 - d;
-        n[0] = sx / d;
-        n[1] = sy / d;
-        n[2] = sz / d;
         *edge = 1;
+        return 1;
+    }
+    case HF_WALL_CONE: {
+        double e[2], a, s, dist;
+        hf_wall_cone_frame(w, x, e, &a, &s, &dist);
+        if (dist >= r || a > w->cs[2])
+            return 0;
+        if (a < 0.0) {
+            if (!rim_contact(w, w->zlo, x, r0, r, e, n, delta))
+                return 0;
+            *edge = 1;
+            return 1;
+        }
+        if (s <= -r)
+            return 0;
+        *delta = r0 - s;
+        n[0] = w->cs[0] * e[0];
+        n[1] = w->cs[0] * e[1];
+        n[2] = -w->cs[1];
         return 1;
     }
     }

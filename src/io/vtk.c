@@ -203,13 +203,19 @@ hf_status hf_mesh_annulus(hf_mesh *m, double cx, double cy, double z, double r_i
 hf_status hf_mesh_cylinder(hf_mesh *m, double cx, double cy, double r, double zlo, double zhi,
                            int segments)
 {
+    return hf_mesh_frustum(m, cx, cy, r, zlo, r, zhi, segments);
+}
+
+hf_status hf_mesh_frustum(hf_mesh *m, double cx, double cy, double r_lo, double zlo,
+                          double r_hi, double zhi, int segments)
+{
     if (!mesh_grow(m, 2 * (size_t)segments, 2 * (size_t)segments))
         return HF_ENOMEM;
     const int64_t base = (int64_t)m->n_pts;
     for (int s = 0; s < segments; s++) {
         double a = 2.0 * M_PI * s / segments;
-        add_pt(m, cx + r * cos(a), cy + r * sin(a), zlo);
-        add_pt(m, cx + r * cos(a), cy + r * sin(a), zhi);
+        add_pt(m, cx + r_lo * cos(a), cy + r_lo * sin(a), zlo);
+        add_pt(m, cx + r_hi * cos(a), cy + r_hi * sin(a), zhi);
     }
     for (int s = 0; s < segments; s++) {
         int64_t l0 = base + 2 * s, h0 = l0 + 1;

@@ -35,6 +35,9 @@ hf_status hf_mesh_annulus(hf_mesh *m, double cx, double cy, double z, double r_i
 /* Vertical cylinder surface of radius r from zlo to zhi. */
 hf_status hf_mesh_cylinder(hf_mesh *m, double cx, double cy, double r, double zlo, double zhi,
                            int segments);
+/* Surface of revolution from radius r_lo at zlo to r_hi at zhi (a cone's frustum). */
+hf_status hf_mesh_frustum(hf_mesh *m, double cx, double cy, double r_lo, double zlo,
+                          double r_hi, double zhi, int segments);
 hf_status hf_vtk_write_mesh(const char *path, const hf_mesh *m, hf_diag *diag);
 
 /* A uniform grid (.vti ImageData) of n cells of side h from lo: point arrays on the

@@ -12,6 +12,13 @@
  *                 a = 2 K eta (1-eps) / (pi eps^2 d^2 D0^2 (1 - cos beta) [eps(1-eps) + c(3-eps)])
  *                 and C0 = C (pi/5 unless set): the printed Eq. (4) is C rho_b sqrt(g) itself.
  *   Eq. (6)-(7)   Altenkirch's C for alpha = -1, 0, 1 (NOTES.md item 9); Q from Eq. (1).
+ *   Conical hoppers (beyond the paper): Q_beverloo F, the hopper-angle factor of Rose &
+ *                 Tanaka (1956) as given by Nedderman (1992), F = (tan theta tan phi_d)^-0.35
+ *                 for theta < 90 deg - phi_d, else 1: theta the hopper's half-angle from the
+ *                 vertical, phi_d the stagnant zone's boundary from the horizontal, here
+ *                 90 deg - beta with beta = theory.cone_angle (the stagnant zone's angle from
+ *                 the vertical that Crewdson and Altenkirch use). A hopper steeper than the
+ *                 stagnant zone flows faster; one shallower has its own stagnant zone.
  *
  * Departures from the printed text, all from NOTES.md: the D_B exponent is 5/2; the bulk
  * density is (1 - eps_b) rho_p, eps_b being the gas fraction; the sign in Eq. (26).
@@ -53,6 +60,13 @@ double hf_theory_altenkirch_C(double gamma, double beta)
     return M_PI / 6.0 * bracket / s52;
 }
 
+double hf_theory_hopper_angle_factor(double theta, double beta)
+{
+    if (!(theta < beta))
+        return 1.0;
+    return pow(tan(beta) / tan(theta), 0.35);
+}
+
 void hf_theory_params_from_config(const hf_config *cfg, hf_theory_params *p)
 {
     p->D0 = hf_config_length(cfg, cfg->hopper.outlet_diameter);
@@ -68,6 +82,7 @@ void hf_theory_params_from_config(const hf_config *cfg, hf_theory_params *p)
     p->beta = cfg->theory.cone_angle * M_PI / 180.0;
     p->c = cfg->theory.compressibility;
     p->C = cfg->theory.beverloo_c;
+    p->hopper_angle = cfg->hopper.cone_half_angle * M_PI / 180.0;
 }
 
 hf_status hf_theory_evaluate(const hf_theory_params *p, hf_theory_result *r)
@@ -77,7 +92,8 @@ hf_status hf_theory_evaluate(const hf_theory_params *p, hf_theory_result *r)
     const double drag_factor = 1.0 - p->alpha * (1.0 - eps) / eps;
     if (!(p->D0 > 0 && p->d > 0 && D_B > 0 && p->rho_p > 0 && p->rho_b > 0 && eps > 0 &&
           eps < 1 && p->eta > 0 && p->g > 0 && drag_factor > 0 && p->K > 0 && p->beta > 0 &&
-          p->beta <= M_PI / 2 && p->c >= 0 && p->C > 0))
+          p->beta <= M_PI / 2 && p->c >= 0 && p->C > 0 && p->hopper_angle >= 0 &&
+          p->hopper_angle <= M_PI / 2))
         return HF_EDOM;
 
     r->D_B = D_B;
@@ -89,6 +105,9 @@ hf_status hf_theory_evaluate(const hf_theory_params *p, hf_theory_result *r)
     r->stokes = r->tau_eta / r->tau_i;
 
     r->Q_beverloo = hf_theory_beverloo(p->C, p->rho_b, p->g, D_B);
+    r->F_hopper = hf_theory_hopper_angle_factor(p->hopper_angle > 0 ? p->hopper_angle : M_PI / 2,
+                                                p->beta);
+    r->Q_beverloo_hopper = r->Q_beverloo * r->F_hopper;
     r->Q_terminal = M_PI * p->rho_b * r->R_B * r->R_B * r->tau_eta * p->g;
     hf_status st = hf_theory_bracket_quad(r->k, &r->bracket_quad);
     r->bracket_closed = hf_theory_bracket_closed(r->k);

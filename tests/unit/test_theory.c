@@ -302,6 +302,42 @@ static void test_domain(void **state)
     assert_true(isnan(hf_theory_bracket_closed(-1.0)));
 }
 
+/* The hopper-angle factor (Rose & Tanaka): 1 for the flat base and for every hopper at or
+ * beyond the stagnant zone's angle (continuous there), (tan beta / tan theta)^0.35 steeper:
+ * at beta = 45 deg, theta = 30 deg gives 3^(0.175) and theta = 20 deg 1.42430...;
+ * increasing as the cone steepens; and the evaluation carries it into Q_beverloo_hopper. */
+static void test_hopper_angle(void **state)
+{
+    (void)state;
+    const double deg = M_PI / 180.0, b = 45.0 * deg;
+    assert_true(hf_theory_hopper_angle_factor(90.0 * deg, b) == 1.0);
+    assert_true(hf_theory_hopper_angle_factor(60.0 * deg, b) == 1.0);
+    assert_true(fabs(hf_theory_hopper_angle_factor(45.0 * deg - 1e-9, b) - 1.0) < 1e-8);
+    assert_true(fabs(hf_theory_hopper_angle_factor(30.0 * deg, b) - pow(3.0, 0.175)) < 1e-14);
+    const double f20 = pow(1.0 / tan(20.0 * deg), 0.35);
+    assert_true(fabs(hf_theory_hopper_angle_factor(20.0 * deg, b) - f20) < 1e-14);
+    assert_true(fabs(f20 - 1.4243835) < 1e-7);
+    double last = 1.0;
+    for (double t = 44.0; t >= 5.0; t -= 1.0) {
+        const double f = hf_theory_hopper_angle_factor(t * deg, b);
+        assert_true(f > last);
+        last = f;
+    }
+    hf_config cfg;
+    hf_config_init(&cfg);
+    cfg.hopper.cone_half_angle = 20.0;
+    hf_diag diag;
+    hf_diag_init(&diag);
+    assert_int_equal(hf_config_validate(&cfg, &diag), HF_OK);
+    hf_diag_free(&diag);
+    hf_theory_params p;
+    hf_theory_params_from_config(&cfg, &p);
+    hf_theory_result r;
+    assert_int_equal(hf_theory_evaluate(&p, &r), HF_OK);
+    assert_true(fabs(r.F_hopper - f20) < 1e-14);
+    assert_true(fabs(r.Q_beverloo_hopper - f20 * r.Q_beverloo) < 1e-12 * r.Q_beverloo);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -310,6 +346,7 @@ int main(void)
         cmocka_unit_test(test_table1_reference),    cmocka_unit_test(test_limits_dimensional),
         cmocka_unit_test(test_profiles),            cmocka_unit_test(test_altenkirch),
         cmocka_unit_test(test_crewdson),            cmocka_unit_test(test_domain),
+        cmocka_unit_test(test_hopper_angle),
     };
     return cmocka_run_group_tests(tests, load_reference, NULL);
 }

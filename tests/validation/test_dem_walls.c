@@ -175,6 +175,99 @@ static void test_wall_geometry(void **st)
     assert_true(fabs(delta - 0.001) < 1e-15 && n[1] == 1.0);
 }
 
+/* The conical frustum (a conical hopper's bottom): half-angle 30 degrees from the vertical,
+ * rim radius 0.02 m at z = 0, radius 0.08 m at the top. An impact along the surface's inward
+ * normal, at 60 degrees around the axis, rebounds with e along it. */
+static const double CT = M_PI / 6.0, CR0 = 0.02;
+static hf_wall cone(void) { return hf_wall_cone(0.5, -0.2, CR0, 0.0, CR0 + 0.1 * tan(CT), 0.1); }
+
+static void test_cone(void **st)
+{
+    (void)st;
+    const double phi = M_PI / 3.0, c = cos(phi), sn = sin(phi), a = 0.05, gap = 0.5 * D + 0.2 * D;
+    /* the surface point a along the slant from the rim, and the inward normal m there */
+    const double rho_s = CR0 + a * sin(CT), z_s = a * cos(CT);
+    const double m[3] = {-cos(CT) * c, -cos(CT) * sn, sin(CT)};
+    const double x[3] = {0.5 + rho_s * c + gap * m[0], -0.2 + rho_s * sn + gap * m[1], z_s + gap * m[2]};
+    const double v[3] = {-V0 * m[0], -V0 * m[1], -V0 * m[2]};
+    double vo[3];
+    long rim;
+    impact(cone(), 0.5, 0.3, x, v, vo, &rim);
+    printf("cone: v_out = (%.6f %.6f %.6f), rim steps %ld\n", vo[0], vo[1], vo[2], rim);
+    expect_rebound(m, vo, 0.5);
+    assert_int_equal(rim, 0);
+}
+
+/* Rising from under the rim, 0.3 r outside it (a sphere inside the cone meets its surface
+ * before the rim): the rim reflects it about the normal to the rim point, as the base's rim
+ * does (rigid, frictionless, elastic). */
+static void test_cone_rim(void **st)
+{
+    (void)st;
+    const double r = 0.5 * D, a = 0.3 * r, b = sqrt(r * r - a * a);
+    const double x[3] = {0.5 + CR0 + a, -0.2, -(b + 0.2 * D)}, v[3] = {0, 0, V0};
+    double vo[3];
+    long rim;
+    impact_k(cone(), 1e9, 1.0, 0.0, x, v, vo, &rim);
+    const double n[3] = {-a / r, 0.0, b / r};
+    const double vn = hf_contact_dot3(v, n);
+    const double want[3] = {v[0] - 2 * vn * n[0], v[1] - 2 * vn * n[1], v[2] - 2 * vn * n[2]};
+    printf("cone rim: v_out = (%.6f %.6f %.6f), rigid reflection (%.6f %.6f %.6f), rim steps %ld\n",
+           vo[0], vo[1], vo[2], want[0], want[1], want[2], rim);
+    assert_true(rim > 0);
+    assert_true(fabs(sqrt(hf_contact_dot3(vo, vo)) / V0 - 1.0) < 2e-4);
+    for (int k = 0; k < 3; k++)
+        assert_true(fabs(vo[k] - want[k]) < 2e-3 * V0);
+}
+
+/* The base without its plate (a conical hopper's plug): over the orifice while closed it
+ * bounces the sphere, open it is not there, and beside the orifice never. */
+static void test_plug_only(void **st)
+{
+    (void)st;
+    hf_wall b = hf_wall_base(0.0, 0.0, 0.0, 0.02, 1);
+    b.plate = 0;
+    const double x[3] = {0.2 * D, 0.1 * D, 0.7 * D}, v[3] = {0, 0, -V0};
+    double vo[3];
+    long rim;
+    impact(b, 0.5, 0.3, x, v, vo, &rim);
+    const double up[3] = {0, 0, 1};
+    expect_rebound(up, vo, 0.5);
+    double n[3], delta;
+    int edge;
+    const double beside[3] = {0.03, 0.0, 0.004};
+    assert_int_equal(hf_wall_contact(&b, beside, 0.005, 0.0, n, &delta, &edge), 0);
+    b.plug = 0;
+    assert_int_equal(hf_wall_contact(&b, x, 0.7 * D + 1e-3, 0.0, n, &delta, &edge), 0);
+}
+
+/* The cone through the stateless function: exact overlaps on the surface and at the rim, none
+ * beyond the upper circle or far outside. */
+static void test_cone_geometry(void **st)
+{
+    (void)st;
+    hf_wall w = hf_wall_cone(0.0, 0.0, CR0, 0.0, CR0 + 0.1 * tan(CT), 0.1);
+    double n[3], delta;
+    int edge;
+    /* 1 mm deep into the surface at a = 0.04 m, along +x */
+    const double a = 0.04, r = 0.005, sd = r - 0.001;
+    const double x1[3] = {CR0 + a * sin(CT) - sd * cos(CT), 0.0, a * cos(CT) + sd * sin(CT)};
+    assert_int_equal(hf_wall_contact(&w, x1, r, 0.0, n, &delta, &edge), 1);
+    assert_true(fabs(delta - 0.001) < 1e-15 && edge == 0);
+    assert_true(fabs(n[0] - cos(CT)) < 1e-15 && fabs(n[1]) < 1e-15 && fabs(n[2] + sin(CT)) < 1e-15);
+    /* below the rim, 3 mm in and 3 mm under: the rim at 4.243 mm */
+    const double x2[3] = {0.0, CR0 - 0.003, -0.003};
+    assert_int_equal(hf_wall_contact(&w, x2, r, 0.0, n, &delta, &edge), 1);
+    assert_true(fabs(delta - (r - sqrt(18e-6))) < 1e-15 && edge == 1);
+    assert_true(fabs(n[1] - 1.0 / sqrt(2.0)) < 1e-12 && fabs(n[2] - 1.0 / sqrt(2.0)) < 1e-12);
+    /* beside the upper circle (the junction with a cylinder): not the cone's */
+    const double x3[3] = {CR0 + 0.1 * tan(CT) - 0.003, 0.0, 0.1 + 0.002};
+    assert_int_equal(hf_wall_contact(&w, x3, r, 0.0, n, &delta, &edge), 0);
+    /* on the axis, well inside */
+    const double x4[3] = {0.0, 0.0, 0.05};
+    assert_int_equal(hf_wall_contact(&w, x4, r, 0.0, n, &delta, &edge), 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -182,6 +275,8 @@ int main(void)
         cmocka_unit_test(test_base_plate),    cmocka_unit_test(test_orifice_rim),
         cmocka_unit_test(test_orifice_open_and_plug), cmocka_unit_test(test_lid),
         cmocka_unit_test(test_wall_geometry),
+        cmocka_unit_test(test_cone),          cmocka_unit_test(test_cone_rim),
+        cmocka_unit_test(test_plug_only),     cmocka_unit_test(test_cone_geometry),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
