@@ -78,6 +78,8 @@ double hf_hopper_volume(const hf_hopper_geom *g, double z)
 
 double hf_hopper_height_of_volume(const hf_hopper_geom *g, double V)
 {
+    if (!(V > 0.0) || !isfinite(V))
+        return V > 0.0 ? V : 0.0; /* (nothing left; or no finite answer) */
     double lo = 0.0, hi = g->zc + 1.0;
     while (hf_hopper_volume(g, hi) < V)
         hi *= 2.0;
