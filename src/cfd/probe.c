@@ -144,7 +144,7 @@ static double p_probe(const hf_gas *g, int i, int j, int k)
 }
 
 /* Are the 8 cells around vertex (i, j, k) inside the grid and fluid? Then every cell of its
- * gradient is its own p (the fast path below, the same arithmetic in the same order). */
+ * gradient is its own p (vertex_gradp skips the checks there). */
 static int interior_fluid(const hf_gas *g, int i, int j, int k)
 {
     if (i < 1 || j < 1 || k < 1 || i >= g->n[0] || j >= g->n[1] || k >= g->n[2]) return 0;
@@ -157,23 +157,9 @@ static int interior_fluid(const hf_gas *g, int i, int j, int k)
 
 static void vertex_gradp(const hf_gas *g, int i, int j, int k, double gp[3])
 {
-    if (interior_fluid(g, i, j, k)) {
-        for (int d = 0; d < 3; d++) {
-            int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
-            double s = 0.0;
-            for (int b = 0; b < 2; b++)
-                for (int a = 0; a < 2; a++) {
-                    int c[3] = {i, j, k};
-                    c[e1] += a - 1;
-                    c[e2] += b - 1;
-                    const size_t q = CP(g, c[0], c[1], c[2]);
-                    c[d] -= 1;
-                    s += g->p[q] - g->p[CP(g, c[0], c[1], c[2])];
-                }
-            gp[d] = s / (4 * g->h);
-        }
-        return;
-    }
+    /* at a vertex whose 8 cells are inside and fluid, every cell pair counts and p_probe is p
+     * itself: the checks are skipped, the arithmetic is the same */
+    const int inner = interior_fluid(g, i, j, k);
     for (int d = 0; d < 3; d++) {
         int e1 = (d + 1) % 3, e2 = (d + 2) % 3, m = 0;
         double s = 0.0;
@@ -184,8 +170,12 @@ static void vertex_gradp(const hf_gas *g, int i, int j, int k, double gp[3])
                 c[e2] += b - 1;
                 int l[3] = {c[0], c[1], c[2]};
                 l[d] -= 1;
-                if (!fluid_padded(g, c[0], c[1], c[2]) || !fluid_padded(g, l[0], l[1], l[2])) continue;
-                s += p_probe(g, c[0], c[1], c[2]) - p_probe(g, l[0], l[1], l[2]);
+                if (inner) {
+                    s += g->p[CP(g, c[0], c[1], c[2])] - g->p[CP(g, l[0], l[1], l[2])];
+                } else {
+                    if (!fluid_padded(g, c[0], c[1], c[2]) || !fluid_padded(g, l[0], l[1], l[2])) continue;
+                    s += p_probe(g, c[0], c[1], c[2]) - p_probe(g, l[0], l[1], l[2]);
+                }
                 m++;
             }
         gp[d] = m ? s / (m * g->h) : 0.0;
