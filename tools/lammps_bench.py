@@ -93,17 +93,21 @@ def write_data(path, cfg, rows):
                                               r["wz"]))
 
 
+def linear_law(kn, kt, m, e, mu):
+    """hopperflow's linear law as the coefficients of gran/hooke/history between two spheres
+    of mass m and between a sphere and a wall: k_n, k_t, gamma_n = gamma_t = C_n / m* with
+    C_n = 2 zeta sqrt(k_n m*) (m* = m/2 between spheres, m at a wall), mu."""
+    zeta = 0.0 if e >= 1.0 else -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
+    g_pair = 2.0 * zeta * math.sqrt(kn / (0.5 * m))
+    g_wall = 2.0 * zeta * math.sqrt(kn / m)
+    return ("%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_pair, g_pair, mu),
+            "%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_wall, g_wall, mu))
+
+
 def write_input(path, cfg, steps, settle, export, nprocs):
     d = cfg["diameter"]
     m = cfg["density"] * math.pi * d ** 3 / 6.0  # the bench's spheres are all alike
-    e = cfg["restitution"]
-    zeta = 0.0 if e >= 1.0 else -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
-    kn, kt = cfg["kn"], cfg["kt"]
-    g_pair = 2.0 * zeta * math.sqrt(kn / (0.5 * m))  # C_n / m*, m* = m/2
-    g_wall = 2.0 * zeta * math.sqrt(kn / m)          # m* = m at a wall
-    mu = cfg["friction"]
-    law = "%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_pair, g_pair, mu)
-    wlaw = "%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_wall, g_wall, mu)
+    law, wlaw = linear_law(cfg["kn"], cfg["kt"], m, cfg["restitution"], cfg["friction"])
     with open(path, "w") as f:
         f.write("""# hopperflow bench dem packing in LAMMPS (tools/lammps_bench.py)
 units si

@@ -39,6 +39,9 @@ import signal
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lammps_bench import linear_law  # noqa: E402  (the same law as the packing's bench)
+
 
 def fail(msg):
     print("error: " + msg, file=sys.stderr)
@@ -104,13 +107,9 @@ def main():
     m = rho * math.pi * d ** 3 / 6.0
     D0, D, lid = s["outlet_diameter"], s["hopper_diameter"], s["lid_height"]
     zc = 0.5 * (D - D0) / math.tan(math.radians(theta))
-    e = s["restitution"]
-    zeta = 0.0 if e >= 1.0 else -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
     kn = s["stiffness"]
-    kt = 2.0 / 7.0 * kn
-    g_pair = 2.0 * zeta * math.sqrt(kn / (0.5 * m))
-    g_wall = 2.0 * zeta * math.sqrt(kn / m)
-    mu, dt, g = s["friction"], s["dt"], s["gravity"]
+    law, wlaw = linear_law(kn, 2.0 / 7.0 * kn, m, s["restitution"], s["friction"])
+    dt, g = s["dt"], s["gravity"]
     plane = -s["plane_depth"]
     t_end = r["steady_end"] * 1.02
     steps = int(math.ceil(t_end / dt))
@@ -130,8 +129,6 @@ def main():
         for n, p in enumerate(rows, 1):
             f.write("%d %s %s %s %s %s %s\n" % (n, p["vx"], p["vy"], p["vz"], p["wx"], p["wy"],
                                               p["wz"]))
-    law = "%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_pair, g_pair, mu)
-    wlaw = "%.17g %.17g %.17g %.17g %.17g 1" % (kn, kt, g_wall, g_wall, mu)
     with open(os.path.join(work, "in.hopper"), "w") as f:
         f.write("""# a hopperflow bed discharged in LAMMPS (tools/lammps_hopper.py)
 units si
