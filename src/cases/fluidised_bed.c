@@ -381,7 +381,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     }
     hf_coupling_attach_gas(cpl, gas);
     s.dt = r->dt;
-    s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
+    s.hooks = (hf_dem_hooks){hf_coupling_hook, NULL, cpl};
     s.ready = 0; /* forces again, with the gas, at the run's dt */
     r->k0 = 0;
     r->k1 = r->n[2] - 1;

@@ -257,26 +257,18 @@ static double gas_volume(const hf_hopper_gas *hg)
     return v * g->h * g->h * g->h;
 }
 
-/* The coupling's hooks, timed. */
-static void force_hook(void *user, const hf_particles *p, double *f, double *torque)
+/* The coupling's hook (forces and torques), timed. */
+static void coupling_hook(void *user, const hf_particles *p, double *f, double *torque)
 {
     hf_hopper_gas *hg = user;
     const double t0 = hf_clock_seconds();
-    hf_coupling_force_hook(hg->cpl, p, f, torque);
-    hg->run.time_coupling += hf_clock_seconds() - t0;
-}
-
-static void torque_hook(void *user, const hf_particles *p, double *f, double *torque)
-{
-    hf_hopper_gas *hg = user;
-    const double t0 = hf_clock_seconds();
-    hf_coupling_torque_hook(hg->cpl, p, f, torque);
+    hf_coupling_hook(hg->cpl, p, f, torque);
     hg->run.time_coupling += hf_clock_seconds() - t0;
 }
 
 void hf_hopper_gas_attach(hf_hopper_gas *hg, hf_dem *dem)
 {
-    dem->hooks = (hf_dem_hooks){force_hook, torque_hook, hg};
+    dem->hooks = (hf_dem_hooks){coupling_hook, NULL, hg};
 }
 
 hf_status hf_hopper_gas_start(hf_hopper_gas *hg, hf_dem *dem)

@@ -280,7 +280,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
         s.kill_lo[k] = r->lo[k];
         s.kill_hi[k] = r->hi[k];
     }
-    s.hooks = (hf_dem_hooks){hf_coupling_force_hook, hf_coupling_torque_hook, cpl};
+    s.hooks = (hf_dem_hooks){hf_coupling_hook, NULL, cpl};
     const double zero[3] = {0.0, 0.0, 0.0};
     /* on several MPI ranks the sphere is rank 0's; every rank holds and steps the same gas
      * (the coupling sums the ranks' volumes and drag: rank 0's and nothing) and records the

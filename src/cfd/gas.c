@@ -119,7 +119,7 @@ void hf_gas_free(hf_gas *g)
         free(g->kf[d]); free(g->ufix[d]);
     }
     for (int s = 0; s < 6; s++) free(g->sig[s]);
-    free(g->fix); free(g->inflow_free); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
+    free(g->fix); free(g->inflow_free); free(g->gmask); free(g->gent); free(g->gz); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
     free(g->p); free(g->pc); free(g->rhs); free(g->sol); free(g->s_new); free(g->s_used);
     free(g->csum); free(g->cabs); free(g->vb);
     hf_poisson_free(g->ps);
@@ -135,46 +135,87 @@ static hf_cfd_bc_type bc_of(const hf_gas *g, int d, int hi) { return g->grid.bc[
 /* Vector vertex field: fill the ghost layers face by face (x, then y, then z, each over the
  * whole padded extent of the other two directions, so edges and corners come out right).
  * The x and y faces only on the z-planes [zlo, zhi] (clipped to the padded extent): a rank
- * that computes part of the planes fills what it reads (the z faces are always filled). */
+ * that computes part of the planes fills what it reads (the z faces are always filled).
+ * The ghosts, their sources and (inflow) face points are listed once (ghost_map): a face's
+ * entries read no ghost of that face, so their order within it does not matter, and the
+ * x and y faces' entries are sorted by plane. */
 static void fill_vertex_ghosts_in(const hf_gas *g, double *a[3], int zlo, int zhi)
 {
     if (zlo < -GV) zlo = -GV;
     if (zhi > g->n[2] + GV) zhi = g->n[2] + GV;
-    for (int d = 0; d < 3; d++) {
-        int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
-        /* the padded range of the two directions across d; z limited on the x and y faces */
-        int lo1 = -GV, hi1 = g->n[e1] + GV, lo2 = -GV, hi2 = g->n[e2] + GV;
-        if (e1 == 2) lo1 = zlo, hi1 = zhi;
-        if (e2 == 2) lo2 = zlo, hi2 = zhi;
-        for (int hi = 0; hi < 2; hi++) {
-            hf_cfd_bc_type t = bc_of(g, d, hi);
-            const int inflow = t == HF_CFD_BC_INFLOW;
-            double sgn[3];
-            for (int c = 0; c < 3; c++)
-                sgn[c] = t == HF_CFD_BC_WALL ? -1.0 : (t == HF_CFD_BC_SLIP && c == d) ? -1.0 : 1.0;
-            for (int b = lo2; b <= hi2; b++)
-                for (int a2 = lo1; a2 <= hi1; a2++)
+    if (zlo > zhi) return;
+    for (int f = 0; f < 6; f++) {
+        const int d = f / 2;
+        const hf_cfd_bc_type t = bc_of(g, d, f % 2);
+        size_t e0 = g->gface[f], e1 = g->gface[f + 1];
+        if (d < 2) { /* the planes [zlo, zhi] of this face */
+            const size_t *z = g->gz + (size_t)f * (size_t)(g->NV[2] + 1);
+            e0 = z[zlo + GV];
+            e1 = z[zhi + GV + 1];
+        }
+        const struct ghost *e = g->gent;
+        if (t == HF_CFD_BC_INFLOW) { /* odd about the values held on the face */
+            for (size_t q = e0; q < e1; q++)
+                for (int c = 0; c < 3; c++) a[c][e[q].g] = 2.0 * a[c][e[q].f] - a[c][e[q].s];
+            continue;
+        }
+        double sgn[3];
+        for (int c = 0; c < 3; c++)
+            sgn[c] = t == HF_CFD_BC_WALL ? -1.0 : (t == HF_CFD_BC_SLIP && c == d) ? -1.0 : 1.0;
+        for (size_t q = e0; q < e1; q++)
+            for (int c = 0; c < 3; c++) a[c][e[q].g] = sgn[c] * a[c][e[q].s];
+    }
+}
+
+/* One entry of the ghost list: the ghost m layers beyond face (d, hi) at the position pos
+ * across it (pos[d] is ignored). */
+static void ghost_entry(const hf_gas *g, struct ghost *out, size_t *n, int d, int hi, int m,
+                        const int pos[3])
+{
+    if (out) {
+        int ig[3] = {pos[0], pos[1], pos[2]}, is[3] = {pos[0], pos[1], pos[2]};
+        ig[d] = hi ? g->n[d] + m : -m;
+        is[d] = hi ? g->n[d] - m : m;
+        if (is[d] < 0) is[d] = 0;
+        if (is[d] > g->n[d]) is[d] = g->n[d];
+        int fc[3] = {pos[0], pos[1], pos[2]};
+        fc[d] = hi ? g->n[d] : 0;
+        out[*n] = (struct ghost){VI(g, ig[0], ig[1], ig[2]), VI(g, is[0], is[1], is[2]),
+                                 VI(g, fc[0], fc[1], fc[2])};
+    }
+    (*n)++;
+}
+
+/* The list of fill_vertex_ghosts_in: face by face, the x and y faces plane by plane (the
+ * offsets in gface, gz). With out NULL it only counts. Returns the entries. */
+static size_t ghost_map(hf_gas *g, struct ghost *out)
+{
+    size_t n = 0;
+    const size_t nz = (size_t)g->NV[2];
+    for (int f = 0; f < 6; f++) {
+        const int d = f / 2, hi = f % 2;
+        if (out) g->gface[f] = n;
+        if (d < 2) {
+            const int o = 1 - d; /* the other direction across the face: y or x */
+            for (int z = -GV; z <= g->n[2] + GV; z++) {
+                if (out) g->gz[(size_t)f * (nz + 1) + (size_t)(z + GV)] = n;
+                for (int b = -GV; b <= g->n[o] + GV; b++)
                     for (int m = 1; m <= GV; m++) {
-                        int ig[3], is[3];
-                        ig[e1] = is[e1] = a2;
-                        ig[e2] = is[e2] = b;
-                        ig[d] = hi ? g->n[d] + m : -m;
-                        is[d] = hi ? g->n[d] - m : m;
-                        if (is[d] < 0) is[d] = 0;
-                        if (is[d] > g->n[d]) is[d] = g->n[d];
-                        size_t vg = VI(g, ig[0], ig[1], ig[2]), vs = VI(g, is[0], is[1], is[2]);
-                        if (inflow) {
-                            /* odd about the values held on the face */
-                            int iface[3] = {ig[0], ig[1], ig[2]};
-                            iface[d] = hi ? g->n[d] : 0;
-                            size_t vf = VI(g, iface[0], iface[1], iface[2]);
-                            for (int c = 0; c < 3; c++) a[c][vg] = 2.0 * a[c][vf] - a[c][vs];
-                            continue;
-                        }
-                        for (int c = 0; c < 3; c++) a[c][vg] = sgn[c] * a[c][vs];
+                        int pos[3] = {0, 0, z};
+                        pos[o] = b;
+                        ghost_entry(g, out, &n, d, hi, m, pos);
                     }
+            }
+            if (out) g->gz[(size_t)f * (nz + 1) + nz] = n;
+        } else {
+            for (int y = -GV; y <= g->n[1] + GV; y++)
+                for (int x = -GV; x <= g->n[0] + GV; x++)
+                    for (int m = 1; m <= GV; m++)
+                        ghost_entry(g, out, &n, d, hi, m, (const int[3]){x, y, 0});
         }
     }
+    if (out) g->gface[6] = n;
+    return n;
 }
 
 /* Cell field ghosts. mode 0: even (eps); 1: pressure (even at wall/slip, p_face at open);
@@ -274,6 +315,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     for (int s = 0; s < 6; s++) ok &= (g->sig[s] = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->fix = calloc(g->nvp, 1)) != NULL;
     ok &= (g->inflow_free = calloc(g->nvp, 1)) != NULL;
+    ok &= (g->gmask = calloc(g->nvp, sizeof *g->gmask)) != NULL;
     ok &= (g->beta = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv = calloc(g->nvp, sizeof(double))) != NULL;
     ok &= (g->epsv_prev = calloc(g->nvp, sizeof(double))) != NULL;
@@ -288,6 +330,11 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     ok &= (g->csum = calloc(grid->n_cells, sizeof(double))) != NULL;
     ok &= (g->cabs = calloc(grid->n_cells, sizeof(double))) != NULL;
     ok &= (g->sol = calloc(grid->n_cells, sizeof(double))) != NULL;
+    if (ok) { /* the ghost list of the vertex fields */
+        ok &= (g->gent = malloc(ghost_map(g, NULL) * sizeof *g->gent)) != NULL;
+        ok &= (g->gz = malloc(4 * ((size_t)g->NV[2] + 1) * sizeof *g->gz)) != NULL;
+        if (ok) ghost_map(g, g->gent);
+    }
     if (!ok) { hf_gas_free(g); return HF_ENOMEM; }
     /* the planes of the explicit terms: all, or this rank's share */
     g->kv0 = 0;
@@ -308,6 +355,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         st = hf_poisson_set_solver(g->ps, (hf_poisson_solver)P.pressure_solver, &ho);
     }
     if (st != HF_OK) { hf_gas_free(g); return st; }
+    hf_gas_probe_masks(g);
 
     /* fixed components */
     for (int k = 0; k <= g->n[2]; k++)

@@ -4,7 +4,16 @@
 
 #include "cfd/cfd.h"
 
+#include <stdint.h>
+
 #define GV 2 /* vertex ghost depth */
+#define GRADP_INNER (1u << 12) /* gmask: the 8 cells of the vertex are inside and fluid */
+
+/* A ghost vertex of the vertex fields: its padded index, its source inside and the point on
+ * its face (for an inflow face), gas.c's fill_vertex_ghosts_in. */
+struct ghost {
+    size_t g, s, f;
+};
 
 struct hf_gas {
     hf_cfd_grid grid;
@@ -17,6 +26,12 @@ struct hf_gas {
     unsigned char *fix;         /* per padded vertex: bit d set = component d held fixed */
     double *ufix[3];            /* per padded vertex: the value a fixed component is held at
                                    (0 except the normal component on an inflow face) */
+    struct ghost *gent;         /* the vertex ghosts, face by face (gas.c's ghost_map) */
+    size_t gface[7];            /* the first entry of each face, and the end */
+    size_t *gz;                 /* x and y faces (4): the first entry of each padded z-plane,
+                                   NV[2] + 1 each */
+    uint16_t *gmask;            /* per padded vertex: the cell pairs of the probes' pressure
+                                   gradient that are fluid (bit 4 d + 2 b + a), GRADP_INNER */
     unsigned char *inflow_free; /* per padded vertex: 1 when it touches no solid cell (an
                                    inflow face's vertex then holds the inflow velocity) */
     double *u[3], *ua[3], *us[3], *un[3], *R0[3], *R1[3], *w[3];
@@ -39,6 +54,9 @@ struct hf_gas {
     double t;
     double p_ref, x_ref[3];     /* hydrostatic reference */
 };
+
+/* The probes' masks from the solid cells (probe.c; once, at init). */
+void hf_gas_probe_masks(hf_gas *g);
 
 static inline size_t VI(const hf_gas *g, int i, int j, int k)
 {

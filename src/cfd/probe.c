@@ -155,27 +155,57 @@ static int interior_fluid(const hf_gas *g, int i, int j, int k)
     return 1;
 }
 
+/* The cell pairs of vertex (i, j, k)'s gradient: pair (d, a, b) (cells c and l = c - e_d of
+ * the 4 straddling the vertex along d) is bit 4 d + 2 b + a. */
+static void gradp_pair(int i, int j, int k, int d, int a, int b, int c[3], int l[3])
+{
+    const int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    c[0] = l[0] = i;
+    c[1] = l[1] = j;
+    c[2] = l[2] = k;
+    c[e1] += a - 1;
+    c[e2] += b - 1;
+    l[e1] = c[e1];
+    l[e2] = c[e2];
+    l[d] -= 1;
+}
+
+void hf_gas_probe_masks(hf_gas *g)
+{
+    for (int k = 0; k <= g->n[2]; k++)
+        for (int j = 0; j <= g->n[1]; j++)
+            for (int i = 0; i <= g->n[0]; i++) {
+                unsigned m = interior_fluid(g, i, j, k) ? GRADP_INNER : 0u;
+                for (int d = 0; d < 3; d++)
+                    for (int b = 0; b < 2; b++)
+                        for (int a = 0; a < 2; a++) {
+                            int c[3], l[3];
+                            gradp_pair(i, j, k, d, a, b, c, l);
+                            if (fluid_padded(g, c[0], c[1], c[2]) && fluid_padded(g, l[0], l[1], l[2]))
+                                m |= 1u << (4 * d + 2 * b + a);
+                        }
+                g->gmask[VI(g, i, j, k)] = (uint16_t)m;
+            }
+}
+
 static void vertex_gradp(const hf_gas *g, int i, int j, int k, double gp[3])
 {
-    /* at a vertex whose 8 cells are inside and fluid, every cell pair counts and p_probe is p
-     * itself: the checks are skipped, the arithmetic is the same */
-    const int inner = interior_fluid(g, i, j, k);
+    /* the pairs of fluid cells are the vertex's mask (hf_gas_probe_masks); at a vertex whose
+     * 8 cells are inside and fluid p_probe is p itself: the same arithmetic, fewer checks */
+    const unsigned mask = g->gmask[VI(g, i, j, k)];
+    const int inner = (mask & GRADP_INNER) != 0;
     for (int d = 0; d < 3; d++) {
-        int e1 = (d + 1) % 3, e2 = (d + 2) % 3, m = 0;
+        int m = 0;
         double s = 0.0;
         for (int b = 0; b < 2; b++)
             for (int a = 0; a < 2; a++) {
-                int c[3] = {i, j, k};
-                c[e1] += a - 1;
-                c[e2] += b - 1;
-                int l[3] = {c[0], c[1], c[2]};
-                l[d] -= 1;
-                if (inner) {
+                if (!(mask >> (4 * d + 2 * b + a) & 1u)) continue;
+                int c[3], l[3];
+                gradp_pair(i, j, k, d, a, b, c, l);
+                if (inner)
                     s += g->p[CP(g, c[0], c[1], c[2])] - g->p[CP(g, l[0], l[1], l[2])];
-                } else {
-                    if (!fluid_padded(g, c[0], c[1], c[2]) || !fluid_padded(g, l[0], l[1], l[2])) continue;
+                else
                     s += p_probe(g, c[0], c[1], c[2]) - p_probe(g, l[0], l[1], l[2]);
-                }
                 m++;
             }
         gp[d] = m ? s / (m * g->h) : 0.0;

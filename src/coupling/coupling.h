@@ -281,6 +281,10 @@ hf_status hf_coupling_particle_forces(hf_coupling *c, const hf_particles *p,
  * hf_coupling_restart treats the velocities as the DEM's prepare call does (first = 1). */
 void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double *torque);
 void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, double *torque);
+/* Both in one hook (set it as the force hook, no torque hook): the same forces and torques
+ * bit for bit as the force hook followed by the torque hook; with a held state one pass over
+ * the particles' records instead of two. */
+void hf_coupling_hook(void *user, const hf_particles *p, double *f, double *torque);
 /* The DEM state will be prepared again (new run, restart): the next hook call is a first. */
 void hf_coupling_restart(hf_coupling *c);
 /* The DEM state is already prepared (restored from a checkpoint with its ready flag): the next

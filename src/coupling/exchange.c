@@ -280,6 +280,18 @@ double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k)
     return V;
 }
 
+static int n_threads(const hf_coupling *c, size_t n)
+{
+#ifdef _OPENMP
+    if (n < 2048) return 1;
+    return c->par.threads > 0 ? c->par.threads : omp_get_max_threads();
+#else
+    (void)c;
+    (void)n;
+    return 1;
+#endif
+}
+
 /* ---------------------------------------------------------------------------------------- */
 /* Gas fields at the vertices, cached once per gas state: the interstitial velocity and the
  * pressure gradient at each vertex (hf_gas_vertex_fields: the values the probes'
@@ -292,6 +304,11 @@ hf_status hf_coupling_sync_gas(hf_coupling *c)
 {
     if (!c->gas) return HF_EINVAL;
     const hf_cfd_grid *g = &c->grid;
+    const int nt = n_threads(c, g->n_vertices);
+    (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#endif
     for (int k = 0; k <= g->n[2]; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
@@ -547,17 +564,6 @@ static void intervals(const hf_coupling *c, int first, double *T, double *wT)
     *wT = c->par.dt > 0.0 ? *T : 1.0;
 }
 
-static int n_threads(const hf_coupling *c, size_t n)
-{
-#ifdef _OPENMP
-    if (n < 2048) return 1;
-    return c->par.threads > 0 ? c->par.threads : omp_get_max_threads();
-#else
-    (void)c;
-    (void)n;
-    return 1;
-#endif
-}
 
 /* Scratch of RES_N doubles per particle; NULL when it cannot grow (then run serially). */
 static double *scratch(hf_coupling *c, size_t n)
@@ -709,8 +715,15 @@ static void hold_flush(hf_coupling *c)
     }
 }
 
-/* The held state of particle i at this state (no side effects but on H). */
-static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i, struct held *H)
+/* The rotational factor of the last particle of a thread's hold_particle calls: it depends
+ * on the particle's size alone (I and pi eta d^3), so equal particles share one. */
+struct rot_last {
+    double I, kr, phir;
+};
+
+/* The held state of particle i at this state (no side effects but on H and rl). */
+static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i, struct held *H,
+                          struct rot_last *rl)
 {
     const hf_coupling_params *par = &c->par;
     const double *x = p->x + 3 * i;
@@ -741,7 +754,12 @@ static void hold_particle(const hf_coupling *c, const hf_particles *p, size_t i,
         H->kr = M_PI * par->eta * d * d * d;
         for (int k = 0; k < 3; k++) H->wg[k] = 0.5 * wg[k];
         const double I = p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0;
-        H->phir = par->exponential ? hf_drag_exp_factor(I, H->kr, par->dt) : 1.0;
+        if (I != rl->I || H->kr != rl->kr) {
+            rl->I = I;
+            rl->kr = H->kr;
+            rl->phir = par->exponential ? hf_drag_exp_factor(I, H->kr, par->dt) : 1.0;
+        }
+        H->phir = rl->phir;
     }
     H->b = H->phi * H->cc / e;
 }
@@ -759,9 +777,15 @@ static void hold_evaluate(hf_coupling *c, const hf_particles *p)
     const int nt = n_threads(c, n);
     (void)nt;
 #ifdef _OPENMP
-#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#pragma omp parallel num_threads(nt) if (nt > 1)
 #endif
-    for (size_t i = 0; i < n; i++) hold_particle(c, p, i, c->held + i);
+    {
+        struct rot_last rl = {-1.0, -1.0, 1.0};
+#ifdef _OPENMP
+#pragma omp for schedule(static)
+#endif
+        for (size_t i = 0; i < n; i++) hold_particle(c, p, i, c->held + i, &rl);
+    }
     for (size_t i = 0; i < n; i++) c->slot[p->id[i]] = (long)i;
     memset(c->rate_b, 0, nv * sizeof(double));
     double tnl = INFINITY, v2max = 0.0;
@@ -814,12 +838,29 @@ static inline void hold_apply(struct held *H, const double *vr, double m, double
     }
 }
 
-static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int first)
+/* The held rotational drag at the current spin (linear: exact for the held gas), integrated
+ * exponentially over the step with the other torques in t (the first step acts over half a
+ * step). */
+static inline void hold_apply_torque(const struct held *H, const double *w, double inv_inertia,
+                                     int first, int exponential, double dt, double *t)
+{
+    double phi = H->phir;
+    if (first && exponential)
+        phi = hf_drag_exp_factor(inv_inertia > 0.0 ? 1.0 / inv_inertia : 0.0, H->kr, 0.5 * dt);
+    for (int k = 0; k < 3; k++) /* the total torque over the step is phi (T0 + others) */
+        t[k] = phi * (H->kr * (H->wg[k] - w[k]) + t[k]);
+}
+
+/* The held forces of a step, and with torque (not NULL) the held torques in the same pass
+ * (first_t: the torques' first step). Returns 0 when there was no memory to hold: then the
+ * forces were evaluated afresh and the torques are left to the caller. */
+static int hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int first,
+                           double *torque, int first_t)
 {
     struct hold_state *h = &c->hold;
     if (!hold_reserve(c, p->n, p->next_id > 0 ? (size_t)p->next_id : 1)) {
         all_forces(c, p, f, first, NULL, NULL, f); /* no memory to hold: every step */
-        return;
+        return 0;
     }
     /* new particles (ids are never reused) and, on several ranks, particles that arrived
      * from another rank are evaluated at once */
@@ -834,6 +875,7 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
     intervals(c, first, &T, &wT);
     const hf_coupling_params *par = &c->par;
     const double *vel = par->exponential ? p->v : p->vp;
+    const double *om = par->exponential ? p->omega : p->wp;
     const size_t n = p->n;
     const int nt = n_threads(c, n);
     (void)nt;
@@ -847,30 +889,31 @@ static void hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, in
         const double phi = first && par->exponential ? hf_drag_exp_factor(p->mass[i], H->lam, T)
                                                      : H->phi;
         hold_apply(H, vel + 3 * i, p->mass[i], phi, wT, par->gravity, f + 3 * i);
+        if (torque && H->kr > 0.0)
+            hold_apply_torque(H, om + 3 * i, p->inv_inertia[i], first_t, par->exponential,
+                              par->dt, torque + 3 * i);
     }
     const size_t nv = c->grid.n_vertices;
     for (size_t v = 0; v < nv; v++) c->bsum[v] += c->rate_b[v] * wT;
     c->t_acc += wT;
     h->left--;
+    return 1;
 }
 
-/* The held rotational drag at the current spin (linear: exact for the held gas), integrated
- * exponentially over the step with the other torques in torque. */
 static void hold_torque_hook(hf_coupling *c, const hf_particles *p, double *torque, int first)
 {
     const hf_coupling_params *par = &c->par;
     const double *om = par->exponential ? p->omega : p->wp;
+    const int nt = n_threads(c, p->n);
+    (void)nt;
+#ifdef _OPENMP
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#endif
     for (size_t i = 0; i < p->n; i++) {
         const struct held *H = hold_find(c, p, i);
         if (!H || H->in == 0.0 || !(H->kr > 0.0)) continue;
-        double phi = H->phir;
-        if (first && par->exponential) /* the first step acts over half a step */
-            phi = hf_drag_exp_factor(p->inv_inertia[i] > 0.0 ? 1.0 / p->inv_inertia[i] : 0.0,
-                                     H->kr, 0.5 * par->dt);
-        const double *w = om + 3 * i;
-        double *t = torque + 3 * i;
-        for (int k = 0; k < 3; k++) /* the total torque over the step is phi (T0 + others) */
-            t[k] = phi * (H->kr * (H->wg[k] - w[k]) + t[k]);
+        hold_apply_torque(H, om + 3 * i, p->inv_inertia[i], first, par->exponential, par->dt,
+                          torque + 3 * i);
     }
 }
 
@@ -884,7 +927,7 @@ void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double
     /* f holds the contact forces on entry: the other forces of the exponential update; each
      * particle reads its own entry before adding to it */
     if (c->par.hold != 1)
-        hold_force_hook(c, p, f, first);
+        hold_force_hook(c, p, f, first, NULL, 0);
     else
         all_forces(c, p, f, first, NULL, NULL, f);
 }
@@ -900,6 +943,21 @@ void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, doubl
         hold_torque_hook(c, p, torque, first);
     else
         all_torques(c, p, torque, first, torque, 1);
+}
+
+void hf_coupling_hook(void *user, const hf_particles *p, double *f, double *torque)
+{
+    hf_coupling *c = user;
+    const int first = !c->started_f, first_t = !c->started_t;
+    c->started_f = c->started_t = 1;
+    if (!c->gas || !cache_current(c)) return;
+    double *tq = c->par.rotational ? torque : NULL;
+    if (c->par.hold != 1) {
+        if (hold_force_hook(c, p, f, first, tq, first_t) || !tq) return;
+    } else {
+        all_forces(c, p, f, first, NULL, NULL, f);
+    }
+    if (tq) all_torques(c, p, tq, first_t, tq, 1);
 }
 
 void hf_coupling_set_threads(hf_coupling *c, int threads) { c->par.threads = threads; }
