@@ -10,6 +10,7 @@
  * step (the advective CFL limit tightens as the gas speeds up), at least 1.
  */
 #include "cases/gas_cases.h"
+#include "cases/packing.h"
 
 #include "core/psd.h"
 #include "core/sysmem.h"
@@ -108,20 +109,10 @@ void hf_gascase_json_sizes(const hf_config *cfg, hf_json *j, double d_sauter, do
                            double d_max)
 {
     const int kind = cfg->particles.size_distribution;
-    hf_json_string(j, "size_distribution", cfg->particles.file[0] && kind == HF_SIZE_MONO
-                                               ? "file"
-                                               : hf_psd_kind_name(kind));
-    if (kind == HF_SIZE_MONO && d_min == d_max)
-        return;
-    /* particle_diameter is then the bed's mass-weighted mean */
-    if (kind != HF_SIZE_MONO)
-        hf_json_number(j, "particle_diameter_median",
-                       hf_config_length(cfg, cfg->particles.diameter));
-    hf_json_number(j, "particle_diameter_sauter", d_sauter);
-    hf_json_number(j, "particle_diameter_min", d_min);
-    hf_json_number(j, "particle_diameter_max", d_max);
-    if (kind == HF_SIZE_UNIFORM || kind == HF_SIZE_LOGNORMAL)
-        hf_json_number(j, "size_spread", cfg->particles.size_spread);
+    hf_case_json_sizes(j, cfg->particles.file[0] && kind == HF_SIZE_MONO ? "file"
+                                                                         : hf_psd_kind_name(kind),
+                       kind, hf_config_length(cfg, cfg->particles.diameter),
+                       cfg->particles.size_spread, d_sauter, d_min, d_max);
 }
 
 double hf_gascase_column(const hf_config *cfg, double auto_cells_high, int n[2], double *h)

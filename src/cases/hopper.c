@@ -1682,16 +1682,8 @@ static hf_status write_results(hf_hopper *h, const hf_particles *p, const long c
     hf_json_number(&j, "fill_height", g->H);
     hf_json_number(&j, "lid_height", g->lid);
     hf_json_number(&j, "particle_diameter", g->d);
-    {
-        hf_json_string(&j, "size_distribution", hf_psd_kind_name(h->psd.kind));
-        if (h->psd.kind != HF_SIZE_MONO) { /* particle_diameter is then the mass-weighted mean */
-            hf_json_number(&j, "particle_diameter_median", h->psd.d50);
-            hf_json_number(&j, "particle_diameter_min", g->d_min);
-            hf_json_number(&j, "particle_diameter_max", g->d_max);
-            if (h->psd.kind != HF_SIZE_TABLE)
-                hf_json_number(&j, "size_spread", h->psd.spread);
-        }
-    }
+    hf_case_json_sizes(&j, hf_psd_kind_name(h->psd.kind), h->psd.kind, h->psd.d50, h->psd.spread,
+                       NAN, g->d_min, g->d_max);
     hf_json_number(&j, "particle_density", g->rho_p);
     hf_json_number(&j, "beverloo_diameter", g->DB);
     hf_json_number(&j, "plane_depth", -g->plane_z);

@@ -7,6 +7,7 @@
 #include "core/psd.h"
 #include "dem/contact.h"
 #include "dem/dem.h"
+#include "io/json.h"
 
 #include <gsl/gsl_rng.h>
 #include <math.h>
@@ -366,4 +367,21 @@ void hf_bed_diameters(const hf_particles *p, double *d_mass, double *d_sauter, d
         *d_sauter = m[2] / m[1];
         *v_mean = M_PI / 6.0 * m[2] / m[0];
     }
+}
+
+void hf_case_json_sizes(hf_json *j, const char *kind_name, int kind, double d50, double spread,
+                        double d_sauter, double d_min, double d_max)
+{
+    hf_json_string(j, "size_distribution", kind_name);
+    if (kind == HF_SIZE_MONO && d_min == d_max)
+        return;
+    /* particle_diameter is then the bed's mass-weighted mean */
+    if (kind != HF_SIZE_MONO)
+        hf_json_number(j, "particle_diameter_median", d50);
+    if (isfinite(d_sauter))
+        hf_json_number(j, "particle_diameter_sauter", d_sauter);
+    hf_json_number(j, "particle_diameter_min", d_min);
+    hf_json_number(j, "particle_diameter_max", d_max);
+    if (kind == HF_SIZE_UNIFORM || kind == HF_SIZE_LOGNORMAL)
+        hf_json_number(j, "size_spread", spread);
 }

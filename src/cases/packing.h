@@ -95,5 +95,13 @@ hf_status hf_column_pour(const hf_config *cfg, struct hf_dem *s, long n, const s
 struct hf_particles;
 void hf_bed_diameters(const struct hf_particles *p, double *d_mass, double *d_sauter,
                       double *v_mean, double *d_min, double *d_max);
+/* The size keys of a case's summary.json (the hopper's and the gas columns'):
+ * size_distribution (kind_name), and for a bed of several sizes the median d50 (of a
+ * distribution, kind not mono), Sauter's mean (when finite), the smallest and largest
+ * diameter, and the spread (uniform and lognormal). A mono bed of equal spheres gets the
+ * name alone. */
+struct hf_json;
+void hf_case_json_sizes(struct hf_json *j, const char *kind_name, int kind, double d50,
+                        double spread, double d_sauter, double d_min, double d_max);
 
 #endif

@@ -13,14 +13,11 @@ fails=0; passes=0
 ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 PY=/usr/bin/python3
-common=(--set case.type=fluidised_bed --set particles.diameter=1e-4 --set particles.density=2650
-        --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0
-        --set output.plots=no --threads 1)
+source "$(dirname "$0")/small_fluidised_bed.sh"
+common=("${fluidised_bed_base[@]}")
 
 # 1. the plateau
-"$HF" run "${common[@]}" --set box.lo=0,0,0 --set box.hi=0.00256,0.00032,0.00128 \
-  --set gas.superficial_velocity=0.025 --set fluidised_bed.stage_time=0.15 --out "$tmp/p" \
-  >"$tmp/p.log" 2>&1 \
+"$HF" run "${small_fluidised_bed[@]}" --out "$tmp/p" >"$tmp/p.log" 2>&1 \
   && ok || bad "plateau run failed: $(tail -5 "$tmp/p.log")"
 "$PY" - "$tmp/p" <<'PY' && ok || bad "plateau"
 import json, math, sys

@@ -86,11 +86,8 @@ out=$("$HF" run "${small[@]}" --set particles.poisson_ratio=0.6 --out "$tmp/x" 2
 [[ $rc -eq 2 ]] && grep -q "particles.poisson_ratio = 0.6 is out of range: allowed \[0, 0.5\]" <<<"$out" && ok || bad "poisson 0.6: rc=$rc $out"
 # the fluidised bed's plateau (test_run_fluidised_bed.sh's bed) with the Hertz law: the
 # pressure drop is the bed's buoyant weight per area within 2 %
-"$HF" run --set case.type=fluidised_bed --set particles.diameter=1e-4 --set particles.density=2650 \
-  --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0 \
-  --set output.plots=no --threads 1 --set box.lo=0,0,0 --set box.hi=0.00256,0.00032,0.00128 \
-  --set gas.superficial_velocity=0.025 --set fluidised_bed.stage_time=0.15 \
-  --set particles.contact_model=hertz_mindlin --out "$tmp/fb" >"$tmp/fb.out" 2>&1 && ok || { bad "fluidised bed failed"; tail -5 "$tmp/fb.out"; }
+source "$(dirname "$0")/small_fluidised_bed.sh"
+"$HF" run "${small_fluidised_bed[@]}" --set particles.contact_model=hertz_mindlin --out "$tmp/fb" >"$tmp/fb.out" 2>&1 && ok || { bad "fluidised bed failed"; tail -5 "$tmp/fb.out"; }
 /usr/bin/python3 - "$tmp/fb" <<'PY' && ok || bad "hertz plateau"
 import json, math, sys
 s = json.load(open(f"{sys.argv[1]}/summary.json"))

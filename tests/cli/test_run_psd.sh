@@ -152,11 +152,8 @@ PY
 # 1.35 times the model's U_mf at the Sauter mean and about its U_mf for the largest): the
 # momentum balance (pressure drop + the floor's load) against the buoyant weight of the bed's
 # own sizes, read from bed.vtp, within 1 %; the pressure drop alone within 2 %
-"$HF" run --set case.type=fluidised_bed --set particles.diameter=1e-4 --set particles.density=2650 \
-  --set particles.max_overlap=0.02 --set run.dt_fraction=0.05 --set walls.friction=0 \
-  --set output.plots=no --threads 1 --set box.lo=0,0,0 --set box.hi=0.00256,0.00032,0.00128 \
-  --set fluidised_bed.stage_time=0.15 --set gas.superficial_velocity=0.025 \
-  --set particles.size_distribution=uniform --out "$tmp/fl" >"$tmp/fl.out" 2>&1 && ok || { bad "fluidised bed with sizes failed"; tail -5 "$tmp/fl.out"; }
+source "$(dirname "$0")/small_fluidised_bed.sh"
+"$HF" run "${small_fluidised_bed[@]}" --set particles.size_distribution=uniform --out "$tmp/fl" >"$tmp/fl.out" 2>&1 && ok || { bad "fluidised bed with sizes failed"; tail -5 "$tmp/fl.out"; }
 /usr/bin/python3 - "$tmp/fl" <<'PY' && ok || bad "polydisperse fluidised bed"
 import json, math, re, struct, sys
 d = sys.argv[1]

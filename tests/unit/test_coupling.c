@@ -631,13 +631,19 @@ static double hold_run(double delta, double *torque_err)
     assert_int_equal(hf_coupling_init(&ref, &g, &par, NULL), HF_OK);
     par.hold = 4;
     assert_int_equal(hf_coupling_init(&c, &g, &par, NULL), HF_OK);
-    hf_coupling *both[2] = {ref, c};
-    for (int q = 0; q < 2; q++) {
+    /* the same two through the one hook of forces and torques (hf_coupling_hook) */
+    hf_coupling *ref1 = NULL, *c1 = NULL;
+    par.hold = 1;
+    assert_int_equal(hf_coupling_init(&ref1, &g, &par, NULL), HF_OK);
+    par.hold = 4;
+    assert_int_equal(hf_coupling_init(&c1, &g, &par, NULL), HF_OK);
+    hf_coupling *both[4] = {ref, c, ref1, c1};
+    for (int q = 0; q < 4; q++) {
         hf_coupling_attach_gas(both[q], gas);
         assert_int_equal(hf_coupling_update_gas_voidage(both[q], gas, &p), HF_OK);
     }
-    double *f[2], *t[2];
-    for (int q = 0; q < 2; q++) {
+    double *f[4], *t[4];
+    for (int q = 0; q < 4; q++) {
         f[q] = malloc(3 * N * sizeof(double));
         t[q] = malloc(3 * N * sizeof(double));
     }
@@ -651,6 +657,8 @@ static double hold_run(double delta, double *torque_err)
     for (int step = 0; step < 8; step++) {
         if (step == 6) { /* the gas changes: evaluated afresh although the hold is not over */
             assert_int_equal(hf_coupling_gas_forces(ref, fe, be), HF_OK);
+            assert_int_equal(hf_coupling_gas_forces(ref1, fe, be), HF_OK);
+            assert_int_equal(hf_coupling_gas_forces(c1, fe, be), HF_OK);
             assert_int_equal(hf_coupling_update_gas_forces(c, gas), HF_OK);
             assert_int_equal(hf_gas_step(gas, 1e-4), HF_OK);
             hf_gas_copy_velocity(gas, u);
@@ -662,13 +670,22 @@ static double hold_run(double delta, double *torque_err)
                 p.v[i] += delta * (2.0 * urand() - 1.0);
                 p.omega[i] += 200.0 * delta * (2.0 * urand() - 1.0);
             }
-        for (int q = 0; q < 2; q++) {
+        for (int q = 0; q < 4; q++) {
             for (size_t i = 0; i < 3 * N; i++) { /* some contact force and torque */
                 f[q][i] = 1e-4 * sin((double)(p.id[i / 3] + 7 * (long)(i % 3)));
                 t[q][i] = 1e-8 * cos((double)(p.id[i / 3] + 5 * (long)(i % 3)));
             }
-            hf_coupling_force_hook(both[q], &p, f[q], t[q]);
-            hf_coupling_torque_hook(both[q], &p, f[q], t[q]);
+            if (q >= 2) {
+                hf_coupling_hook(both[q], &p, f[q], t[q]);
+            } else {
+                hf_coupling_force_hook(both[q], &p, f[q], t[q]);
+                hf_coupling_torque_hook(both[q], &p, f[q], t[q]);
+            }
+        }
+        /* the one hook: bitwise the two, every step, held or not */
+        for (int q = 0; q < 2; q++) {
+            assert_memory_equal(f[q + 2], f[q], 3 * N * sizeof(double));
+            assert_memory_equal(t[q + 2], t[q], 3 * N * sizeof(double));
         }
         const double T = (step == 0 ? 0.5 : 1.0) * par.dt;
         for (size_t i = 0; i < N; i++) {
@@ -706,7 +723,7 @@ static double hold_run(double delta, double *torque_err)
            delta, err / sabs, ferr / fmaxabs, terr / tmaxabs);
     assert_true(err < 1e-12 * sabs);
     *torque_err = terr / tmaxabs;
-    for (int q = 0; q < 2; q++) {
+    for (int q = 0; q < 4; q++) {
         free(f[q]);
         free(t[q]);
         hf_coupling_free(both[q]);
