@@ -56,6 +56,7 @@
 #include "par/par.h"
 
 #include <math.h>
+#include <stdint.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -111,8 +112,13 @@ struct hf_coupling {
         long evaluations;    /* evaluations so far */
         long next_id;        /* the particles' next_id at the last evaluation */
     } hold;
-    struct held *held;       /* in the particles' order at the last evaluation */
+    struct held *held;       /* in the particles' order at the last evaluation or, after the
+                                DEM re-sorted them, at the last hold_sort */
     size_t n_held, cap_held;
+    size_t *eorder;          /* per record in the order of the last evaluation: its index in
+                                held (the flush's order, so its sums do not depend on sorts) */
+    struct held *held_tmp;   /* hold_sort's scratch: records and new indices (cap_held) */
+    size_t *npos;
     long *slot;              /* per global id: its record in held, or -1 */
     size_t n_slot;
     double *rate_b;          /* per vertex: sum w phi c / eps of the held values (nv) */
@@ -163,6 +169,9 @@ void hf_coupling_free(hf_coupling *c)
     free(c->gcache);
     free(c->scr);
     free(c->held);
+    free(c->eorder);
+    free(c->held_tmp);
+    free(c->npos);
     free(c->slot);
     free(c->rate_b);
     free(c);
@@ -667,6 +676,13 @@ static int hold_reserve(hf_coupling *c, size_t n, size_t next_id)
         struct held *h = realloc(c->held, n * sizeof *h);
         if (!h) return 0;
         c->held = h;
+        struct held *t = realloc(c->held_tmp, n * sizeof *t);
+        if (!t) return 0;
+        c->held_tmp = t;
+        size_t *e = realloc(c->eorder, n * sizeof *e), *q = e ? realloc(c->npos, n * sizeof *q) : NULL;
+        if (e) c->eorder = e;
+        if (!q) return 0;
+        c->npos = q;
         c->cap_held = n;
     }
     if (next_id > c->n_slot) {
@@ -688,6 +704,34 @@ static inline struct held *hold_find(const hf_coupling *c, const hf_particles *p
     return NULL;
 }
 
+/* The records into the particles' order (after the DEM re-sorted the particles, so that the
+ * steps of the hold read them in sequence, not through the slot map at random): the current
+ * particles' records first, then those of particles no longer here (their impulses still to
+ * be handed over), each in its old order. eorder follows, so the flush's order is kept. */
+static void hold_sort(hf_coupling *c, const hf_particles *p)
+{
+    const size_t nh = c->n_held;
+    for (size_t r = 0; r < nh; r++) c->npos[r] = SIZE_MAX;
+    size_t m = 0;
+    for (size_t i = 0; i < p->n; i++) {
+        const struct held *H = hold_find(c, p, i);
+        if (!H) continue;
+        const size_t r = (size_t)(H - c->held);
+        c->npos[r] = m;
+        c->held_tmp[m++] = *H;
+    }
+    for (size_t r = 0; r < nh; r++)
+        if (c->npos[r] == SIZE_MAX) {
+            c->npos[r] = m;
+            c->held_tmp[m++] = c->held[r];
+        }
+    for (size_t e = 0; e < nh; e++) c->eorder[e] = c->npos[c->eorder[e]];
+    struct held *t = c->held;
+    c->held = c->held_tmp;
+    c->held_tmp = t;
+    for (size_t r = 0; r < nh; r++) c->slot[c->held[r].id] = (long)r;
+}
+
 /* Steps of the next hold. */
 static long hold_steps(const hf_coupling *c)
 {
@@ -703,8 +747,8 @@ static long hold_steps(const hf_coupling *c)
  * exchange), in record order. */
 static void hold_flush(hf_coupling *c)
 {
-    for (size_t r = 0; r < c->n_held; r++) {
-        struct held *H = c->held + r;
+    for (size_t e = 0; e < c->n_held; e++) {
+        struct held *H = c->held + c->eorder[e];
         if (H->in == 0.0 || (H->J[0] == 0.0 && H->J[1] == 0.0 && H->J[2] == 0.0)) continue;
         size_t vv[8];
         double w[8];
@@ -786,7 +830,10 @@ static void hold_evaluate(hf_coupling *c, const hf_particles *p)
 #endif
         for (size_t i = 0; i < n; i++) hold_particle(c, p, i, c->held + i, &rl);
     }
-    for (size_t i = 0; i < n; i++) c->slot[p->id[i]] = (long)i;
+    for (size_t i = 0; i < n; i++) {
+        c->slot[p->id[i]] = (long)i;
+        c->eorder[i] = i;
+    }
     memset(c->rate_b, 0, nv * sizeof(double));
     double tnl = INFINITY, v2max = 0.0;
     const double dt = c->par.dt, res = c->par.regime_resolve, eq = c->par.regime_equil;
@@ -879,11 +926,13 @@ static int hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int
     const size_t n = p->n;
     const int nt = n_threads(c, n);
     (void)nt;
+    long out_of_order = 0;
 #ifdef _OPENMP
-#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : out_of_order) if (nt > 1)
 #endif
     for (size_t i = 0; i < n; i++) {
         struct held *H = hold_find(c, p, i);
+        out_of_order += H && H != c->held + i;
         if (!H || H->in == 0.0) continue;
         /* the first step acts over half a step */
         const double phi = first && par->exponential ? hf_drag_exp_factor(p->mass[i], H->lam, T)
@@ -897,6 +946,7 @@ static int hold_force_hook(hf_coupling *c, const hf_particles *p, double *f, int
     for (size_t v = 0; v < nv; v++) c->bsum[v] += c->rate_b[v] * wT;
     c->t_acc += wT;
     h->left--;
+    if (out_of_order) hold_sort(c, p); /* the DEM re-sorted the particles: for the next steps */
     return 1;
 }
 
@@ -1024,7 +1074,12 @@ hf_status hf_coupling_save(const hf_coupling *c, struct hf_ckpt *ck)
     const double hs[2] = {(double)c->eps_version, (double)c->n_held};
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold_scalars", hs, sizeof hs);
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.hold_state", &c->hold, sizeof c->hold);
-    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.held", c->held, c->n_held * sizeof *c->held);
+    /* the records in the order of their evaluation (the flush's: a resumed run keeps it) */
+    struct held *ho = c->n_held ? malloc(c->n_held * sizeof *ho) : NULL;
+    if (st == HF_OK && c->n_held && !ho) st = HF_ENOMEM;
+    for (size_t e = 0; st == HF_OK && e < c->n_held; e++) ho[e] = c->held[c->eorder[e]];
+    if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.held", ho, c->n_held * sizeof *c->held);
+    free(ho);
     if (st == HF_OK) st = hf_ckpt_put(ck, "cpl.rate_b", c->rate_b, nv * sizeof(double));
     return st;
 }
@@ -1087,7 +1142,10 @@ hf_status hf_coupling_load(hf_coupling *c, const struct hf_ckpt *ck, hf_diag *di
         for (size_t r = 0; r < c->n_held; r++) c->slot[c->held[r].id] = -1;
         if (ids) memcpy(c->held, hd, ids * sizeof *hd);
         c->n_held = ids;
-        for (size_t r = 0; r < ids; r++) c->slot[hd[r].id] = (long)r;
+        for (size_t r = 0; r < ids; r++) {
+            c->slot[hd[r].id] = (long)r;
+            c->eorder[r] = r;
+        }
         c->hold = hold;
         c->eps_version = (long)hs[0];
         if (current) memcpy(c->rate_b, rb, nv * sizeof(double));
