@@ -101,7 +101,7 @@ def main():
     p.add_argument("--discharge", type=float, default=107319.0, help="a vacuum run's discharge steps")
     p.add_argument("--exponent", type=float, default=0.8, help="gas steps / vacuum steps = slow-down^a")
     p.add_argument("--tp", type=float, default=2628.0 * 2 / (237176 * 195363), help="s a particle-step a core")
-    p.add_argument("--gas-points", default="0.0666:0.6:0.05,0.979:0.29:0.001,66.6:0.05:0.0",
+    p.add_argument("--gas-points", default="0.0666:0.178:0.0136,0.263:0.151:0.0037,0.979:0.151:0.0015,66.6:0.148:0.001",
                    help="St:coupling:gas-steps, as fractions of the one-rank DEM time")
     p.add_argument("--nodes", default="4,16,64")
     p.add_argument("--cores", type=int, default=32, help="cores a node")
@@ -120,6 +120,7 @@ def main():
         total += steps * one * (1 + cpl + gas_f)
         print(f"| {s:g} | {st:.3g} | {'yes' if gas else 'no'} | {steps:.3g} | {h:.1f} |")
     print(f"\nthe fill and the 20 runs on one core: {total / 3600:.0f} core-hours\n")
+    rows = []
     print("| nodes | cores | ranks a run | groups | fill (h) | preset (h) |")
     print("|---|---|---|---|---|---|")
     for nodes in (int(x) for x in a.nodes.split(",")):
@@ -133,7 +134,17 @@ def main():
                 best = (t, tf, c, groups)
             c *= 2
         t, tf, c, groups = best
+        rows.append((nodes, c))
         print(f"| {nodes} | {P} | {c} | {groups} | {tf / 3600:.2f} | {t / 3600:.2f} |")
+    s, gas, st, steps, cpl, gas_f = max(table, key=lambda r: r[3] * (1 + r[4] + r[5]))
+    print(f"\nthe longest run (s = {s:g}, {'gas' if gas else 'vacuum'}, St {st:.3g}, {steps:.3g} steps), "
+          "its hours on the ranks above:")
+    print("| nodes | ranks | DEM | coupling | gas steps (replicated) |")
+    print("|---|---|---|---|---|")
+    for nodes, c in rows:
+        comp, comm, *_ = mpi_model.step_time(a.particles, c, a)
+        print(f"| {nodes} | {c} | {steps * (comp + comm) / 3600:.2f} | {steps * cpl * one / c / 3600:.2f} | "
+              f"{steps * gas_f * one / 3600:.2f} |")
 
 
 if __name__ == "__main__":
