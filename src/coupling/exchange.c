@@ -42,7 +42,9 @@
  * handed to the vertices of its held stencil before the gas reads them (hf_coupling_gas_forces)
  * and at the next evaluation, so the gas receives exactly the drag the particles received. The
  * records are kept in the particles' order at the evaluation with a map from global id to
- * record, for the steps after a neighbour rebuild has re-sorted the particles.
+ * record; after a neighbour rebuild has re-sorted the particles the next step finds them
+ * through the map and puts them in the new order (hold_sort), so the steps read them in
+ * sequence; the flush keeps the evaluation's order (eorder), so the sums do not depend on it.
  *
  * Departures from the paper, besides the exponential update: the force on the gas is spread
  * with the trilinear weights (transpose of the interpolation) instead of collocation, so the
@@ -117,8 +119,7 @@ struct hf_coupling {
     size_t n_held, cap_held;
     size_t *eorder;          /* per record in the order of the last evaluation: its index in
                                 held (the flush's order, so its sums do not depend on sorts) */
-    struct held *held_tmp;   /* hold_sort's scratch: records and new indices (cap_held) */
-    size_t *npos;
+    size_t *npos;            /* hold_sort's scratch: each record's new index (cap_held) */
     long *slot;              /* per global id: its record in held, or -1 */
     size_t n_slot;
     double *rate_b;          /* per vertex: sum w phi c / eps of the held values (nv) */
@@ -170,7 +171,6 @@ void hf_coupling_free(hf_coupling *c)
     free(c->scr);
     free(c->held);
     free(c->eorder);
-    free(c->held_tmp);
     free(c->npos);
     free(c->slot);
     free(c->rate_b);
@@ -676,9 +676,6 @@ static int hold_reserve(hf_coupling *c, size_t n, size_t next_id)
         struct held *h = realloc(c->held, n * sizeof *h);
         if (!h) return 0;
         c->held = h;
-        struct held *t = realloc(c->held_tmp, n * sizeof *t);
-        if (!t) return 0;
-        c->held_tmp = t;
         size_t *e = realloc(c->eorder, n * sizeof *e), *q = e ? realloc(c->npos, n * sizeof *q) : NULL;
         if (e) c->eorder = e;
         if (!q) return 0;
@@ -707,28 +704,30 @@ static inline struct held *hold_find(const hf_coupling *c, const hf_particles *p
 /* The records into the particles' order (after the DEM re-sorted the particles, so that the
  * steps of the hold read them in sequence, not through the slot map at random): the current
  * particles' records first, then those of particles no longer here (their impulses still to
- * be handed over), each in its old order. eorder follows, so the flush's order is kept. */
+ * be handed over), each in its old order; moved in place along the permutation's cycles.
+ * eorder follows, so the flush's order is kept. */
 static void hold_sort(hf_coupling *c, const hf_particles *p)
 {
     const size_t nh = c->n_held;
-    for (size_t r = 0; r < nh; r++) c->npos[r] = SIZE_MAX;
+    size_t *np = c->npos;
+    for (size_t r = 0; r < nh; r++) np[r] = SIZE_MAX;
     size_t m = 0;
     for (size_t i = 0; i < p->n; i++) {
         const struct held *H = hold_find(c, p, i);
-        if (!H) continue;
-        const size_t r = (size_t)(H - c->held);
-        c->npos[r] = m;
-        c->held_tmp[m++] = *H;
+        if (H) np[H - c->held] = m++;
     }
     for (size_t r = 0; r < nh; r++)
-        if (c->npos[r] == SIZE_MAX) {
-            c->npos[r] = m;
-            c->held_tmp[m++] = c->held[r];
+        if (np[r] == SIZE_MAX) np[r] = m++;
+    for (size_t e = 0; e < nh; e++) c->eorder[e] = np[c->eorder[e]];
+    for (size_t r = 0; r < nh; r++)
+        while (np[r] != r) { /* record r to its place, the one there to r */
+            const size_t t = np[r];
+            const struct held h = c->held[t];
+            c->held[t] = c->held[r];
+            c->held[r] = h;
+            np[r] = np[t];
+            np[t] = t;
         }
-    for (size_t e = 0; e < nh; e++) c->eorder[e] = c->npos[c->eorder[e]];
-    struct held *t = c->held;
-    c->held = c->held_tmp;
-    c->held_tmp = t;
     for (size_t r = 0; r < nh; r++) c->slot[c->held[r].id] = (long)r;
 }
 
@@ -744,7 +743,7 @@ static long hold_steps(const hf_coupling *c)
 }
 
 /* Hand the held particles' accumulated drag impulses to their vertices (the gas side of the
- * exchange), in record order. */
+ * exchange), in the order of their evaluation (eorder: the same sums whatever hold_sort did). */
 static void hold_flush(hf_coupling *c)
 {
     for (size_t e = 0; e < c->n_held; e++) {
