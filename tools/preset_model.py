@@ -42,8 +42,7 @@ SLOWDOWN = [(98.6, 1.03), (3.44, 2.96), (1.46, 5.93), (0.566, 13.5), (0.0723, 10
 
 
 def interp_log(points, st):
-    """Log-log interpolation in St of (St, value) points (sorted by falling St), held at the
-    ends."""
+    """Log-log interpolation in St of (St, value) points (in any order), held at the ends."""
     pts = sorted(points)
     if st <= pts[0][0]:
         return pts[0][1]
@@ -116,9 +115,9 @@ def main():
     print("|---|---|---|---|---|")
     total = a.fill * one
     for s, gas, st, steps, cpl, gas_f in table:
-        h = steps * one * (1 + cpl + gas_f) / 3600
-        total += steps * one * (1 + cpl + gas_f)
-        print(f"| {s:g} | {st:.3g} | {'yes' if gas else 'no'} | {steps:.3g} | {h:.1f} |")
+        t = steps * one * (1 + cpl + gas_f)
+        total += t
+        print(f"| {s:g} | {st:.3g} | {'yes' if gas else 'no'} | {steps:.3g} | {t / 3600:.1f} |")
     print(f"\nthe fill and the 20 runs on one core: {total / 3600:.0f} core-hours\n")
     rows = []
     print("| nodes | cores | ranks a run | groups | fill (h) | preset (h) |")

@@ -283,7 +283,9 @@ void hf_coupling_force_hook(void *user, const hf_particles *p, double *f, double
 void hf_coupling_torque_hook(void *user, const hf_particles *p, double *f, double *torque);
 /* Both in one hook (set it as the force hook, no torque hook): the same forces and torques
  * bit for bit as the force hook followed by the torque hook; with a held state one pass over
- * the particles' records instead of two. */
+ * the particles' records instead of two. (Where there is no memory to hold, the forces are
+ * evaluated afresh and so are the torques here; the torque hook alone would apply the
+ * records of the last hold.) */
 void hf_coupling_hook(void *user, const hf_particles *p, double *f, double *torque);
 /* The DEM state will be prepared again (new run, restart): the next hook call is a first. */
 void hf_coupling_restart(hf_coupling *c);

@@ -573,7 +573,6 @@ static void intervals(const hf_coupling *c, int first, double *T, double *wT)
     *wT = c->par.dt > 0.0 ? *T : 1.0;
 }
 
-
 /* Scratch of RES_N doubles per particle; NULL when it cannot grow (then run serially). */
 static double *scratch(hf_coupling *c, size_t n)
 {
@@ -676,10 +675,12 @@ static int hold_reserve(hf_coupling *c, size_t n, size_t next_id)
         struct held *h = realloc(c->held, n * sizeof *h);
         if (!h) return 0;
         c->held = h;
-        size_t *e = realloc(c->eorder, n * sizeof *e), *q = e ? realloc(c->npos, n * sizeof *q) : NULL;
-        if (e) c->eorder = e;
-        if (!q) return 0;
-        c->npos = q;
+        size_t *e = realloc(c->eorder, n * sizeof *e);
+        if (!e) return 0;
+        c->eorder = e;
+        e = realloc(c->npos, n * sizeof *e);
+        if (!e) return 0;
+        c->npos = e;
         c->cap_held = n;
     }
     if (next_id > c->n_slot) {
@@ -1001,12 +1002,12 @@ void hf_coupling_hook(void *user, const hf_particles *p, double *f, double *torq
     c->started_f = c->started_t = 1;
     if (!c->gas || !cache_current(c)) return;
     double *tq = c->par.rotational ? torque : NULL;
-    if (c->par.hold != 1) {
-        if (hold_force_hook(c, p, f, first, tq, first_t) || !tq) return;
-    } else {
+    int torques_done = 0; /* by the held pass */
+    if (c->par.hold != 1)
+        torques_done = hold_force_hook(c, p, f, first, tq, first_t);
+    else
         all_forces(c, p, f, first, NULL, NULL, f);
-    }
-    if (tq) all_torques(c, p, tq, first_t, tq, 1);
+    if (tq && !torques_done) all_torques(c, p, tq, first_t, tq, 1);
 }
 
 void hf_coupling_set_threads(hf_coupling *c, int threads) { c->par.threads = threads; }
