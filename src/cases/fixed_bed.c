@@ -71,7 +71,8 @@ static hf_status make_bed(const hf_config *cfg, const hf_psd *psd, hf_dem *s,
     }
     const double ztop = n * vp / (0.3 * W[0] * W[1]) + psd->hi;
     /* walls: the four sides, the floor, a lid above the placement */
-    hf_status st = hf_column_setup(cfg, s, psd, r->rho_p, W, ztop, ztop + psd->hi, NULL, diag);
+    hf_status st =
+        hf_column_setup(cfg, s, psd, r->rho_p, W, 0.0, ztop, ztop + psd->hi, NULL, diag);
     if (st != HF_OK)
         return st;
     if (cfg->particles.file[0]) {
@@ -82,7 +83,7 @@ static hf_status make_bed(const hf_config *cfg, const hf_psd *psd, hf_dem *s,
         r->bed_from_file = 1;
         goto fixed;
     }
-    st = hf_column_pour(cfg, s, n, psd, r->rho_p, W, ztop, "fixed_bed", &r->settle_time,
+    st = hf_column_pour(cfg, s, n, psd, r->rho_p, W, 0.0, ztop, "fixed_bed", &r->settle_time,
                         diag);
     if (st != HF_OK)
         return st;

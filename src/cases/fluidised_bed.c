@@ -26,6 +26,13 @@
  *    times the packed bed), with [walls] friction and restitution. The number of particles is
  *    fill.solid_fraction times the volume of the target packed bed ([box] hi_z - lo_z, auto 6
  *    cells) over the particle volume; they are poured as in fixed_bed.c (hf_column_pour).
+ *  - A round column (fluidised_bed.column = cylinder): the gas cells more than half outside a
+ *    circle about the box's axis are solid (no-slip), the DEM adds a cylinder wall of the
+ *    fluid cells' area (pi R^2 = A, one U and one weight per area for both phases), the pour
+ *    fills the cylinder, the inflow and the pressures take the fluid cells. Its diameter is
+ *    the box's x width (auto 8 cells); its gas walls are no-slip (the staircase has no normal
+ *    to slip along), so the rim's held vertices take gas momentum as the no-slip faces of a
+ *    square column do (docs/coupling.md).
  *  - Sizes: with particles.size_distribution the pour draws them (hf_column_pour); each
  *    particle's drag and volume are its own, the weight is the bed's solid volume, and the
  *    correlations (Ergun, Wen-Yu, the terminal velocity, Richardson-Zaki) take the bed's
@@ -101,19 +108,43 @@
 #include <string.h>
 #include <time.h>
 
-/* Layer mean of the dynamic pressure p - rho g.x over the cells of layer k. */
+/* Layer mean of the dynamic pressure p - rho g.x over the fluid cells of layer k. */
 static double layer_pressure(const hf_gas *gas, int k, double rho, const double grav[3])
 {
     const hf_cfd_grid *g = hf_gas_grid(gas);
     double sum = 0.0;
+    long cells = 0;
     for (int j = 0; j < g->n[1]; j++)
         for (int i = 0; i < g->n[0]; i++) {
+            if (g->solid && g->solid[hf_cfd_cell_index(g, i, j, k)])
+                continue;
             const double x[3] = {g->lo[0] + (i + 0.5) * g->h, g->lo[1] + (j + 0.5) * g->h,
                                  g->lo[2] + (k + 0.5) * g->h};
             sum += hf_gas_cell_pressure(gas, i, j, k) -
                    rho * (grav[0] * x[0] + grav[1] * x[1] + grav[2] * x[2]);
+            cells++;
         }
-    return sum / (double)(g->n[0] * g->n[1]);
+    return cells ? sum / (double)cells : 0.0;
+}
+
+/* A round column's gas cells: solid (their vertices no-slip) when less than half of the cell
+ * lies inside the circle of radius r about (c, c), sampled on 16 x 16 points across it (the
+ * cells are vertical prisms of the column). */
+typedef struct round_ctx {
+    double c, r;
+} round_ctx;
+
+static int outside_round(const double lo[3], const double hi[3], void *ctx)
+{
+    const round_ctx *rc = ctx;
+    int in = 0;
+    for (int b = 0; b < 16; b++)
+        for (int a = 0; a < 16; a++) {
+            const double x = lo[0] + (a + 0.5) / 16.0 * (hi[0] - lo[0]) - rc->c;
+            const double y = lo[1] + (b + 0.5) / 16.0 * (hi[1] - lo[1]) - rc->c;
+            in += x * x + y * y < rc->r * rc->r;
+        }
+    return 2 * in < 256;
 }
 
 /* The elastic part of the floor's push up less the lid's push down on the particles, N:
@@ -264,6 +295,11 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     /* the column */
     double h;
     const double H_target = hf_gascase_column(cfg, 6.0, r->n, &h);
+    const int round = cfg->fluidised_bed.column == 1;
+    if (round && !hf_config_is_set(cfg, "box", "lo") && !hf_config_is_set(cfg, "box", "hi"))
+        r->n[0] = 8; /* auto: 8 cells across (3 would leave few vertices free of the wall) */
+    if (round)
+        r->n[1] = r->n[0];
     r->h = h;
     if (h < d_max) {
         hf_diag_error(diag, "fluidised_bed: gas cells of %g m are smaller than the particles "
@@ -272,7 +308,35 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         return HF_EINVAL;
     }
     const double W[2] = {r->n[0] * h, r->n[1] * h};
+    round_ctx rc = {0.5 * W[0], 0.5 * W[0]};
     r->area = W[0] * W[1];
+    r->radius = 0.0;
+    if (round) {
+        /* the gas's cross-section is its fluid cells; the DEM's cylinder has the same area,
+         * so that the superficial velocity and the weight per area are one for both phases.
+         * The cells' circle is the largest (in steps of 0.5 % of the box) for which that
+         * cylinder fits in the box (a staircase can hold more than its circle). */
+        for (int it = 0; it < 100; it++) {
+            rc.r = 0.5 * W[0] * (1.0 - 0.005 * it);
+            long cells = 0;
+            for (int j = 0; j < r->n[1]; j++)
+                for (int i = 0; i < r->n[0]; i++) {
+                    const double clo[3] = {i * h, j * h, 0.0};
+                    const double chi[3] = {(i + 1) * h, (j + 1) * h, h};
+                    cells += !outside_round(clo, chi, &rc);
+                }
+            r->area = (double)cells * h * h;
+            r->radius = sqrt(r->area / M_PI);
+            if (r->radius <= 0.5 * W[0])
+                break;
+        }
+        if (!(r->radius > 2.0 * d_max) || r->radius > 0.5 * W[0]) {
+            hf_diag_error(diag, "fluidised_bed: a round column %g m across (%d gas cells) has "
+                                "no room for the particles (%g m): widen [box]",
+                          W[0], r->n[0], d_max);
+            return HF_EINVAL;
+        }
+    }
     double vp = hf_psd_mean_volume(&psd); /* (the bed's own mean, once it is poured) */
     const double np_d = floor(cfg->fill.solid_fraction * r->area * H_target / vp + 0.5);
     {
@@ -303,7 +367,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     r->column_height = zcol;
 
     hf_dem s;
-    hf_dem_init(&s, 6);
+    hf_dem_init(&s, 7);
     s.threads = threads;
     hf_domain *dom = NULL; /* on several MPI ranks: the DEM's slabs along the column */
     hf_gas *gas = NULL;
@@ -312,9 +376,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     memset(&grid, 0, sizeof grid);
     series ser;
     memset(&ser, 0, sizeof ser);
-    hf_status st = hf_column_setup(cfg, &s, &psd, rho_p, W, ztop, zcol, &r->kn, diag);
+    hf_status st =
+        hf_column_setup(cfg, &s, &psd, rho_p, W, r->radius, ztop, zcol, &r->kn, diag);
     if (st == HF_OK)
-        st = hf_column_pour(cfg, &s, np, &psd, rho_p, W, ztop, "fluidised_bed",
+        st = hf_column_pour(cfg, &s, np, &psd, rho_p, W, r->radius, ztop, "fluidised_bed",
                             &r->settle_time, diag);
     if (st != HF_OK)
         goto done;
@@ -350,12 +415,12 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     hf_cfd_bc bc[6];
     memset(bc, 0, sizeof bc);
     for (int f = 0; f < 4; f++)
-        bc[f].type = cfg->fluidised_bed.gas_walls ? HF_CFD_BC_SLIP : HF_CFD_BC_WALL;
+        bc[f].type = cfg->fluidised_bed.gas_walls && !round ? HF_CFD_BC_SLIP : HF_CFD_BC_WALL;
     bc[4].type = HF_CFD_BC_INFLOW;
     bc[4].p = r->stages[0].U;
     bc[5].type = HF_CFD_BC_OPEN;
     bc[5].p = cfg->gas.pressure;
-    st = hf_cfd_grid_init(&grid, r->n, lo, h, bc, NULL, NULL);
+    st = hf_cfd_grid_init(&grid, r->n, lo, h, bc, round ? outside_round : NULL, &rc);
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
     gp.threads = threads;
@@ -699,9 +764,13 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     hf_json_number(&j, "gas_viscosity", cfg->gas.viscosity);
     hf_json_number(&j, "gravity", hf_config_gravity_magnitude(cfg));
     hf_json_number(&j, "column_area", r->area);
+    hf_json_string(&j, "column", r->radius > 0.0 ? "cylinder" : "square");
     hf_json_number(&j, "column_width", r->n[0] * r->h);
+    if (r->radius > 0.0)
+        hf_json_number(&j, "column_diameter", 2.0 * r->radius);
     hf_json_number(&j, "column_height", r->column_height);
-    hf_json_string(&j, "gas_walls", cfg->fluidised_bed.gas_walls ? "slip" : "wall");
+    hf_json_string(&j, "gas_walls",
+                   cfg->fluidised_bed.gas_walls && r->radius == 0.0 ? "slip" : "wall");
     hf_json_number(&j, "bed_weight_per_area", W);
     hf_json_number(&j, "packed_bed_height", r->packed_height);
     hf_json_number(&j, "packed_bed_voidage", r->packed_voidage);

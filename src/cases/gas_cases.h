@@ -159,7 +159,8 @@ typedef struct hf_fluidised_bed_result {
     double d_min, d_max;      /* the bed's smallest and largest particle, m */
     double h;                 /* gas cell side, m */
     int n[3];                 /* gas cells */
-    double area;              /* column cross-section, m^2 */
+    double area;              /* column cross-section, m^2 (a cylinder: its fluid cells') */
+    double radius;            /* a round column's DEM wall, m (pi radius^2 = area); 0: square */
     double column_height;     /* lid above the floor, m */
     long particles;           /* in the bed */
     double kn;                /* normal stiffness, N/m */

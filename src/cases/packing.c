@@ -178,12 +178,12 @@ hf_status hf_rsa_add_to_dem(const hf_rsa *g, hf_dem *s, double d, double rho)
 /* A square column of spheres (fixed_bed, fluidised_bed)                                      */
 
 static hf_status column_walls(const hf_config *cfg, hf_dem *s, const hf_psd *psd,
-                              const double W[2], double zlid, const hf_contact_law *wl,
-                              hf_diag *diag);
+                              const double W[2], double radius, double zlid,
+                              const hf_contact_law *wl, hf_diag *diag);
 
 hf_status hf_column_setup(const hf_config *cfg, hf_dem *s, const hf_psd *psd, double rho_p,
-                          const double W[2], double ztop, double zlid, double *kn_out,
-                          hf_diag *diag)
+                          const double W[2], double radius, double ztop, double zlid,
+                          double *kn_out, hf_diag *diag)
 {
     const double g = hf_config_gravity_magnitude(cfg);
     const double d = psd->hi; /* the largest sphere: the largest overlap at a stiffness */
@@ -196,7 +196,7 @@ hf_status hf_column_setup(const hf_config *cfg, hf_dem *s, const hf_psd *psd, do
         hf_status st = hf_case_hertz_laws(cfg, d, m, psd->lo, rho_p, v, m * g * ztop / d, v,
                                           1.0, &s->law, &wl, NULL, NULL, diag);
         if (st == HF_OK)
-            st = column_walls(cfg, s, psd, W, zlid, &wl, diag);
+            st = column_walls(cfg, s, psd, W, radius, zlid, &wl, diag);
         if (kn_out)
             *kn_out = 0.0;
         return st;
@@ -216,14 +216,14 @@ hf_status hf_column_setup(const hf_config *cfg, hf_dem *s, const hf_psd *psd, do
                                                   cfg->walls.friction);
     if (kn_out)
         *kn_out = kn;
-    return column_walls(cfg, s, psd, W, zlid, &wl, diag);
+    return column_walls(cfg, s, psd, W, radius, zlid, &wl, diag);
 }
 
-/* The column's six planes with the wall law wl, the kill box two largest diameters outside
- * them, gravity and the skin. */
+/* The column's six planes (and with radius > 0 its cylinder) with the wall law wl, the kill
+ * box two largest diameters outside them, gravity and the skin. */
 static hf_status column_walls(const hf_config *cfg, hf_dem *s, const hf_psd *psd,
-                              const double W[2], double zlid, const hf_contact_law *wl,
-                              hf_diag *diag)
+                              const double W[2], double radius, double zlid,
+                              const hf_contact_law *wl, hf_diag *diag)
 {
     const double d = psd->hi;
     static const char *const names[6] = {"xlo", "xhi", "ylo", "yhi", "floor", "lid"};
@@ -233,6 +233,13 @@ static hf_status column_walls(const hf_config *cfg, hf_dem *s, const hf_psd *psd
         pt[k] = hi ? (k < 2 ? W[k] : zlid) : 0.0;
         nn[k] = hi ? -1.0 : 1.0;
         hf_wall w = hf_wall_plane(names[f], pt, nn);
+        w.law = *wl;
+        hf_status st = hf_dem_add_wall(s, &w, diag);
+        if (st != HF_OK)
+            return st;
+    }
+    if (radius > 0.0) {
+        hf_wall w = hf_wall_cylinder(0.5 * W[0], 0.5 * W[1], radius, 0.0, zlid);
         w.law = *wl;
         hf_status st = hf_dem_add_wall(s, &w, diag);
         if (st != HF_OK)
@@ -264,8 +271,8 @@ static double translational_energy(const hf_particles *p)
 }
 
 hf_status hf_column_pour(const hf_config *cfg, hf_dem *s, long n, const hf_psd *psd,
-                         double rho_p, const double W[2], double ztop, const char *who,
-                         double *settle_time, hf_diag *diag)
+                         double rho_p, const double W[2], double radius, double ztop,
+                         const char *who, double *settle_time, hf_diag *diag)
 {
     /* random sequential addition in [0, W0] x [0, W1] x [0, ztop]; with a size distribution
      * the diameters drawn first and placed largest first (the small ones fit between them) */
@@ -296,6 +303,8 @@ hf_status hf_column_pour(const hf_config *cfg, hf_dem *s, long n, const hf_psd *
         p[0] = r + gsl_rng_uniform(rng) * (W[0] - 2.0 * r);
         p[1] = r + gsl_rng_uniform(rng) * (W[1] - 2.0 * r);
         p[2] = r + gsl_rng_uniform(rng) * (ztop - 2.0 * r);
+        if (radius > 0.0 && hypot(p[0] - 0.5 * W[0], p[1] - 0.5 * W[1]) > radius - r)
+            continue; /* outside the round column */
         sized ? hf_rsa_try_radius(&grid, p, 0.5 * dia[grid.placed]) : hf_rsa_try(&grid, p);
     }
     gsl_rng_free(rng);

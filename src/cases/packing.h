@@ -71,13 +71,15 @@ double hf_case_dt(const hf_config *cfg, const struct hf_dem *s, double dt_fracti
  * speed of a drop from ztop and the weight of a bed that high), six plane walls (the sides,
  * the floor z = 0, a lid at zlid) with the [walls] coefficients, the kill box two largest
  * diameters outside them, gravity, and the skin run.skin times the mass-weighted mean
- * diameter. *kn_out (may be NULL): the normal stiffness, N/m. */
+ * diameter. radius > 0: a round column, a seventh wall ("cylinder"), the vertical cylinder of
+ * that radius about (W0/2, W1/2) (at most W/2: the planes are then never reached); s needs
+ * 7 wall slots. *kn_out (may be NULL): the normal stiffness, N/m. */
 struct hf_psd;
 hf_status hf_column_setup(const hf_config *cfg, struct hf_dem *s, const struct hf_psd *psd,
-                          double rho_p, const double W[2], double ztop, double zlid,
-                          double *kn_out, hf_diag *diag);
+                          double rho_p, const double W[2], double radius, double ztop,
+                          double zlid, double *kn_out, hf_diag *diag);
 /* Pour n spheres into the column: random sequential addition in [0, W0] x [0, W1] x
- * [0, ztop] (fill.seed; with a size distribution the n diameters drawn first and placed
+ * [0, ztop] (radius > 0: inside the cylinder of hf_column_setup) (fill.seed; with a size distribution the n diameters drawn first and placed
  * largest first), then a DEM settle under gravity (dt: fill.dt_fraction of the shortest
  * contact time, the Rayleigh bound at the smallest sphere) until the kinetic energy of
  * translation per sphere (spin left out: a sphere may spin in place for ever)
@@ -85,8 +87,8 @@ hf_status hf_column_setup(const hf_config *cfg, struct hf_dem *s, const struct h
  * fall from ztop twice, at most fill.max_time (auto 30 sqrt(ztop/g)). *settle_time (may be
  * NULL): the simulated time. who names the case in messages. */
 hf_status hf_column_pour(const hf_config *cfg, struct hf_dem *s, long n, const struct hf_psd *psd,
-                         double rho_p, const double W[2], double ztop, const char *who,
-                         double *settle_time, hf_diag *diag);
+                         double rho_p, const double W[2], double radius, double ztop,
+                         const char *who, double *settle_time, hf_diag *diag);
 /* The mean diameters of a bed as it is: the mass-weighted sum d^4 / sum d^3 and Sauter's
  * sum d^3 / sum d^2 (the surface-volume mean, the diameter of the packed-bed correlations),
  * the mean sphere volume (m^3), for equal spheres exactly d and (pi/6) d^3, and the smallest
