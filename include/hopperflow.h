@@ -213,11 +213,11 @@ typedef struct hf_config {
                                  default 0.005 */
         double column_height; /* height of the column (the lid) above the distributor, m
                                  (scaled by run.scale); 0 = auto (3 x the packed bed) */
-        int gas_walls;        /* the column's side faces for the gas: 0 wall (no slip),
-                                 1 slip (default); square columns only */
+        int gas_walls;        /* the column's side walls for the gas: 0 wall (no slip),
+                                 1 slip (default; a cylinder's slip along its axis) */
         int column;           /* the cross-section: 0 square (default: [box] x and y), 1
                                  cylinder (diameter the [box] x width, auto 8 cells; the gas
-                                 cells outside it solid, so its gas walls are no-slip) */
+                                 cells outside it solid) */
     } fluidised_bed;
     struct {
         double scale;      /* s, multiplies every length (Table I), default 1 */

@@ -30,9 +30,10 @@
  *    circle about the box's axis are solid (no-slip), the DEM adds a cylinder wall of the
  *    fluid cells' area (pi R^2 = A, one U and one weight per area for both phases), the pour
  *    fills the cylinder, the inflow and the pressures take the fluid cells. Its diameter is
- *    the box's x width (auto 8 cells); its gas walls are no-slip (the staircase has no normal
- *    to slip along), so the rim's held vertices take gas momentum as the no-slip faces of a
- *    square column do (docs/coupling.md).
+ *    the box's x width (auto 8 cells). Its gas walls: gas_walls = slip (default) slides along
+ *    the axis (grid.solid_slip: the rim's vertices hold only the horizontal components),
+ *    wall holds them (the held rim then takes gas momentum as a square column's no-slip faces
+ *    do; docs/coupling.md).
  *  - Sizes: with particles.size_distribution the pour draws them (hf_column_pour); each
  *    particle's drag and volume are its own, the weight is the bed's solid volume, and the
  *    correlations (Ergun, Wen-Yu, the terminal velocity, Richardson-Zaki) take the bed's
@@ -415,12 +416,14 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     hf_cfd_bc bc[6];
     memset(bc, 0, sizeof bc);
     for (int f = 0; f < 4; f++)
-        bc[f].type = cfg->fluidised_bed.gas_walls && !round ? HF_CFD_BC_SLIP : HF_CFD_BC_WALL;
+        bc[f].type = cfg->fluidised_bed.gas_walls ? HF_CFD_BC_SLIP : HF_CFD_BC_WALL;
     bc[4].type = HF_CFD_BC_INFLOW;
     bc[4].p = r->stages[0].U;
     bc[5].type = HF_CFD_BC_OPEN;
     bc[5].p = cfg->gas.pressure;
     st = hf_cfd_grid_init(&grid, r->n, lo, h, bc, round ? outside_round : NULL, &rc);
+    if (round && cfg->fluidised_bed.gas_walls)
+        grid.solid_slip = 4; /* the cylinder's gas walls slip along the axis */
     hf_gas_params gp;
     hf_gascase_gas_params(cfg, &gp);
     gp.threads = threads;
@@ -546,7 +549,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             double *row = r->ts + HF_FB_TS_COLS * r->ts_n++;
             row[0] = s.time - t_run0;
             row[1] = is;
-            memcpy(row + 2, sample, S_N * sizeof *sample);
+            /* (the CSV's six series, S_DP to S_FLOOR: not S_BAL, which has no column; S_N
+             * values wrote one past every row and past the buffer's end) */
+            _Static_assert(HF_FB_TS_COLS - 2 == S_FLOOR + 1, "timeseries.csv's columns");
+            memcpy(row + 2, sample, (HF_FB_TS_COLS - 2) * sizeof *sample);
             const int it = hf_gas_get_stats(gas)->iterations;
             r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
             if (ctl && ctl->stop && (dom ? hf_par_any(*ctl->stop) : *ctl->stop)) {
@@ -769,8 +775,7 @@ hf_status hf_fluidised_bed_write(const hf_config *cfg, const hf_fluidised_bed_re
     if (r->radius > 0.0)
         hf_json_number(&j, "column_diameter", 2.0 * r->radius);
     hf_json_number(&j, "column_height", r->column_height);
-    hf_json_string(&j, "gas_walls",
-                   cfg->fluidised_bed.gas_walls && r->radius == 0.0 ? "slip" : "wall");
+    hf_json_string(&j, "gas_walls", cfg->fluidised_bed.gas_walls ? "slip" : "wall");
     hf_json_number(&j, "bed_weight_per_area", W);
     hf_json_number(&j, "packed_bed_height", r->packed_height);
     hf_json_number(&j, "packed_bed_voidage", r->packed_voidage);

@@ -60,6 +60,10 @@ typedef struct hf_cfd_grid {
     double hi[3];          /* upper corner, lo + n h, m */
     hf_cfd_bc bc[6];       /* boundary condition per box face */
     unsigned char *solid;  /* per cell: 1 solid, 0 fluid (owned) */
+    unsigned solid_slip;   /* the components of u' that a vertex between solid and fluid cells
+                              leaves free, bit d for component d (0, the default: none, no
+                              slip; 4: the axis of a vertical column free, its walls slip
+                              along z; gas.c "slip along solid cells") */
     size_t n_cells;        /* nx ny nz */
     size_t n_vertices;     /* (nx+1)(ny+1)(nz+1) */
 } hf_cfd_grid;

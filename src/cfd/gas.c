@@ -16,7 +16,8 @@
  * component odd, tangential even; open: all components even (zero normal gradient); eps even;
  * p even at wall/slip faces and p_ghost = 2 p_face - p_inside at open faces (p = p_face on the
  * face, hydrostatic along it). Vertices on wall faces or touching a solid cell are held at
- * u' = 0; on slip faces the normal component is. Inflow faces: the face's vertices hold u' = w
+ * u' = 0 (with grid.solid_slip only the components across the wall, where the vertex also
+ * touches fluid: fill_solid_slip, docs/gas.md); on slip faces the normal component is. Inflow faces: the face's vertices hold u' = w
  * along the inward normal (tangential 0), except those on a wall face or touching a solid
  * cell, which hold 0 (no slip); w = u_in A / (the flux of a unit w), so that the face carries
  * exactly u_in A (w = u_in, and u_in h^2 through every cell face, where the sides are slip or
@@ -258,6 +259,46 @@ static void fill_cell_ghosts(const hf_gas *g, double *a, int mode)
     }
 }
 
+/* Slip along solid cells (grid.solid_slip): a solid cell next to fluid takes the mean of its
+ * fluid neighbours across the held axes (for a vertical column, its 4 neighbours in x and y,
+ * else the 4 diagonal ones), as an even ghost does at a slip face, so that the free
+ * components of the vertices between solid and fluid see the fluid's gradient (of p, of p')
+ * and voidage, not the solid cells' meaningless values. Nothing without solid_slip. */
+static void fill_solid_slip(const hf_gas *g, double *a)
+{
+    const unsigned slip = g->grid.solid_slip & 7u;
+    if (!slip) return;
+    int ax[3], na = 0;
+    for (int d = 0; d < 3; d++)
+        if (!(slip >> d & 1u)) ax[na++] = d;
+    if (na != 2) return; /* (one free axis: the two others are the wall's plane) */
+    const int d1 = ax[0], d2 = ax[1];
+    static const int face[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    static const int diag[4][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+    for (int k = 0; k < g->n[2]; k++)
+        for (int j = 0; j < g->n[1]; j++)
+            for (int i = 0; i < g->n[0]; i++) {
+                if (!solid_at(g, i, j, k)) continue;
+                for (int pass = 0; pass < 2; pass++) {
+                    double sum = 0.0;
+                    int m = 0;
+                    for (int q = 0; q < 4; q++) {
+                        int c[3] = {i, j, k};
+                        c[d1] += pass ? diag[q][0] : face[q][0];
+                        c[d2] += pass ? diag[q][1] : face[q][1];
+                        if (c[d1] < 0 || c[d2] < 0 || c[d1] >= g->n[d1] || c[d2] >= g->n[d2]) continue;
+                        if (solid_at(g, c[0], c[1], c[2])) continue;
+                        sum += a[CP(g, c[0], c[1], c[2])];
+                        m++;
+                    }
+                    if (m) {
+                        a[CP(g, i, j, k)] = sum / m;
+                        break;
+                    }
+                }
+            }
+}
+
 /* ---------------------------------------------------------------------------------------- */
 /* Init                                                                                       */
 
@@ -364,7 +405,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                 int idx[3] = {i, j, k};
                 unsigned char b = 0;
                 double uf[3] = {0.0, 0.0, 0.0};
-                int on_wall = 0;
+                int on_wall = 0, in_axis = -1;
                 for (int d = 0; d < 3; d++)
                     for (int hi = 0; hi < 2; hi++) {
                         if (idx[d] != (hi ? g->n[d] : 0)) continue;
@@ -374,10 +415,11 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                         else if (t == HF_CFD_BC_INFLOW) {
                             b |= 7;
                             uf[d] = hi ? -1.0 : 1.0; /* times the face's scaled velocity */
+                            in_axis = d;
                         }
                     }
-                int touches_solid = 0;
-                for (int c = 0; c < 2 && b != 7; c++)
+                int touches_solid = 0, touches_fluid = 0;
+                for (int c = 0; c < 2; c++)
                     for (int bb = 0; bb < 2; bb++)
                         for (int a = 0; a < 2; a++) {
                             int ci = i - 1 + a, cj = j - 1 + bb, ck = k - 1 + c;
@@ -387,13 +429,19 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                             if (ci >= g->n[0]) ci = g->n[0] - 1;
                             if (cj >= g->n[1]) cj = g->n[1] - 1;
                             if (ck >= g->n[2]) ck = g->n[2] - 1;
-                            if (solid_at(g, ci, cj, ck)) b = 7, touches_solid = 1;
+                            if (solid_at(g, ci, cj, ck)) touches_solid = 1;
+                            else touches_fluid = 1;
                         }
+                /* next to solid cells no slip, or slip along the grid's solid_slip axes where
+                 * the vertex also touches fluid (inside the solid everything is held) */
+                const unsigned slip = touches_fluid ? g->grid.solid_slip & 7u : 0u;
+                if (touches_solid) b |= (unsigned char)(7u & ~slip);
                 g->fix[VI(g, i, j, k)] = b;
                 for (int d = 0; d < 3; d++)
                     g->u[d][VI(g, i, j, k)] = g->ufix[d][VI(g, i, j, k)] =
-                        (touches_solid || on_wall) ? 0.0 : uf[d];
-                g->inflow_free[VI(g, i, j, k)] = !touches_solid && !on_wall;
+                        (on_wall || (touches_solid && !(slip >> d & 1u))) ? 0.0 : uf[d];
+                g->inflow_free[VI(g, i, j, k)] =
+                    !on_wall && (!touches_solid || (in_axis >= 0 && (slip >> in_axis & 1u)));
             }
     for (int f = 0; f < 6; f++)
         if (grid->bc[f].type == HF_CFD_BC_INFLOW) {
@@ -419,6 +467,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                 for (int d = 0; d < 3; d++) pp += P.rho * P.gravity[d] * (x[d] - g->x_ref[d]);
                 g->p[CP(g, i, j, k)] = pp;
             }
+    fill_solid_slip(g, g->p);
     fill_cell_ghosts(g, g->p, 1);
     *out = g;
     return HF_OK;
@@ -447,6 +496,7 @@ hf_status hf_gas_set_voidage(hf_gas *g, const double *eps, const double *deps_dt
                 g->deps[CP(g, i, j, k)] = (s || !deps_dt) ? 0.0 : deps_dt[c];
             }
     g->have_deps = deps_dt != NULL;
+    fill_solid_slip(g, g->eps);
     fill_cell_ghosts(g, g->eps, 0);
     /* before the first step this is the initial voidage: no change over the first step */
     if (g->stats.steps == 0) memcpy(g->eps_prev, g->eps, g->ncp * sizeof(double));
@@ -834,6 +884,13 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                             su += us[d][VI(g, v[0], v[1], v[2])];
                         }
                     g->Fs[d][FI(g, d, i, j, k)] = 0.25 * su * h * h;
+                    if (g->grid.solid_slip) { /* (slipping vertices would put flux into solids) */
+                        int il[3] = {i, j, k};
+                        il[d] -= 1;
+                        if ((il[d] + 1 < lim[d] - 1 && solid_at(g, i, j, k)) ||
+                            (il[d] >= 0 && solid_at(g, il[0], il[1], il[2])))
+                            g->Fs[d][FI(g, d, i, j, k)] = 0.0;
+                    }
                 }
     }
     /* right-hand side -(rho/dt)(net outward F* + V deps/dt) */
@@ -854,6 +911,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
         for (int j = 0; j < ny; j++)
             for (int i = 0; i < nx; i++)
                 g->pc[CP(g, i, j, k)] = g->sol[hf_cfd_cell_index(&g->grid, i, j, k)];
+    fill_solid_slip(g, g->pc);
     fill_cell_ghosts(g, g->pc, 2);
     for (int d = 0; d < 3; d++) {
         int lim[3] = {nx, ny, nz};
@@ -965,6 +1023,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
                 if (r > dmax) dmax = r;
             }
     memcpy(g->s_used, g->s_new, g->ncp * sizeof(double));
+    fill_solid_slip(g, g->p);
     fill_cell_ghosts(g, g->p, 1);
     memcpy(g->eps_prev, g->eps, g->ncp * sizeof(double));
     g->stats.div_max = dmax;

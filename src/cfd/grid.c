@@ -45,6 +45,7 @@ hf_status hf_cfd_grid_init(hf_cfd_grid *g, const int n[3], const double lo[3], d
     g->n_cells = (size_t)n[0] * n[1] * n[2];
     g->n_vertices = (size_t)(n[0] + 1) * (n[1] + 1) * (n[2] + 1);
     g->solid = calloc(g->n_cells, 1);
+    g->solid_slip = 0;
     if (!g->solid) return HF_ENOMEM;
     if (solid) {
         for (int k = 0; k < n[2]; k++)

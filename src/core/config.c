@@ -207,11 +207,11 @@ const hf_cfg_key hf_cfg_keys[] = {
      "m", POS, HF_CFG_LENGTH, "height of the column's lid, or auto (3 x the packed bed)",
      NULL},
     {"fluidised_bed", "gas_walls", HF_CFG_ENUM, F(fluidised_bed.gas_walls), "slip", "", ANY, 0,
-     "the column's side faces for the gas: slip, or wall (no slip: many cells across); a "
-     "square column's only", "wall slip"},
+     "the column's side walls for the gas: slip, or wall (no slip: many cells across)",
+     "wall slip"},
     {"fluidised_bed", "column", HF_CFG_ENUM, F(fluidised_bed.column), "square", "", ANY, 0,
      "the cross-section: square ([box] x and y), or cylinder (diameter the [box] x width, "
-     "auto 8 cells; its gas walls no-slip)", "square cylinder"},
+     "auto 8 cells)", "square cylinder"},
     {"run", "scale", HF_CFG_REAL, F(run.scale), "1.0", "", POS, 0,
      "scale factor s multiplying every length (Table I)", NULL},
     {"run", "gravity", HF_CFG_GRAVITY, F(run.gravity), "0 0 -9.8", "m/s^2", ANY, 0,
@@ -1101,20 +1101,11 @@ hf_status hf_config_validate(hf_config *cfg, hf_diag *diag)
         if (vl->v[i] < vl->v[i - 1])
             down = 1;
     }
-    /* a round column: its diameter is the box's x width, its gas walls the solid cells */
+    /* a round column: its diameter is the box's x width */
     if (!bad && cfg->case_.type == HF_CASE_FLUIDISED_BED && cfg->fluidised_bed.column == 1) {
         const double wx = cfg->box.hi[0] - cfg->box.lo[0], wy = cfg->box.hi[1] - cfg->box.lo[1];
-        if (hf_config_is_set(cfg, "fluidised_bed", "gas_walls") && cfg->fluidised_bed.gas_walls) {
-            hf_diag_error(diag,
-                          "%s: fluidised_bed.gas_walls = slip cannot apply to "
-                          "fluidised_bed.column = cylinder (%s): the gas cells outside the "
-                          "cylinder are solid, so its gas walls are no-slip; leave gas_walls "
-                          "out or give wall",
-                          origin_of(cfg, "fluidised_bed", "gas_walls"),
-                          origin_of(cfg, "fluidised_bed", "column"));
-            bad = 1;
-        } else if ((hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) &&
-                   fabs(wy - wx) > 1e-9 * wx) {
+        if ((hf_config_is_set(cfg, "box", "lo") || hf_config_is_set(cfg, "box", "hi")) &&
+            fabs(wy - wx) > 1e-9 * wx) {
             hf_diag_error(diag,
                           "box.hi - box.lo = %g x %g m across (%s, %s): fluidised_bed.column = "
                           "cylinder (%s) takes its diameter from the x width and needs the same "

@@ -316,7 +316,8 @@ hf_status hf_coupling_load_merged(hf_coupling *c, const struct hf_ckpt *const *i
 /* The force density on the gas vertices for hf_gas_set_forces, from the drag impulses
  * accumulated since the last call (then cleared): f_g = beta u' + f_explicit with
  *   f_g,v = sum_i w_iv J_i / (T V_v),  J_i the drag impulse of particle i, T the time
- *   accumulated, V_v the vertex control volume (h^3, halved per box face the vertex lies on),
+ *   accumulated, V_v the vertex control volume (h^3, halved per box face the vertex lies on;
+ *   with the grid's solid_slip, times the fluid share of its 8 cells where it touches both),
  *   beta_v = sum_i w_iv (phi_i c_i / eps_i) / V_v (time-averaged), f_explicit = f_g - beta u'
  * at the current u' of the attached gas, so f_g is exactly the particles' drag at the current
  * state. Either array may be NULL. With nothing accumulated both are zero. */

@@ -7,7 +7,8 @@
  *   F_g,i = F_d,i - V grad p                                           (Eq. 33)
  *   F_d,i = (1/2) C_d rho_g (pi d^2/4) eps^(2-chi) |u - v| (u - v)     (Eqs. 35-37, 42)
  *   T_d,i = pi eta d^3 (omega_g/2 - omega_p),  omega_g = curl u         (Eq. 38)
- * On the gas, at vertex v with control volume V_v (h^3, halved per box face it lies on):
+ * On the gas, at vertex v with control volume V_v (h^3, halved per box face it lies on; on a
+ * grid with solid_slip, times the fluid share of its 8 cells where it touches both):
  *   f_g,v = sum_i w_iv F_d,i / V_v                                     (Eq. 42)
  * with w_iv the same trilinear weights that interpolated u to particle i (the paper maps by
  * collocation; the transpose of the interpolation makes sum_v f_g,v V_v = sum_i F_d,i exactly,
@@ -286,6 +287,22 @@ double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k)
     int ijk[3] = {i, j, k};
     for (int d = 0; d < 3; d++)
         if (ijk[d] == 0 || ijk[d] == g->n[d]) V *= 0.5;
+    if (g->solid_slip && g->solid) {
+        /* slip along solid cells: a vertex between solid and fluid cells moves with the gas,
+         * which fills only the fluid part of its volume (with the whole h^3 the gas there
+         * felt half the drag the particles got: a round column of 6 cells across balanced to
+         * 0.90 instead of 0.95) */
+        int fluid = 0;
+        for (int cc = 0; cc < 2; cc++)
+            for (int b = 0; b < 2; b++)
+                for (int a = 0; a < 2; a++) {
+                    int q[3] = {i - 1 + a, j - 1 + b, k - 1 + cc};
+                    for (int d = 0; d < 3; d++)
+                        q[d] = q[d] < 0 ? 0 : q[d] >= g->n[d] ? g->n[d] - 1 : q[d];
+                    fluid += !g->solid[hf_cfd_cell_index(g, q[0], q[1], q[2])];
+                }
+        if (fluid > 0 && fluid < 8) V *= fluid / 8.0;
+    }
     return V;
 }
 
