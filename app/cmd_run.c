@@ -330,7 +330,7 @@ static int run_hopper(const hf_config *cfg, const char *out, int threads, const 
     if (root && h->dom)
         fprintf(stderr, "run: on %d MPI ranks of %d thread%s\n", hf_par_size(),
                 threads ? threads : hf_dem_threads(&h->dem), threads == 1 ? "" : "s");
-    hf_cli_progress_state pst = {0.0};
+    hf_cli_progress_state pst = {0.0, 0};
     hf_run_control ctl = {hf_cli_install_signals(), root ? hf_cli_progress : NULL, &pst, 1.0};
     char path[3300];
     if (restart) {
@@ -617,7 +617,7 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
         return 1;
     /* (on several MPI ranks rank 0 reports and writes; every rank holds the results) */
     const int root = hf_par_rank() == 0;
-    hf_cli_progress_state pst = {0.0};
+    hf_cli_progress_state pst = {0.0, 0};
     hf_run_control ctl = {hf_cli_install_signals(), root ? hf_cli_progress : NULL, &pst, 1.0};
     const double t0 = hf_clock_seconds();
     hf_status st = hf_fluidised_bed_run(cfg, r, threads, &ctl, &diag);
@@ -627,7 +627,8 @@ static int run_fluidised_bed(const hf_config *cfg, const char *out, int threads)
         fprintf(stderr, "\n");
     int rc = st == HF_OK ? 0 : st == HF_EINVAL ? 2 : 1;
     if (st == HF_EINTERRUPTED)
-        hf_diag_error(&diag, "interrupted: the velocities done so far are written");
+        hf_diag_error(&diag, "interrupted: the velocities so far are written, the last as far as "
+                             "it got");
     if (root && r->stages_done > 0 && rc != 2 &&
         hf_fluidised_bed_write(cfg, r, out, wall_s, &diag) != HF_OK)
         rc = 1;

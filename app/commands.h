@@ -30,6 +30,9 @@ int hf_cli_load_case(const hf_cli_config *cc, hf_config *cfg, const char *no_fil
 /* Progress display for hf_run_control.progress (app/progress.c); user points to this. */
 typedef struct hf_cli_progress_state {
     double last_print; /* wall seconds of the last line printed */
+    int done;          /* the line at 100 % has been printed (a case that runs on past its
+                          estimate, as a fluidised bed's last stage held to its error, then
+                          prints every 10 s again, not at every call) */
 } hf_cli_progress_state;
 void hf_cli_progress(void *user, const hf_progress_info *info);
 /* A duration as the progress lines write it: "47s", "8m41s", "1h02m"; "?" when s is negative

@@ -64,9 +64,11 @@ void hf_cli_progress(void *user, const hf_progress_info *p)
 {
     hf_cli_progress_state *st = user;
     const int tty = isatty(STDERR_FILENO);
-    if (!tty && p->wall_seconds - st->last_print < 10.0 && p->fraction_done < 1.0)
+    const int first_done = p->fraction_done >= 1.0 && !st->done;
+    if ((tty ? p->fraction_done >= 1.0 : p->wall_seconds - st->last_print < 10.0) && !first_done)
         return;
     st->last_print = p->wall_seconds;
+    st->done |= first_done;
     char eta[32] = "?", elapsed[32];
     if (p->fraction_done > 0.01 && p->fraction_done < 1.0)
         hf_cli_format_duration(p->wall_seconds * (1.0 - p->fraction_done) / p->fraction_done,
@@ -84,7 +86,7 @@ void hf_cli_progress(void *user, const hf_progress_info *p)
     fprintf(stderr, "%s%-9s t = %.4g s  %zu particles%s  %3.0f%%  elapsed %s  ETA %s%s",
             tty ? "\r" : "", p->phase, p->sim_time, p->particles, rate,
             100.0 * p->fraction_done, elapsed, eta, tty ? "\033[K" : "\n");
-    if (tty && p->fraction_done >= 1.0)
+    if (tty && first_done)
         fputc('\n', stderr);
     fflush(stderr);
 }

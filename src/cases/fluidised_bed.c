@@ -475,7 +475,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
         double next_check = t_stage;
         hf_series_result sr;
         memset(&sr, 0, sizeof sr);
-        int have = 0;
+        int have = 0, interrupted = 0;
         for (;;) {
             st = hf_coupling_update_gas_voidage(cpl, gas, &s.p);
             if (st == HF_OK)
@@ -556,7 +556,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
             const int it = hf_gas_get_stats(gas)->iterations;
             r->pcg_max = it > r->pcg_max ? it : r->pcg_max;
             if (ctl && ctl->stop && (dom ? hf_par_any(*ctl->stop) : *ctl->stop)) {
-                st = HF_EINTERRUPTED;
+                interrupted = 1; /* this velocity is reported with the samples it has */
                 break;
             }
             if (ctl && ctl->progress) {
@@ -632,6 +632,10 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
                             cfg->fluidised_bed.target_error,
                             sg->stationary ? "" : "; the window did not pass the stationarity "
                                                   "test");
+        if (interrupted) {
+            st = HF_EINTERRUPTED;
+            break;
+        }
     }
     r->run_time = s.time - t_run0;
     r->steps = s.step;

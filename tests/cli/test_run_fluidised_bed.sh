@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # `hopperflow run` with [case] type = fluidised_bed: a small bed (1200 particles of 0.1 mm sand
 # in air, a thin column of 8 x 1 gas cells, 4 cells of packed bed) held above minimum
-# fluidisation (U = 0.025 m/s, 1.16 times the model's U_mf at the packed voidage), about 20 s. The plateau: the pressure drop across the bed equals the bed's
+# fluidisation (U = 0.025 m/s, 1.16 times the model's U_mf at the packed voidage), about 35 s. The plateau: the pressure drop across the bed equals the bed's
 # buoyant weight per area, (rho_p - rho_g) g N V_p / A, within 2 % (computed here from
 # summary.json's particles, diameter, densities, gravity and column area, not from the
-# case's own bed_weight_per_area); the gas leaves through the top at the inflow's U. Then
-# bad input: exit 2 with a message naming the key.
+# case's own bed_weight_per_area); the gas leaves through the top at the inflow's U. An
+# interrupted run writes the velocity it was holding. Then bad input: exit 2 with a message
+# naming the key.
 set -u
 HF=${1:?usage: test_run_fluidised_bed.sh path/to/hopperflow}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
@@ -44,7 +45,24 @@ assert e < 0.005, e         # an error bar that can resolve the 2 %
 assert abs(r - 1) < 0.02, r
 PY
 
-# 2. bad input
+# 2. interrupted (SIGINT once the velocity's progress line shows): the velocity is written as
+# far as it got, and the run says so (exit 1)
+"$HF" run "${small_fluidised_bed[@]}" --set fluidised_bed.stage_time=0.6 --out "$tmp/i" \
+  >"$tmp/i.log" 2>&1 &
+pid=$!
+for _ in $(seq 600); do grep -q "^fluidise" "$tmp/i.log" && break; sleep 0.1; done
+kill -INT "$pid"; wait "$pid"; rc=$?
+[[ $rc -eq 1 ]] && grep -q "interrupted: the velocities so far are written" "$tmp/i.log" \
+  && ok || bad "interrupt: rc=$rc $(tail -3 "$tmp/i.log")"
+"$PY" - "$tmp/i" <<'PY' && ok || bad "interrupted velocity not written"
+import csv, json, sys
+s = json.load(open(f"{sys.argv[1]}/summary.json"))
+rows = list(csv.DictReader(open(f"{sys.argv[1]}/curve.csv")))
+assert len(rows) == 1 and 0 < s["time"] < 0.6 and s["samples"] > 0, (len(rows), s["time"])
+assert s["converged"] is False
+PY
+
+# 3. bad input
 expect2() {  # name, grep pattern, args...
   local name=$1 pat=$2; shift 2
   out=$("$HF" run "${common[@]}" "$@" --out "$tmp/x" 2>&1); rc=$?
