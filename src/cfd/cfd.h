@@ -83,6 +83,9 @@ static inline size_t hf_cfd_vertex_index(const hf_cfd_grid *g, int i, int j, int
 {
     return (size_t)i + (size_t)(g->n[0] + 1) * ((size_t)j + (size_t)(g->n[1] + 1) * (size_t)k);
 }
+/* How many of the 8 cells around vertex (i, j, k) are fluid, the cells beyond a box face
+ * counted as the face's own (clamped): 0 inside the solid, 8 away from it. */
+int hf_cfd_vertex_fluid_cells(const hf_cfd_grid *g, int i, int j, int k);
 
 /* Physical and numerical parameters. hf_gas_params_default fills the defaults given here. */
 typedef struct hf_gas_params {

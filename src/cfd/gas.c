@@ -418,20 +418,8 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
                             in_axis = d;
                         }
                     }
-                int touches_solid = 0, touches_fluid = 0;
-                for (int c = 0; c < 2; c++)
-                    for (int bb = 0; bb < 2; bb++)
-                        for (int a = 0; a < 2; a++) {
-                            int ci = i - 1 + a, cj = j - 1 + bb, ck = k - 1 + c;
-                            if (ci < 0) ci = 0;
-                            if (cj < 0) cj = 0;
-                            if (ck < 0) ck = 0;
-                            if (ci >= g->n[0]) ci = g->n[0] - 1;
-                            if (cj >= g->n[1]) cj = g->n[1] - 1;
-                            if (ck >= g->n[2]) ck = g->n[2] - 1;
-                            if (solid_at(g, ci, cj, ck)) touches_solid = 1;
-                            else touches_fluid = 1;
-                        }
+                const int fluid = hf_cfd_vertex_fluid_cells(&g->grid, i, j, k);
+                const int touches_solid = fluid < 8, touches_fluid = fluid > 0;
                 /* next to solid cells no slip, or slip along the grid's solid_slip axes where
                  * the vertex also touches fluid (inside the solid everything is held) */
                 const unsigned slip = touches_fluid ? g->grid.solid_slip & 7u : 0u;

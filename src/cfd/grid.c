@@ -59,6 +59,17 @@ hf_status hf_cfd_grid_init(hf_cfd_grid *g, const int n[3], const double lo[3], d
     return HF_OK;
 }
 
+int hf_cfd_vertex_fluid_cells(const hf_cfd_grid *g, int i, int j, int k)
+{
+    int fluid = 0;
+    for (int q = 0; q < 8; q++) {
+        int c[3] = {i - 1 + (q & 1), j - 1 + (q >> 1 & 1), k - 1 + (q >> 2)};
+        for (int d = 0; d < 3; d++) c[d] = c[d] < 0 ? 0 : c[d] >= g->n[d] ? g->n[d] - 1 : c[d];
+        fluid += !g->solid[hf_cfd_cell_index(g, c[0], c[1], c[2])];
+    }
+    return fluid;
+}
+
 void hf_cfd_grid_free(hf_cfd_grid *g)
 {
     if (!g) return;

@@ -292,15 +292,7 @@ double hf_coupling_vertex_volume(const hf_coupling *c, int i, int j, int k)
          * which fills only the fluid part of its volume (with the whole h^3 the gas there
          * felt half the drag the particles got: a round column of 6 cells across balanced to
          * 0.90 instead of 0.95) */
-        int fluid = 0;
-        for (int cc = 0; cc < 2; cc++)
-            for (int b = 0; b < 2; b++)
-                for (int a = 0; a < 2; a++) {
-                    int q[3] = {i - 1 + a, j - 1 + b, k - 1 + cc};
-                    for (int d = 0; d < 3; d++)
-                        q[d] = q[d] < 0 ? 0 : q[d] >= g->n[d] ? g->n[d] - 1 : q[d];
-                    fluid += !g->solid[hf_cfd_cell_index(g, q[0], q[1], q[2])];
-                }
+        const int fluid = hf_cfd_vertex_fluid_cells(g, i, j, k);
         if (fluid > 0 && fluid < 8) V *= fluid / 8.0;
     }
     return V;

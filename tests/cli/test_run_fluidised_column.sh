@@ -19,11 +19,9 @@ ok() { passes=$((passes + 1)); }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 PY=/usr/bin/python3
 source "$(dirname "$0")/small_fluidised_bed.sh"
-sand=(--set case.type=fluidised_bed --set particles.diameter=5e-4 --set particles.density=2650
-      --set particles.friction=0.3 --set particles.restitution=0.5 --set particles.max_overlap=0.02
-      --set walls.friction=0 --set run.dt_fraction=0.05 --set output.plots=no --threads 1
-      --set fluidised_bed.column=cylinder --set box.lo=0,0,0 --set box.hi=0.0128,0.0128,0.0064
-      --set gas.superficial_velocity=0.3 --set fluidised_bed.stage_time=0.05)
+sand=("${fluidised_bed_base[@]}" --set particles.diameter=5e-4 --set fluidised_bed.column=cylinder
+      --set box.lo=0,0,0 --set box.hi=0.0128,0.0128,0.0064 --set gas.superficial_velocity=0.3
+      --set fluidised_bed.stage_time=0.05)
 sticky=("${fluidised_bed_base[@]}" --set fluidised_bed.column=cylinder --set box.lo=0,0,0
         --set box.hi=0.00192,0.00192,0.00064 --set gas.superficial_velocity=0.01
         --set fluidised_bed.stage_time=0.05 --set fluidised_bed.gas_walls=wall)
