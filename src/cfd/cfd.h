@@ -33,10 +33,14 @@ typedef enum hf_cfd_bc_type {
     HF_CFD_BC_SLIP,     /* symmetry plane: normal u' = 0, zero normal gradient of the rest */
     HF_CFD_BC_OPEN,     /* fixed pressure p (hydrostatic along the face, see below) and zero
                            normal gradient of every velocity component */
-    HF_CFD_BC_INFLOW    /* fixed superficial velocity p (m/s) into the domain, normal to the face
+    HF_CFD_BC_INFLOW,   /* fixed superficial velocity p (m/s) into the domain, normal to the face
                            (tangential u' = 0): the volume flux through every cell face of the
                            box face is exactly p h^2; zero normal gradient of p' (a wall
                            for the pressure correction). Needs an open face elsewhere. */
+    HF_CFD_BC_HALO      /* internal (gas_split.c, not for callers): a z face of a rank's part of
+                           a split grid, inside the whole grid; no condition of its own (no held
+                           components, no pressure coefficient, even ghosts): the halo planes
+                           next to it carry the neighbouring ranks' values */
 } hf_cfd_bc_type;
 
 typedef struct hf_cfd_bc {

@@ -109,6 +109,7 @@ void hf_gas_params_default(hf_gas_params *p)
 void hf_gas_set_threads(hf_gas *g, int threads)
 {
     if (g && threads >= 0) g->par.threads = threads;
+    if (g && g->sp) hf_gas_set_threads(g->sp->part, threads);
 }
 
 void hf_gas_free(hf_gas *g)
@@ -122,7 +123,8 @@ void hf_gas_free(hf_gas *g)
     for (int s = 0; s < 6; s++) free(g->sig[s]);
     free(g->fix); free(g->inflow_free); free(g->gmask); free(g->gent); free(g->gz); free(g->beta); free(g->epsv); free(g->epsv_prev); free(g->eps); free(g->eps_prev); free(g->deps);
     free(g->p); free(g->pc); free(g->rhs); free(g->sol); free(g->s_new); free(g->s_used);
-    free(g->csum); free(g->cabs); free(g->vb);
+    free(g->csum); free(g->cabs);
+    hf_gas_split_free(g);
     hf_poisson_free(g->ps);
     hf_cfd_grid_free(&g->grid);
     free(g);
@@ -246,7 +248,7 @@ static void fill_cell_ghosts(const hf_gas *g, double *a, int mode)
                         double x[3], xc[3];
                         for (int q = 0; q < 3; q++) {
                             x[q] = g->grid.lo[q] + (is[q] + 0.5) * h;
-                            xc[q] = 0.5 * (g->grid.lo[q] + g->grid.hi[q]);
+                            xc[q] = g->xmid[q];
                         }
                         x[d] = hi ? g->grid.hi[d] : g->grid.lo[d];
                         xc[d] = x[d];
@@ -302,6 +304,9 @@ static void fill_solid_slip(const hf_gas *g, double *a)
 /* ---------------------------------------------------------------------------------------- */
 /* Init                                                                                       */
 
+/* A zeroed work array of n doubles; NULL when n is 0 (the whole gas of a split grid). */
+static double *work_array(size_t n) { return n ? calloc(n, sizeof(double)) : NULL; }
+
 hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params *par)
 {
     if (!out || !grid || !grid->solid) return HF_EINVAL;
@@ -337,23 +342,27 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     g->nfy = (size_t)g->n[0] * (g->n[1] + 1) * g->n[2];
     g->nfz = (size_t)g->n[0] * g->n[1] * (g->n[2] + 1);
     size_t nf[3] = {g->nfx, g->nfy, g->nfz};
+    /* split over the ranks (gas_split.c): the whole gas keeps the fields it is read by and the
+     * pressure system; the step's work arrays are the parts' */
+    const int split = P.distributed && hf_par_size() > 1 && grid->n[2] >= hf_par_size();
+    const size_t nw = split ? 0 : g->nvp, ncw = split ? 0 : g->ncp;
     int ok = 1;
     for (int d = 0; d < 3; d++) {
         ok &= (g->u[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->ua[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->us[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->un[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->R0[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->R1[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->w[d] = calloc(g->nvp, sizeof(double))) != NULL;
-        ok &= (g->md[d] = calloc(g->nvp, sizeof(double))) != NULL;
+        ok &= (g->ua[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->us[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->un[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->R0[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->R1[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->w[d] = work_array(nw)) != NULL || !nw;
+        ok &= (g->md[d] = work_array(nw)) != NULL || !nw;
         ok &= (g->fex[d] = calloc(g->nvp, sizeof(double))) != NULL;
         ok &= (g->F[d] = calloc(nf[d], sizeof(double))) != NULL;
-        ok &= (g->Fs[d] = calloc(nf[d], sizeof(double))) != NULL;
+        ok &= (g->Fs[d] = work_array(split ? 0 : nf[d])) != NULL || split;
         ok &= (g->kf[d] = calloc(nf[d], sizeof(double))) != NULL;
         ok &= (g->ufix[d] = calloc(g->nvp, sizeof(double))) != NULL;
     }
-    for (int s = 0; s < 6; s++) ok &= (g->sig[s] = calloc(g->ncp, sizeof(double))) != NULL;
+    for (int s = 0; s < 6; s++) ok &= (g->sig[s] = work_array(ncw)) != NULL || !ncw;
     ok &= (g->fix = calloc(g->nvp, 1)) != NULL;
     ok &= (g->inflow_free = calloc(g->nvp, 1)) != NULL;
     ok &= (g->gmask = calloc(g->nvp, sizeof *g->gmask)) != NULL;
@@ -364,7 +373,7 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     ok &= (g->eps_prev = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->deps = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->p = calloc(g->ncp, sizeof(double))) != NULL;
-    ok &= (g->pc = calloc(g->ncp, sizeof(double))) != NULL;
+    ok &= (g->pc = work_array(ncw)) != NULL || !ncw;
     ok &= (g->s_new = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->s_used = calloc(g->ncp, sizeof(double))) != NULL;
     ok &= (g->rhs = calloc(grid->n_cells, sizeof(double))) != NULL;
@@ -377,17 +386,10 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
         if (ok) ghost_map(g, g->gent);
     }
     if (!ok) { hf_gas_free(g); return HF_ENOMEM; }
-    /* the planes of the explicit terms: all, or this rank's share */
+    /* the planes kept exact: all (a rank's part of a split grid narrows them, gas_split.c) */
     g->kv0 = 0;
     g->kv1 = g->n[2] + 1;
-    const int R = P.distributed ? hf_par_size() : 1;
-    if (R > 1) {
-        const size_t planes = (size_t)g->n[2] + 1, plane = (size_t)g->NV[0] * g->NV[1];
-        g->kv0 = (int)hf_par_part(planes, hf_par_rank(), R);
-        g->kv1 = (int)hf_par_part(planes, hf_par_rank() + 1, R);
-        if (!(g->vb = malloc(((size_t)R + 1) * sizeof *g->vb))) { hf_gas_free(g); return HF_ENOMEM; }
-        for (int q = 0; q <= R; q++) g->vb[q] = VI(g, -GV, -GV, 0) + hf_par_part(planes, q, R) * plane;
-    }
+    for (int d = 0; d < 3; d++) g->xmid[d] = 0.5 * (grid->lo[d] + grid->hi[d]);
     hf_status st = hf_poisson_init(&g->ps, g->n);
     if (st == HF_OK && P.pressure_solver != HF_POISSON_MULTIGRID) {
         hf_poisson_hypre_opts ho;
@@ -457,6 +459,10 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
             }
     fill_solid_slip(g, g->p);
     fill_cell_ghosts(g, g->p, 1);
+    if (P.distributed && hf_par_size() > 1) { /* each rank its part of the grid */
+        st = hf_gas_split_init(g);
+        if (st != HF_OK) { hf_gas_free(g); return st; }
+    }
     *out = g;
     return HF_OK;
 }
@@ -481,11 +487,12 @@ hf_status hf_gas_set_voidage(hf_gas *g, const double *eps, const double *deps_dt
                 size_t c = hf_cfd_cell_index(&g->grid, i, j, k);
                 int s = solid_at(g, i, j, k);
                 g->eps[CP(g, i, j, k)] = s ? 1.0 : eps[c];
-                g->deps[CP(g, i, j, k)] = (s || !deps_dt) ? 0.0 : deps_dt[c];
+                if (g->deps) g->deps[CP(g, i, j, k)] = (s || !deps_dt) ? 0.0 : deps_dt[c];
             }
     g->have_deps = deps_dt != NULL;
     fill_solid_slip(g, g->eps);
     fill_cell_ghosts(g, g->eps, 0);
+    if (g->sp) return hf_gas_split_voidage(g, eps, deps_dt); /* (the part keeps the rest) */
     /* before the first step this is the initial voidage: no change over the first step */
     if (g->stats.steps == 0) memcpy(g->eps_prev, g->eps, g->ncp * sizeof(double));
     return HF_OK;
@@ -497,6 +504,7 @@ hf_status hf_gas_set_forces(hf_gas *g, const double *f, const double *beta)
     size_t nv = g->grid.n_vertices;
     if (f) for (size_t v = 0; v < 3 * nv; v++) if (!isfinite(f[v])) return HF_EINVAL;
     if (beta) for (size_t v = 0; v < nv; v++) if (!(beta[v] >= 0.0) || !isfinite(beta[v])) return HF_EINVAL;
+    if (g->sp) return hf_gas_split_forces(g, f, beta); /* (kept by the part only) */
     for (int k = 0; k <= g->n[2]; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
@@ -512,6 +520,10 @@ hf_status hf_gas_set_inflow(hf_gas *g, int face, double u_in)
     if (!g || face < 0 || face > 5 || g->grid.bc[face].type != HF_CFD_BC_INFLOW ||
         !isfinite(u_in))
         return HF_EINVAL;
+    if (g->sp) { /* the part whose face it is, then the velocity gathered */
+        g->grid.bc[face].p = u_in;
+        return hf_gas_split_inflow(g, face, u_in);
+    }
     const int d = face / 2, hi = face % 2, e1 = (d + 1) % 3, e2 = (d + 2) % 3;
     const int fi = hi ? g->n[d] : 0;
     /* The face's vertices that lie on no wall face and touch no solid cell hold the inflow,
@@ -556,6 +568,7 @@ hf_status hf_gas_set_velocity(hf_gas *g, const double *u)
 {
     if (!g || !u) return HF_EINVAL;
     for (size_t v = 0; v < 3 * g->grid.n_vertices; v++) if (!isfinite(u[v])) return HF_EINVAL;
+    if (g->sp) return hf_gas_split_velocity(g, u); /* (then gathered from the parts) */
     for (int k = 0; k <= g->n[2]; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
@@ -729,11 +742,10 @@ static void rhs(hf_gas *g, const double *eps, const double *epsv, double *u[3], 
         }
 }
 
-/* Distributed: every rank's planes of a vertex field to every rank. */
-static void share_planes(const hf_gas *g, double *a[3])
+/* In a rank's part of a split grid: the halo planes of a vertex field from their owners. */
+static void share_planes(hf_gas *g, double *a[3])
 {
-    if (!g->vb) return;
-    for (int c = 0; c < 3; c++) hf_par_share(a[c], g->vb);
+    if (g->halo) hf_gas_split_exchange(g, a);
 }
 
 /* The largest interstitial speed over the free vertices (*wmax) and the viscous step limit
@@ -741,7 +753,7 @@ static void share_planes(const hf_gas *g, double *a[3])
 static double viscous_dt(const hf_gas *g, double *wmax_out)
 {
     double wmax = 0.0, emin = 1.0, emax = 0.0;
-    for (int k = 0; k <= g->n[2]; k++)
+    for (int k = g->kv0; k < g->kv1; k++)
         for (int j = 0; j <= g->n[1]; j++)
             for (int i = 0; i <= g->n[0]; i++) {
                 size_t q = VI(g, i, j, k);
@@ -756,6 +768,11 @@ static double viscous_dt(const hf_gas *g, double *wmax_out)
                 if (e < emin) emin = e;
                 if (e > emax) emax = e;
             }
+    if (g->halo) { /* over the whole grid */
+        wmax = -hf_gas_split_min(-wmax);
+        emin = hf_gas_split_min(emin);
+        emax = -hf_gas_split_min(-emax);
+    }
     if (wmax_out) *wmax_out = wmax;
     if (g->par.eta > 0.0 && emax > 0.0)
         return g->h * g->h * g->par.rho * emin / (12.0 * g->par.eta * emax);
@@ -824,6 +841,14 @@ static hf_status setup_pressure(hf_gas *g, double dt)
                     g->kf[d][FI(g, d, i, j, k)] = kk;
                 }
     }
+    for (int k = 0; k < nz; k++)
+        for (int j = 0; j < ny; j++)
+            for (int i = 0; i < nx; i++) {
+                const size_t cp = CP(g, i, j, k);
+                g->s_new[cp] = solid_at(g, i, j, k) ? 0.0
+                               : g->have_deps ? g->deps[cp] : (g->eps[cp] - g->eps_prev[cp]) / dt;
+            }
+    if (g->halo) return hf_gas_split_coeffs(g); /* the whole system, on every rank */
     if (hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK) return HF_ENONFINITE;
     /* A connected region of fluid cells without an open face (a closed box, a pocket sealed by
      * solid cells) can only take a voidage change that keeps its gas volume. */
@@ -832,9 +857,8 @@ static hf_status setup_pressure(hf_gas *g, double dt)
         for (int j = 0; j < ny; j++)
             for (int i = 0; i < nx; i++) {
                 size_t c = hf_cfd_cell_index(&g->grid, i, j, k), cp = CP(g, i, j, k);
-                if (solid_at(g, i, j, k)) { g->s_new[cp] = 0.0; continue; }
-                double sv = g->have_deps ? g->deps[cp] : (g->eps[cp] - g->eps_prev[cp]) / dt;
-                g->s_new[cp] = sv;
+                if (solid_at(g, i, j, k)) continue;
+                const double sv = g->s_new[cp];
                 int id = hf_poisson_component(g->ps, c);
                 if (hf_poisson_component_closed(g->ps, id)) {
                     g->csum[id] += sv * V;
@@ -892,8 +916,10 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                              g->Fs[2][FZI(g, i, j, k + 1)] - g->Fs[2][FZI(g, i, j, k)];
                 g->rhs[c] = -(rho / dt) * (div + g->s_new[CP(g, i, j, k)] * V);
             }
-    hf_status st = hf_poisson_solve(g->ps, g->rhs, g->sol, g->par.rtol, g->par.atol, g->par.max_iter,
-                                    g->par.precond, iters, rel, absr);
+    hf_status st = g->halo ? hf_gas_split_solve(g, g->par.rtol, g->par.atol, g->par.max_iter,
+                                                g->par.precond, iters, rel, absr)
+                           : hf_poisson_solve(g->ps, g->rhs, g->sol, g->par.rtol, g->par.atol,
+                                              g->par.max_iter, g->par.precond, iters, rel, absr);
     if (st != HF_OK) return st;
     for (int k = 0; k < nz; k++)
         for (int j = 0; j < ny; j++)
@@ -915,6 +941,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                     g->Fs[d][f] -= (dt / rho) * g->kf[d][f] * (pr - pl);
                 }
     }
+    int bad = 0;
     for (int k = 0; k <= nz; k++)
         for (int j = 0; j <= ny; j++)
             for (int i = 0; i <= nx; i++) {
@@ -922,16 +949,18 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                 double cf = (dt / rho) * g->epsv[q] / (1.0 + dt * (g->beta[q] / rho + g->dvis)) * (0.25 / h);
                 for (int c = 0; c < 3; c++) {
                     double v = (g->fix[q] >> c & 1) ? g->ufix[c][q] : us[c][q] - cf * gv_fast(g->pc, CP(g, i, j, k), sc, c);
-                    if (!isfinite(v)) return HF_ENONFINITE;
+                    bad |= !isfinite(v);
                     uo[c][q] = v;
                 }
             }
-    return HF_OK;
+    if (g->halo) bad = hf_gas_split_any(bad); /* (every rank returns alike) */
+    return bad ? HF_ENONFINITE : HF_OK;
 }
 
 hf_status hf_gas_step(hf_gas *g, double dt)
 {
     if (!g || !(dt > 0.0) || !isfinite(dt)) return HF_EINVAL;
+    if (g->sp) return hf_gas_split_step(g, dt); /* each rank its part, then gathered */
     const double rho = g->par.rho, h = g->h, V = h * h * h;
     const int nx = g->n[0], ny = g->n[1], nz = g->n[2];
     vertex_voidage(g, g->eps, g->epsv);
@@ -998,12 +1027,13 @@ hf_status hf_gas_step(hf_gas *g, double dt)
         g->Fs[c] = t;
     }
     double dmax = 0.0;
+    const int kc1 = g->kv1 < nz ? g->kv1 : nz; /* (a rank's part: its own cells' residual) */
     for (int k = 0; k < nz; k++)
         for (int j = 0; j < ny; j++)
             for (int i = 0; i < nx; i++) {
                 size_t cp = CP(g, i, j, k);
                 g->p[cp] += g->pc[cp];
-                if (solid_at(g, i, j, k)) continue;
+                if (solid_at(g, i, j, k) || k < g->kv0 || k >= kc1) continue;
                 double div = g->F[0][FXI(g, i + 1, j, k)] - g->F[0][FXI(g, i, j, k)] +
                              g->F[1][FYI(g, i, j + 1, k)] - g->F[1][FYI(g, i, j, k)] +
                              g->F[2][FZI(g, i, j, k + 1)] - g->F[2][FZI(g, i, j, k)];
@@ -1014,6 +1044,7 @@ hf_status hf_gas_step(hf_gas *g, double dt)
     fill_solid_slip(g, g->p);
     fill_cell_ghosts(g, g->p, 1);
     memcpy(g->eps_prev, g->eps, g->ncp * sizeof(double));
+    share_planes(g, g->u);
     g->stats.div_max = dmax;
     g->stats.steps++;
     g->stats.iterations_total += iters + it1;

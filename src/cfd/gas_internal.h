@@ -46,14 +46,66 @@ struct hf_gas {
     int have_deps;
     double dvis;                /* this step's implicit viscous diagonal, 1/s (0: explicit) */
     hf_poisson *ps;
-    int kv0, kv1;               /* this rank's z-planes of vertices [kv0, kv1) for the explicit
-                                   terms (all of them, 0 .. n[2] + 1, unless distributed) */
-    size_t *vb;                 /* distributed: the ranks' first padded vertex of their planes,
-                                   size + 1 (hf_par_share); NULL on one rank */
+    int kv0, kv1;               /* the z-planes of vertices [kv0, kv1) whose values this gas
+                                   keeps to the global answer's bits: all of them, 0 .. n[2] + 1,
+                                   except in a rank's part of a split grid (its own planes; the
+                                   halo planes around them it takes from their owners) */
+    double xmid[3];             /* the centre of the whole box (the hydrostatic line of an open
+                                   face; a rank's part keeps the whole grid's) */
+    struct hf_gas_split *sp;    /* distributed on several ranks: this rank's part of the grid and
+                                   the gathers that keep this (whole) gas's fields current
+                                   (gas_split.c); NULL otherwise */
+    struct hf_gas_split *halo;  /* in a rank's part: the split it belongs to (its halo exchanges
+                                   and the global pressure solve); NULL otherwise */
     hf_gas_stats stats;
     double t;
     double p_ref, x_ref[3];     /* hydrostatic reference */
 };
+
+/* Split storage (gas_split.c): a distributed gas on R > 1 ranks gives each rank the part of
+ * the grid of its z-planes of cells plus HF_GAS_HALO planes on each side, a gas of its own
+ * (its internal z faces of type HF_CFD_BC_HALO), stepped there; the whole gas keeps the fields
+ * that the coupling, the probes, the output and the checkpoints read, gathered after every
+ * step. */
+#define HF_GAS_HALO 3
+struct hf_gas_split {
+    hf_gas *whole;       /* the whole gas, whose fields every rank reads */
+    hf_gas *part;        /* this rank's part: cell planes [z0, z0 + n[2]) of the whole grid */
+    int R, r;            /* ranks, this rank */
+    int z0;              /* the part's first cell (and vertex) plane in the whole grid */
+    int *K;              /* R + 1: rank q owns the cell planes [K[q], K[q+1]) and the vertex
+                            planes alike (the last rank also the top plane n[2]) */
+    size_t *vb, *cpb;    /* R + 1: each rank's block of the whole gas's padded vertex and cell
+                            arrays (its planes; the first and last rank also the ghost planes
+                            below and above), for hf_par_share */
+    size_t *cb, *fb[3];  /* R + 1: each rank's block of the unpadded cells and of the faces */
+    int closed;          /* -1 until known; 1 when the whole system has a closed region */
+};
+hf_status hf_gas_split_init(hf_gas *g);
+void hf_gas_split_free(hf_gas *g);
+hf_status hf_gas_split_step(hf_gas *g, double dt);
+/* The inputs of the whole gas given to this rank's part (its planes of the caller's arrays). */
+hf_status hf_gas_split_voidage(hf_gas *g, const double *eps, const double *deps_dt);
+hf_status hf_gas_split_forces(hf_gas *g, const double *f, const double *beta);
+hf_status hf_gas_split_velocity(hf_gas *g, const double *u);
+hf_status hf_gas_split_inflow(hf_gas *g, int face, double u_in);
+/* A field of the whole gas's layout (kind HF_GAS_VERTEX, HF_GAS_CELL, HF_GAS_FACE + d) and the
+ * part's: to_part 1 copies all the part's planes from whole; 0 gathers every rank's own planes
+ * into whole on every rank (collective). */
+enum { HF_GAS_VERTEX = 0, HF_GAS_CELL = 1, HF_GAS_FACE = 2 };
+void hf_gas_split_planes(hf_gas *g, double *whole, double *part, int kind, int to_part);
+/* gas_io.c: the persistent fields into the part, from src (the whole gas's layout, in the
+ * checkpoint's order) or, src NULL, from the whole gas's own fields; with the scalars. */
+void hf_gas_push_fields(hf_gas *g, const double *const *src);
+/* In a rank's part: the halo planes of a vertex field from their owners; the face
+ * coefficients into the whole system; the pressure equation solved whole; the viscous limit
+ * and a failure flag over all ranks. */
+void hf_gas_split_exchange(hf_gas *loc, double *a[3]);
+hf_status hf_gas_split_coeffs(hf_gas *loc);
+hf_status hf_gas_split_solve(hf_gas *loc, double rtol, double atol, int max_iter, int precond,
+                             int *iters, double *rel, double *absr);
+double hf_gas_split_min(double v);
+int hf_gas_split_any(int flag);
 
 /* The probes' masks from the solid cells (probe.c; once, at init). */
 void hf_gas_probe_masks(hf_gas *g);

@@ -10,6 +10,7 @@
 
 #include "cfd/gas_internal.h"
 #include "io/checkpoint.h"
+#include "par/par.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,6 +20,7 @@ typedef struct gas_field {
     const char *name;
     double *data;
     size_t n;
+    int kind; /* HF_GAS_VERTEX, HF_GAS_CELL, HF_GAS_FACE + d (gas_internal.h) */
 } gas_field;
 
 /* The persistent fields of g, in a fixed order; returns their count. */
@@ -30,19 +32,19 @@ static int fields(hf_gas *g, gas_field f[32])
     const size_t nf[3] = {g->nfx, g->nfy, g->nfz};
     int n = 0;
     for (int d = 0; d < 3; d++) {
-        f[n++] = (gas_field){un[d], g->u[d], g->nvp};
-        f[n++] = (gas_field){fn[d], g->F[d], nf[d]};
-        f[n++] = (gas_field){xn[d], g->fex[d], g->nvp};
+        f[n++] = (gas_field){un[d], g->u[d], g->nvp, HF_GAS_VERTEX};
+        f[n++] = (gas_field){fn[d], g->F[d], nf[d], HF_GAS_FACE + d};
+        f[n++] = (gas_field){xn[d], g->fex[d], g->nvp, HF_GAS_VERTEX};
     }
-    f[n++] = (gas_field){"gas.beta", g->beta, g->nvp};
-    f[n++] = (gas_field){"gas.epsv", g->epsv, g->nvp};
-    f[n++] = (gas_field){"gas.epsv_prev", g->epsv_prev, g->nvp};
-    f[n++] = (gas_field){"gas.eps", g->eps, g->ncp};
-    f[n++] = (gas_field){"gas.eps_prev", g->eps_prev, g->ncp};
-    f[n++] = (gas_field){"gas.deps", g->deps, g->ncp};
-    f[n++] = (gas_field){"gas.p", g->p, g->ncp};
-    f[n++] = (gas_field){"gas.s_new", g->s_new, g->ncp};
-    f[n++] = (gas_field){"gas.s_used", g->s_used, g->ncp};
+    f[n++] = (gas_field){"gas.beta", g->beta, g->nvp, HF_GAS_VERTEX};
+    f[n++] = (gas_field){"gas.epsv", g->epsv, g->nvp, HF_GAS_VERTEX};
+    f[n++] = (gas_field){"gas.epsv_prev", g->epsv_prev, g->nvp, HF_GAS_VERTEX};
+    f[n++] = (gas_field){"gas.eps", g->eps, g->ncp, HF_GAS_CELL};
+    f[n++] = (gas_field){"gas.eps_prev", g->eps_prev, g->ncp, HF_GAS_CELL};
+    f[n++] = (gas_field){"gas.deps", g->deps, g->ncp, HF_GAS_CELL};
+    f[n++] = (gas_field){"gas.p", g->p, g->ncp, HF_GAS_CELL};
+    f[n++] = (gas_field){"gas.s_new", g->s_new, g->ncp, HF_GAS_CELL};
+    f[n++] = (gas_field){"gas.s_used", g->s_used, g->ncp, HF_GAS_CELL};
     return n;
 }
 
@@ -52,6 +54,44 @@ typedef struct gas_scalars {
     int n[3];
     hf_gas_stats stats;
 } gas_scalars;
+
+void hf_gas_push_fields(hf_gas *g, const double *const *src)
+{
+    hf_gas *loc = g->sp->part;
+    gas_field f[32], fl[32];
+    const int nfld = fields(g, f);
+    fields(loc, fl);
+    for (int i = 0; i < nfld; i++)
+        hf_gas_split_planes(g, (double *)(src ? src[i] : f[i].data), fl[i].data, f[i].kind, 1);
+    loc->t = g->t;
+    loc->have_deps = g->have_deps;
+    loc->stats = g->stats;
+}
+
+/* A split grid: the fields the whole gas keeps, the others gathered from the parts
+ * (collective: every rank saves). */
+static hf_status save_split(hf_gas *g, gas_field *f, int nfld, struct hf_ckpt *ck)
+{
+    gas_field fl[32];
+    fields(g->sp->part, fl);
+    double *buf = malloc((g->nvp > g->ncp ? g->nvp : g->ncp) * sizeof(double));
+    if (hf_par_any(!buf)) {
+        free(buf);
+        return HF_ENOMEM;
+    }
+    hf_status st = HF_OK;
+    for (int i = 0; i < nfld; i++) { /* (every rank takes part in every gather) */
+        const double *data = f[i].data;
+        if (!data) {
+            memset(buf, 0, f[i].n * sizeof(double));
+            hf_gas_split_planes(g, buf, fl[i].data, f[i].kind, 0);
+            data = buf;
+        }
+        if (st == HF_OK) st = hf_ckpt_put(ck, f[i].name, data, f[i].n * sizeof(double));
+    }
+    free(buf);
+    return st;
+}
 
 hf_status hf_gas_save(const hf_gas *gas, struct hf_ckpt *ck)
 {
@@ -67,6 +107,8 @@ hf_status hf_gas_save(const hf_gas *gas, struct hf_ckpt *ck)
     hf_status st = hf_ckpt_put(ck, "gas.scalars", &s, sizeof s);
     if (st == HF_OK)
         st = hf_ckpt_put(ck, "gas.solid", g->grid.solid, g->grid.n_cells);
+    if (g->sp)
+        return st == HF_OK ? save_split(g, f, nfld, ck) : st;
     for (int i = 0; i < nfld && st == HF_OK; i++)
         st = hf_ckpt_put(ck, f[i].name, f[i].data, f[i].n * sizeof(double));
     return st;
@@ -102,13 +144,17 @@ hf_status hf_gas_load(hf_gas *g, const struct hf_ckpt *ck, hf_diag *diag)
             return HF_ECORRUPT;
         }
     }
+    const double *src[32];
     for (int i = 0; i < nfld; i++) {
         const void *data;
         hf_ckpt_get(ck, f[i].name, &data, &bytes);
-        memcpy(f[i].data, data, bytes);
+        src[i] = data;
+        if (f[i].data) /* (a split grid's whole gas keeps some of them) */
+            memcpy(f[i].data, data, bytes);
     }
     g->t = s.t;
     g->have_deps = s.have_deps;
     g->stats = s.stats;
+    if (g->sp) hf_gas_push_fields(g, src); /* every rank loads: its part from the records */
     return HF_OK;
 }

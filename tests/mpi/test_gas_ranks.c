@@ -9,12 +9,17 @@
  *   - with the multigrid solver the distributed gas is bitwise the one-rank gas (velocities,
  *     pressures, face fluxes, solver iterations), with and without project_stages, also on a
  *     grid with fewer z-planes than ranks (some ranks then compute nothing);
+ *   - the grid is split: each rank's part holds its planes and H halo planes on each side,
+ *     the whole gas none of the step's work arrays; a checkpoint taken half way and loaded
+ *     into a new distributed gas continues bitwise;
  *   - with hypre (its distributed solve) the gas is bitwise the same on every rank and equals
  *     the one-rank multigrid gas to the solver tolerance (1e-6 of the scale of the velocity
  *     and of the pressure after 12 steps at rtol 1e-10), and continuity holds in every cell to
  *     the tolerance.
  */
 #include "cfd/cfd.h"
+#include "cfd/gas_internal.h"
+#include "io/checkpoint.h"
 #include "par/par.h"
 
 #include <math.h>
@@ -59,14 +64,14 @@ typedef struct run_out {
     double div_max;
 } run_out;
 
-/* Steps the gas and copies its fields out. */
-static int run(hf_gas *gas, const hf_cfd_grid *g, int steps, double dt, run_out *o)
+/* Steps first .. first + steps - 1 of the gas, then its fields copied out. */
+static int run(hf_gas *gas, const hf_cfd_grid *g, int first, int steps, double dt, run_out *o)
 {
     const size_t nc = g->n_cells, nv = g->n_vertices;
     double *eps = malloc(nc * sizeof *eps), *beta = malloc(nv * sizeof *beta),
            *f = malloc(3 * nv * sizeof *f);
     int st = 0;
-    for (int s = 0; s < steps && !st; s++) {
+    for (int s = first; s < first + steps && !st; s++) {
         for (int k = 0; k < g->n[2]; k++)
             for (int j = 0; j < g->n[1]; j++)
                 for (int i = 0; i < g->n[0]; i++) {
@@ -161,8 +166,17 @@ static void check_case(const char *name, const int n[3], int solver, int project
     if (!ref || !dis) { hf_gas_free(ref); hf_gas_free(dis); hf_cfd_grid_free(&g); return; }
     const int steps = 12;
     run_out a, b;
-    CHECK(run(ref, &g, steps, dt, &a) == 0, "%s: reference steps", name);
-    CHECK(run(dis, &g, steps, dt, &b) == 0, "%s: distributed steps", name);
+    CHECK(run(ref, &g, 0, steps, dt, &a) == 0, "%s: reference steps", name);
+    CHECK(run(dis, &g, 0, steps, dt, &b) == 0, "%s: distributed steps", name);
+    /* the grid split: this rank's part holds its planes and the halos, the whole gas none of
+     * the step's work arrays */
+    const int R = hf_par_size();
+    if (n[2] >= R) {
+        const struct hf_gas_split *sp = dis->sp;
+        CHECK(sp && sp->part && sp->part->n[2] <= sp->K[sp->r + 1] - sp->K[sp->r] + 2 * HF_GAS_HALO &&
+                  !dis->ua[0] && !dis->R0[0] && !dis->sig[0] && !dis->pc,
+              "%s: the grid is not split", name);
+    }
     const size_t nv3 = 3 * g.n_vertices, nc = g.n_cells, nf = (size_t)(n[2] + 1) * n[0] * n[1];
     const double us = max_abs(a.u, nv3), ps = max_abs(a.p, nc);
     CHECK(us > 0.1 && ps > 1.0, "%s: the case moves (|u'| %g m/s, |p| %g Pa)", name, us, ps);
@@ -179,9 +193,27 @@ static void check_case(const char *name, const int n[3], int solver, int project
         CHECK(b.div_max <= 1e-6 * max_abs(a.F, nf) / (h * h * h),
               "%s: continuity %g 1/s", name, b.div_max);
     }
+    /* a checkpoint half way, loaded into a new distributed gas: it goes on bitwise */
+    hf_gas *d1 = NULL, *d2 = NULL;
+    hf_ckpt *ck = hf_ckpt_create();
+    CHECK(ck && hf_gas_init(&d1, &g, &gp) == HF_OK && hf_gas_init(&d2, &g, &gp) == HF_OK,
+          "%s: restart gases", name);
+    run_out c1, c2;
+    CHECK(run(d1, &g, 0, steps / 2, dt, &c1) == 0, "%s: first half", name);
+    CHECK(hf_gas_save(d1, ck) == HF_OK && hf_gas_load(d2, ck, NULL) == HF_OK, "%s: checkpoint",
+          name);
+    CHECK(run(d2, &g, steps / 2, steps - steps / 2, dt, &c2) == 0, "%s: second half", name);
+    CHECK(max_diff(b.u, c2.u, nv3) == 0.0 && max_diff(b.p, c2.p, nc) == 0.0 &&
+              max_diff(b.F, c2.F, nf) == 0.0,
+          "%s: restarted from a checkpoint, not bitwise the run through", name);
+    run_free(&c1);
+    run_free(&c2);
+    hf_gas_free(d1);
+    hf_gas_free(d2);
+    hf_ckpt_free(ck);
     if (hf_par_rank() == 0)
         printf("%s (%d x %d x %d, %d ranks): |u'| %.3g, |p| %.3g; difference u' %.3g, p %.3g, "
-               "flux %.3g; iterations %d / %d\n",
+               "flux %.3g; iterations %d / %d; restart bitwise\n",
                name, n[0], n[1], n[2], hf_par_size(), us, ps, du, dp, dF, a.iters, b.iters);
     run_free(&a);
     run_free(&b);

@@ -1,0 +1,369 @@
+/*
+ * The gas grid split over the ranks (hf_gas_params.distributed on R > 1 ranks; docs/gas.md
+ * "On several ranks").
+ *
+ * Rank r owns the cell planes [K_r, K_{r+1}) of the grid (near-equal parts along z) and the
+ * vertex planes alike, the last rank also the top one. It steps a gas of its own, the part: the
+ * cells [K_r - H, K_{r+1} + H) (H = HF_GAS_HALO, clipped to the grid) with the whole grid's
+ * faces where it reaches them and HF_CFD_BC_HALO faces inside the grid. The part computes its
+ * own planes; the H planes on each side of them are the halo, which holds the owners' values:
+ * exchanged after each stage of the step (the explicit terms read the velocity two planes
+ * beyond a plane, the pressure and voidage one). The pressure equation is the whole grid's:
+ * every part's coefficients and right-hand side of its own cells are gathered into the whole
+ * system, solved by the whole gas's solver (the multigrid on every rank, so the bits of one
+ * rank; or hypre's distributed solve), and every part takes the solution on its planes. So a
+ * part's own planes carry bitwise the values one rank computes for them.
+ *
+ * After each step the owned planes of the fields that a step leaves (the velocity, pressure,
+ * face fluxes, vertex voidage and the continuity source) are gathered into the whole gas on
+ * every rank, whose read-out functions, probes, checkpoint and stable step then work on the
+ * whole grid as on one rank. The inputs (voidage, forces, a velocity, an inflow) are given to
+ * the whole gas and copied into the part's planes. The whole gas keeps the fields it is read
+ * by and the pressure system; the step's work arrays (two Runge-Kutta stages, the stresses,
+ * the predicted fluxes, the correction) live only in the parts.
+ */
+#include "cfd/gas_internal.h"
+#include "core/clock.h"
+#include "par/par.h"
+#include "par/par_mpi.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static size_t vplane(const hf_gas *g) { return (size_t)g->NV[0] * (size_t)g->NV[1]; }
+static size_t cplane(const hf_gas *g) { return (size_t)g->NC[0] * (size_t)g->NC[1]; }
+static size_t fplane(const hf_gas *g, int d)
+{
+    return d == 0 ? (size_t)(g->n[0] + 1) * g->n[1]
+         : d == 1 ? (size_t)g->n[0] * (g->n[1] + 1) : (size_t)g->n[0] * g->n[1];
+}
+
+/* Planes [k0, k1) of the whole grid (padded plane index kp = k + pad) between a whole array
+ * and a part's array; to_part selects the direction. */
+static void copy_planes(double *whole, double *part, size_t plane, int z0, int k0, int k1,
+                        int to_part)
+{
+    if (k1 <= k0) return;
+    double *w = whole + (size_t)k0 * plane, *p = part + (size_t)(k0 - z0) * plane;
+    const size_t bytes = (size_t)(k1 - k0) * plane * sizeof(double);
+    if (to_part) memcpy(p, w, bytes);
+    else memcpy(w, p, bytes);
+}
+
+/* Rank q's own vertex planes in the whole grid's numbering, [o0, o1). */
+static void own_of(const struct hf_gas_split *sp, int q, int *o0, int *o1)
+{
+    *o0 = sp->K[q];
+    *o1 = q == sp->R - 1 ? sp->whole->n[2] + 1 : sp->K[q + 1];
+}
+
+/* A field of kind HF_GAS_VERTEX, HF_GAS_CELL or HF_GAS_FACE + d: its plane size, the padding
+ * of its planes (plane k is stored as k + pad), its plane count in a gas of n[2] cells. */
+static void kind_of(const hf_gas *g, int kind, size_t *plane, int *pad, int *planes)
+{
+    if (kind == HF_GAS_VERTEX) *plane = vplane(g), *pad = GV, *planes = g->n[2] + 1 + 2 * GV;
+    else if (kind == HF_GAS_CELL) *plane = cplane(g), *pad = 1, *planes = g->n[2] + 2;
+    else {
+        const int d = kind - HF_GAS_FACE;
+        *plane = fplane(g, d), *pad = 0, *planes = g->n[2] + (d == 2);
+    }
+}
+
+void hf_gas_split_planes(hf_gas *g, double *whole, double *part, int kind, int to_part)
+{
+    struct hf_gas_split *sp = g->sp;
+    size_t plane;
+    int pad, planes, o0, o1;
+    kind_of(g, kind, &plane, &pad, &planes);
+    if (to_part) { /* all the part's planes that the whole grid has */
+        const int lp = planes - (g->n[2] - sp->part->n[2]); /* the part's padded planes */
+        const int k0 = sp->z0 > 0 ? sp->z0 : 0, k1 = sp->z0 + lp < planes ? sp->z0 + lp : planes;
+        copy_planes(whole, part, plane, sp->z0, k0, k1, 1);
+        return;
+    }
+    /* this rank's own planes (the first and the last rank's also the padding beyond the grid's
+     * z faces), then every rank's */
+    own_of(sp, sp->r, &o0, &o1);
+    if (kind >= HF_GAS_FACE && !(kind == HF_GAS_FACE + 2 && sp->r == sp->R - 1))
+        o1 = sp->K[sp->r + 1]; /* (x and y faces: per cell plane; z faces: the top one last) */
+    if (kind == HF_GAS_CELL && sp->r == sp->R - 1) o1 = g->n[2];
+    const int b0 = sp->r == 0 ? 0 : o0 + pad, b1 = sp->r == sp->R - 1 ? planes : o1 + pad;
+    copy_planes(whole, part, plane, sp->z0, b0, b1, 0);
+    size_t *bounds = kind == HF_GAS_VERTEX ? sp->vb : kind == HF_GAS_CELL ? sp->cpb
+                                                                          : sp->fb[kind - HF_GAS_FACE];
+    hf_par_share(whole, bounds);
+}
+
+hf_status hf_gas_split_init(hf_gas *g)
+{
+    const int R = hf_par_size(), r = hf_par_rank(), N = g->n[2];
+    if (N < R) return HF_OK; /* fewer planes than ranks: every rank steps the whole gas */
+    struct hf_gas_split *sp = calloc(1, sizeof *sp);
+    if (!sp) return HF_ENOMEM;
+    g->sp = sp;
+    sp->whole = g;
+    sp->R = R;
+    sp->r = r;
+    sp->closed = -1;
+    int ok = (sp->K = malloc(((size_t)R + 1) * sizeof *sp->K)) != NULL;
+    ok &= (sp->vb = malloc(((size_t)R + 1) * sizeof *sp->vb)) != NULL;
+    ok &= (sp->cpb = malloc(((size_t)R + 1) * sizeof *sp->cpb)) != NULL;
+    ok &= (sp->cb = malloc(((size_t)R + 1) * sizeof *sp->cb)) != NULL;
+    for (int d = 0; d < 3; d++) {
+        ok &= (sp->fb[d] = malloc(((size_t)R + 1) * sizeof *sp->fb[d])) != NULL;
+    }
+    if (!ok) return HF_ENOMEM;
+    const size_t nxy = (size_t)g->n[0] * g->n[1];
+    for (int q = 0; q <= R; q++) {
+        const int k = (int)hf_par_part((size_t)N, q, R);
+        sp->K[q] = k;
+        /* the first block from the start of the padded array, the last to its end */
+        sp->vb[q] = q == 0 ? 0 : q == R ? g->nvp : (size_t)(k + GV) * vplane(g);
+        sp->cpb[q] = q == 0 ? 0 : q == R ? g->ncp : (size_t)(k + 1) * cplane(g);
+        sp->cb[q] = (size_t)k * nxy;
+        for (int d = 0; d < 3; d++)
+            sp->fb[d][q] = (size_t)(d == 2 && q == R ? k + 1 : k) * fplane(g, d);
+    }
+    /* the part: its planes and H on each side */
+    const int z0 = sp->K[r] - HF_GAS_HALO > 0 ? sp->K[r] - HF_GAS_HALO : 0;
+    const int z1 = sp->K[r + 1] + HF_GAS_HALO < N ? sp->K[r + 1] + HF_GAS_HALO : N;
+    sp->z0 = z0;
+    hf_cfd_grid sub = g->grid;
+    sub.n[2] = z1 - z0;
+    sub.lo[2] = g->grid.lo[2] + z0 * g->h;
+    sub.hi[2] = sub.lo[2] + (z1 - z0) * g->h;
+    if (z0 > 0) sub.bc[HF_CFD_FACE_ZLO] = (hf_cfd_bc){HF_CFD_BC_HALO, 0.0};
+    if (z1 < N) sub.bc[HF_CFD_FACE_ZHI] = (hf_cfd_bc){HF_CFD_BC_HALO, 0.0};
+    sub.solid = g->grid.solid + (size_t)z0 * nxy;
+    sub.n_cells = nxy * (size_t)(z1 - z0);
+    sub.n_vertices = (size_t)(g->n[0] + 1) * (g->n[1] + 1) * (size_t)(z1 - z0 + 1);
+    hf_gas_params P = g->par;
+    P.distributed = 0;
+    P.pressure_solver = HF_POISSON_MULTIGRID; /* (the part's own solver is never used) */
+    hf_status st = hf_gas_init(&sp->part, &sub, &P);
+    if (st != HF_OK) return st;
+    hf_gas *loc = sp->part;
+    loc->halo = sp;
+    int o0, o1;
+    own_of(sp, r, &o0, &o1);
+    loc->kv0 = o0 - z0;
+    loc->kv1 = o1 - z0;
+    memcpy(loc->xmid, g->xmid, sizeof g->xmid);
+    hf_gas_push_fields(g, NULL); /* the whole gas's start: its hydrostatic pressure, ... */
+    /* what the whole gas no longer needs: the parts hold the inputs and the step's state
+     * (a checkpoint gathers them, gas_io.c) */
+    double **drop[] = {&g->fex[0], &g->fex[1], &g->fex[2], &g->ufix[0], &g->ufix[1],
+                       &g->ufix[2], &g->beta, &g->epsv, &g->epsv_prev, &g->eps_prev,
+                       &g->deps, &g->s_new, &g->csum, &g->cabs};
+    for (size_t q = 0; q < sizeof drop / sizeof drop[0]; q++) {
+        free(*drop[q]);
+        *drop[q] = NULL;
+    }
+    free(g->inflow_free);
+    g->inflow_free = NULL;
+    return HF_OK;
+}
+
+void hf_gas_split_free(hf_gas *g)
+{
+    struct hf_gas_split *sp = g->sp;
+    if (!sp) return;
+    hf_gas_free(sp->part);
+    free(sp->K); free(sp->vb); free(sp->cpb); free(sp->cb);
+    for (int d = 0; d < 3; d++) free(sp->fb[d]);
+    free(sp);
+    g->sp = NULL;
+}
+
+/* The whole gas's velocity from the parts (after an input that changes it). */
+static void gather_velocity(hf_gas *g)
+{
+    for (int d = 0; d < 3; d++) hf_gas_split_planes(g, g->u[d], g->sp->part->u[d], HF_GAS_VERTEX, 0);
+}
+
+hf_status hf_gas_split_voidage(hf_gas *g, const double *eps, const double *deps_dt)
+{
+    const struct hf_gas_split *sp = g->sp;
+    const size_t off = (size_t)sp->z0 * g->n[0] * g->n[1]; /* the part's planes of cells */
+    return hf_gas_set_voidage(sp->part, eps + off, deps_dt ? deps_dt + off : NULL);
+}
+
+hf_status hf_gas_split_forces(hf_gas *g, const double *f, const double *beta)
+{
+    const struct hf_gas_split *sp = g->sp;
+    const size_t off = (size_t)sp->z0 * (g->n[0] + 1) * (g->n[1] + 1); /* its vertex planes */
+    return hf_gas_set_forces(sp->part, f ? f + 3 * off : NULL, beta ? beta + off : NULL);
+}
+
+hf_status hf_gas_split_velocity(hf_gas *g, const double *u)
+{
+    const struct hf_gas_split *sp = g->sp;
+    const size_t off = (size_t)sp->z0 * (g->n[0] + 1) * (g->n[1] + 1);
+    const hf_status st = hf_gas_set_velocity(sp->part, u + 3 * off);
+    if (!hf_par_any(st != HF_OK)) gather_velocity(g);
+    return st;
+}
+
+hf_status hf_gas_split_inflow(hf_gas *g, int face, double u_in)
+{
+    hf_gas *loc = g->sp->part;
+    const hf_status st = loc->grid.bc[face].type == HF_CFD_BC_INFLOW
+                             ? hf_gas_set_inflow(loc, face, u_in) : HF_OK;
+    if (!hf_par_any(st != HF_OK)) gather_velocity(g);
+    return st;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* In the part's step                                                                         */
+
+/* Rank q's halo, in the whole grid's vertex planes: [h[0], h[1]) below its own planes and
+ * [h[2], h[3]) above (within its part, the ghost planes beyond excluded). */
+static void halo_of(const struct hf_gas_split *sp, int q, int h[4])
+{
+    const int N = sp->whole->n[2];
+    h[0] = sp->K[q] - HF_GAS_HALO > 0 ? sp->K[q] - HF_GAS_HALO : 0;
+    h[1] = sp->K[q];
+    h[2] = q == sp->R - 1 ? N + 1 : sp->K[q + 1];
+    h[3] = sp->K[q + 1] + HF_GAS_HALO < N ? sp->K[q + 1] + HF_GAS_HALO + 1 : N + 1;
+}
+
+/* [a0, a1) and [b0, b1) intersected into [*c0, *c1); its length. */
+static int meet(int a0, int a1, int b0, int b1, int *c0, int *c1)
+{
+    *c0 = a0 > b0 ? a0 : b0;
+    *c1 = a1 < b1 ? a1 : b1;
+    return *c1 > *c0 ? *c1 - *c0 : 0;
+}
+
+void hf_gas_split_exchange(hf_gas *loc, double *a[3])
+{
+    struct hf_gas_split *sp = loc->halo;
+    const double t0 = hf_clock_seconds();
+    const size_t plane = vplane(loc);
+    const MPI_Comm comm = hf_par_comm();
+    /* (at most 2 H ranks within H planes, 2 messages of 3 components each) */
+    MPI_Request req[12 * HF_GAS_HALO];
+    int nr = 0;
+    int mine[4], o0, o1;
+    halo_of(sp, sp->r, mine);
+    own_of(sp, sp->r, &o0, &o1);
+    /* each halo plane comes from its owner, each own plane goes to the ranks whose halo
+     * holds it: only the neighbours within H planes (a rank owning fewer than H planes has
+     * the next ones' too) */
+    for (int q = 0; q < sp->R; q++) {
+        if (q == sp->r) continue;
+        int h[4], q0, q1, c0, c1;
+        halo_of(sp, q, h);
+        own_of(sp, q, &q0, &q1);
+        for (int side = 0; side < 2; side++) {
+            /* what q sends me, what I send q */
+            if (meet(mine[2 * side], mine[2 * side + 1], q0, q1, &c0, &c1))
+                for (int c = 0; c < 3; c++)
+                    MPI_Irecv(a[c] + (size_t)(c0 + GV - sp->z0) * plane,
+                              (int)((size_t)(c1 - c0) * plane), MPI_DOUBLE, q, c, comm,
+                              &req[nr++]);
+            if (meet(h[2 * side], h[2 * side + 1], o0, o1, &c0, &c1))
+                for (int c = 0; c < 3; c++)
+                    MPI_Isend(a[c] + (size_t)(c0 + GV - sp->z0) * plane,
+                              (int)((size_t)(c1 - c0) * plane), MPI_DOUBLE, q, c, comm,
+                              &req[nr++]);
+        }
+    }
+    MPI_Waitall(nr, req, MPI_STATUSES_IGNORE);
+    hf_par_add_comm_seconds(hf_clock_seconds() - t0);
+}
+
+hf_status hf_gas_split_coeffs(hf_gas *loc)
+{
+    struct hf_gas_split *sp = loc->halo;
+    hf_gas *g = sp->whole;
+    const int k0 = sp->K[sp->r], k1 = sp->K[sp->r + 1];
+    for (int d = 0; d < 3; d++) {
+        const int top = d == 2 && sp->r == sp->R - 1; /* the last rank: the top faces too */
+        copy_planes(g->kf[d], loc->kf[d], fplane(g, d), sp->z0, k0, k1 + top, 0);
+        hf_par_share(g->kf[d], sp->fb[d]);
+    }
+    int bad = hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK;
+    if (hf_par_any(bad)) return HF_ENONFINITE;
+    /* a closed region must keep its gas volume (as on one rank): the whole region's sums */
+    if (sp->closed < 0) {
+        sp->closed = 0;
+        for (size_t c = 0; c < g->grid.n_cells && !sp->closed; c++) {
+            const int id = hf_poisson_component(g->ps, c);
+            sp->closed = id >= 0 && hf_poisson_component_closed(g->ps, id);
+        }
+    }
+    if (!sp->closed) return HF_OK;
+    const double V = g->h * g->h * g->h;
+    for (size_t c = 0; c < g->grid.n_cells; c++) g->csum[c] = g->cabs[c] = 0.0;
+    for (int k = k0; k < k1; k++)
+        for (int j = 0; j < g->n[1]; j++)
+            for (int i = 0; i < g->n[0]; i++) {
+                if (solid_at(g, i, j, k)) continue;
+                const int id = hf_poisson_component(g->ps, hf_cfd_cell_index(&g->grid, i, j, k));
+                if (!hf_poisson_component_closed(g->ps, id)) continue;
+                const double s = loc->s_new[CP(loc, i, j, k - sp->z0)];
+                g->csum[id] += s * V;
+                g->cabs[id] += fabs(s) * V;
+            }
+    hf_par_sum(g->csum, g->grid.n_cells);
+    hf_par_sum(g->cabs, g->grid.n_cells);
+    for (size_t c = 0; c < g->grid.n_cells; c++)
+        if (fabs(g->csum[c]) > 1e-9 * g->cabs[c] + DBL_MIN) return HF_EINVAL;
+    return HF_OK;
+}
+
+hf_status hf_gas_split_solve(hf_gas *loc, double rtol, double atol, int max_iter, int precond,
+                             int *iters, double *rel, double *absr)
+{
+    struct hf_gas_split *sp = loc->halo;
+    hf_gas *g = sp->whole;
+    const size_t nxy = (size_t)g->n[0] * g->n[1];
+    const int k0 = sp->K[sp->r], k1 = sp->K[sp->r + 1];
+    memcpy(g->rhs + (size_t)k0 * nxy, loc->rhs + (size_t)(k0 - sp->z0) * nxy,
+           (size_t)(k1 - k0) * nxy * sizeof(double));
+    hf_par_share(g->rhs, sp->cb);
+    /* the same system on every rank: the same outcome everywhere */
+    hf_status st = hf_poisson_solve(g->ps, g->rhs, g->sol, rtol, atol, max_iter, precond, iters,
+                                    rel, absr);
+    memcpy(loc->sol, g->sol + (size_t)sp->z0 * nxy, loc->grid.n_cells * sizeof(double));
+    return st;
+}
+
+double hf_gas_split_min(double v)
+{
+    hf_par_min(&v, 1);
+    return v;
+}
+
+int hf_gas_split_any(int flag) { return hf_par_any(flag); }
+
+/* ---------------------------------------------------------------------------------------- */
+
+hf_status hf_gas_split_step(hf_gas *g, double dt)
+{
+    struct hf_gas_split *sp = g->sp;
+    hf_gas *loc = sp->part;
+    hf_status st = hf_gas_step(loc, dt);
+    g->stats.iterations = loc->stats.iterations;
+    g->stats.residual = loc->stats.residual;
+    g->stats.residual_abs = loc->stats.residual_abs;
+    if (st != HF_OK) return st; /* (alike on every rank: the collectives decide) */
+    /* what the whole gas is read by: this rank's planes, then everybody's */
+    for (int d = 0; d < 3; d++) {
+        hf_gas_split_planes(g, g->u[d], loc->u[d], HF_GAS_VERTEX, 0);
+        hf_gas_split_planes(g, g->F[d], loc->F[d], HF_GAS_FACE + d, 0);
+    }
+    hf_gas_split_planes(g, g->p, loc->p, HF_GAS_CELL, 0);
+    hf_gas_split_planes(g, g->s_used, loc->s_used, HF_GAS_CELL, 0);
+    g->dvis = loc->dvis;
+    const hf_gas_stats *s = &loc->stats;
+    double dm = s->div_max;
+    hf_par_max(&dm, 1);
+    g->stats = *s;
+    g->stats.div_max = dm;
+    g->t = loc->t;
+    return HF_OK;
+}
