@@ -396,7 +396,7 @@ hf_status hf_fluidised_bed_run(const hf_config *cfg, hf_fluidised_bed_result *r,
     r->packed_voidage = 1.0 - (double)s.p.n * vp / (r->area * r->packed_height);
     /* On several MPI ranks every rank poured the same bed (the same seed, the same DEM): the
      * first build keeps each rank's own (slabs along z, as in the hopper), the coupling sums
-     * the ranks' volumes and drag, and every rank holds and solves the same gas. */
+     * the ranks' volumes and drag, and every rank reads the same (split) gas. */
     if (hf_par_size() > 1) {
         if (!(dom = hf_domain_new())) {
             st = HF_ENOMEM;

@@ -34,9 +34,10 @@ void hf_gascase_gas_params(const hf_config *cfg, hf_gas_params *gp)
     memcpy(gp->gravity, cfg->run.gravity, sizeof gp->gravity);
     gp->rtol = cfg->gas.solver_tolerance;
     /* every gas case steps its gas on all of the run's ranks with the same inputs (the
-     * particles' sums are the coupling's, hf_coupling_params.distributed): the ranks share
-     * the work of each step. gas.pressure_solver = auto: our multigrid, which solves the
-     * whole grid on every rank, on one or two ranks; hypre's distributed solve from three
+     * particles' sums are the coupling's, hf_coupling_params.distributed), the grid split
+     * over them (src/cfd/gas_split.c). gas.pressure_solver = auto: our multigrid, which
+     * solves the whole system on every rank, on one or two ranks; hypre's distributed solve
+     * from three
      * (measured on 2 ranks: the multigrid as fast or faster up to 64 x 64 x 128 cells;
      * hypre's solve costs about twice ours on one rank, so it wins once the ranks divide
      * it by more than 2: docs/gas.md, "On several ranks") */

@@ -43,8 +43,8 @@
  * domain): the largest difference is reported.
  *
  * On several MPI ranks (issue 17): the particles are split over the ranks by the DEM's
- * decomposition and every rank holds the whole gas grid (the ranks share its step's work:
- * hf_gas_params.distributed, docs/gas.md).
+ * decomposition and the gas grid by planes (each rank steps its own, the fields read here
+ * gathered on every rank: hf_gas_params.distributed, src/cfd/gas_split.c, docs/gas.md).
  * The coupling sums the solid volumes and the drag on the vertices over the ranks
  * (hf_coupling_params.distributed: hf_par_sum, the same bits on every rank), so every rank
  * hands its gas the same voidage and forces and the gases stay bitwise equal; rank 0 decides
@@ -52,7 +52,7 @@
  * are summed over the ranks; the coupling's per-particle state (held records, the impulses
  * not yet handed to the gas) lives with each rank's particles and is checkpointed in each
  * rank's image with the rank's engine, the gas once (merged when a run resumes on another
- * rank count: hf_coupling_load_merged). Splitting the gas grid itself is the next step.
+ * rank count: hf_coupling_load_merged).
  */
 #include "cases/hopper_gas.h"
 #include "core/sysmem.h"
@@ -325,8 +325,8 @@ static hf_status gas_step(hf_hopper_gas *hg, const hf_dem *dem, const hf_config 
         return st;
     }
     if (st == HF_OK && hg->solve && hf_par_size() > 1) {
-        /* the replicated gas must stay the same on every rank (same voidage, same forces,
-         * same solver): a cheap check of that, once a gas step */
+        /* the gas's gathered fields must stay the same on every rank (same voidage, same
+         * forces, same solver): a cheap check of that, once a gas step */
         double sum[2] = {0.0, 0.0};
         const hf_cfd_grid *g = &hg->grid;
         for (int k = 0; k < g->n[2]; k++)

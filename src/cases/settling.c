@@ -282,7 +282,7 @@ hf_status hf_settling_run(const hf_config *cfg, hf_settling_result *r, hf_diag *
     }
     s.hooks = (hf_dem_hooks){hf_coupling_hook, NULL, cpl};
     const double zero[3] = {0.0, 0.0, 0.0};
-    /* on several MPI ranks the sphere is rank 0's; every rank holds and steps the same gas
+    /* on several MPI ranks the sphere is rank 0's; every rank steps its part of the gas
      * (the coupling sums the ranks' volumes and drag: rank 0's and nothing) and records the
      * sphere's state, which rank 0 sends after each step */
     const int mine = hf_par_rank() == 0;

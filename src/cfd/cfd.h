@@ -121,13 +121,12 @@ typedef struct hf_gas_params {
                             h^3 dissipation, the order of the upwind advection's own); default
                             0.25; 0: off, and a grid-scale jet can then grow without bound
                             (docs/gas.md, "Pressure-invisible modes") */
-    int distributed;     /* 1: the ranks of the run (src/par/par.h) share each step's work;
-                            every rank holds the whole grid, calls every function with the
-                            same arguments, and gets the same bits: with the multigrid solver
-                            those of one rank, with hypre its distributed solve's. The explicit
-                            terms are split by z-planes of vertices, hypre's pressure solve by
-                            z-planes of cells (docs/gas.md, "On several ranks"); 0 (default):
-                            this rank alone */
+    int distributed;     /* 1: the grid split over the ranks of the run (src/par/par.h) by
+                            z-planes of cells (gas_split.c): every rank calls every function
+                            with the same arguments (collectives) and reads the same bits of
+                            the whole grid's fields: with the multigrid solver those of one
+                            rank, with hypre its distributed solve's (docs/gas.md, "On several
+                            ranks"); 0 (default): this rank alone */
     int threads;         /* OpenMP threads of the explicit terms (0: the OpenMP default);
                             default 1; the results do not depend on it */
 } hf_gas_params;

@@ -47,8 +47,8 @@ void hf_par_sum_long(long *v, int n);
 /* 1 on every rank when flag is non-zero on any. */
 int hf_par_any(int flag);
 /* In place over all ranks: rank r's block v[bounds[r] .. bounds[r+1]) (bounds: size + 1
- * non-decreasing offsets) copied to every rank, so that each holds the whole v (the work of a
- * replicated array split over the ranks, src/cfd/gas.c). */
+ * non-decreasing offsets) copied to every rank, so that each holds the whole v (a field of
+ * the split gas grid gathered, src/cfd/gas_split.c). */
 void hf_par_share(double *v, const size_t *bounds);
 /* The r-th of R near-equal consecutive parts of [0, n): [n r / R, n (r + 1) / R). */
 static inline size_t hf_par_part(size_t n, int r, int R)
