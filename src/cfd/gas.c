@@ -461,7 +461,10 @@ hf_status hf_gas_init(hf_gas **out, const hf_cfd_grid *grid, const hf_gas_params
     fill_cell_ghosts(g, g->p, 1);
     if (P.distributed && hf_par_size() > 1) { /* each rank its part of the grid */
         st = hf_gas_split_init(g);
-        if (st != HF_OK) { hf_gas_free(g); return st; }
+        if (hf_par_any(st != HF_OK)) { /* (alike on every rank: the next calls are collective) */
+            hf_gas_free(g);
+            return st != HF_OK ? st : HF_ENOMEM;
+        }
     }
     *out = g;
     return HF_OK;
