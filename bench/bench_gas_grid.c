@@ -8,28 +8,26 @@
  * The case: gas driven up through a porous bed in the lower half (voidage 0.45-0.55, changing
  * every step, an implicit drag and an explicit force on it), an inflow face at the bottom at
  * 0.3 m/s, an open top, slip sides, cells of 2 mm, air. Prints rank 0's figures: the time a
- * step (after two untimed steps), the pressure solver's iterations, the resident memory the
- * gas added on each rank (the largest), and a checksum of the pressure that must be the same
+ * step (after two untimed steps), the pressure solver's iterations, the memory the gas holds
+ * on each rank (the largest; malloc's bytes in use, hypre's included), and a checksum of the pressure that must be the same
  * for any rank count with the multigrid solver.
  */
 #include "cfd/cfd.h"
 #include "core/clock.h"
 #include "par/par.h"
 
+#include <malloc.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static double rss_mb(void)
+/* Bytes in use from malloc (the heap's and the mmap'd blocks'), MB: what the program holds,
+ * not what the process was once given (freed blocks may stay resident). */
+static double held_mb(void)
 {
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    double kb = 0.0;
-    while (f && fgets(line, sizeof line, f))
-        if (!strncmp(line, "VmRSS:", 6)) kb = atof(line + 6);
-    if (f) fclose(f);
-    return kb / 1024.0;
+    const struct mallinfo2 m = mallinfo2();
+    return (double)(m.uordblks + m.hblkhd) / (1024.0 * 1024.0);
 }
 
 static double voidage(double z, double y, double x, int s)
@@ -59,16 +57,16 @@ int main(int argc, char **argv)
     hf_gas_params_default(&gp);
     gp.distributed = hf_par_size() > 1;
     gp.pressure_solver = solver;
-    const double m0 = rss_mb();
+    const size_t nc = g.n_cells, nv = g.n_vertices;
+    double *eps = malloc(nc * sizeof *eps), *beta = malloc(nv * sizeof *beta),
+           *f = calloc(3 * nv, sizeof *f);
+    const double m0 = held_mb(); /* (the driver's own arrays not counted) */
     hf_gas *gas = NULL;
     if (hf_gas_init(&gas, &g, &gp) != HF_OK) {
         fprintf(stderr, "bench_gas_grid: the gas could not be made\n");
         hf_par_finalize();
         return 1;
     }
-    const size_t nc = g.n_cells, nv = g.n_vertices;
-    double *eps = malloc(nc * sizeof *eps), *beta = malloc(nv * sizeof *beta),
-           *f = calloc(3 * nv, sizeof *f);
     double t_step = 0.0, mem = 0.0;
     long it0 = 0;
     for (int s = 0; s < steps + 2; s++) {
@@ -96,7 +94,7 @@ int main(int argc, char **argv)
         hf_par_barrier();
         if (s == 1) {
             it0 = hf_gas_get_stats(gas)->iterations_total;
-            mem = rss_mb() - m0;
+            mem = held_mb() - m0;
         }
         if (s >= 2) t_step += hf_clock_seconds() - t0;
     }

@@ -80,6 +80,8 @@ struct hf_gas_split {
                             below and above), for hf_par_share */
     size_t *cb, *fb[3];  /* R + 1: each rank's block of the unpadded cells and of the faces */
     int closed;          /* -1 until known; 1 when the whole system has a closed region */
+    struct hf_hypre *hy; /* hypre on each rank's own cells (no whole system), or NULL */
+    double *diag, *bm;   /* its own cells: the diagonal, the right-hand side solved */
 };
 hf_status hf_gas_split_init(hf_gas *g);
 void hf_gas_split_free(hf_gas *g);

@@ -26,6 +26,7 @@
 #include "core/clock.h"
 #include "par/par.h"
 #include "par/par_mpi.h"
+#include "cfd/poisson_internal.h"
 
 #include <float.h>
 #include <math.h>
@@ -96,6 +97,55 @@ void hf_gas_split_planes(hf_gas *g, double *whole, double *part, int kind, int t
     hf_par_share(whole, bounds);
 }
 
+/* With hypre and no closed region (whose pin and zero mean need the whole system; the regions
+ * are the geometry's: two fluid cells always share a positive coefficient), each rank's hypre
+ * box is assembled from its part alone, and the whole gas drops its system. */
+static hf_status local_solver(struct hf_gas_split *sp)
+{
+    hf_gas *g = sp->whole;
+    const int n[3] = {g->n[0], g->n[1], g->n[2]};
+    for (int d = 0; d < 3; d++) { /* the regions: 1 where a face joins fluid, 0 elsewhere */
+        const int lim[3] = {n[0] + (d == 0), n[1] + (d == 1), n[2] + (d == 2)};
+        for (int k = 0; k < lim[2]; k++)
+            for (int j = 0; j < lim[1]; j++)
+                for (int i = 0; i < lim[0]; i++) {
+                    const int ix[3] = {i, j, k};
+                    int il[3] = {i, j, k};
+                    il[d]--;
+                    const int lo_in = ix[d] > 0, hi_in = ix[d] < n[d];
+                    double kk = 0.0;
+                    if (lo_in && hi_in)
+                        kk = !solid_at(g, il[0], il[1], il[2]) && !solid_at(g, i, j, k);
+                    else if (g->grid.bc[lo_in ? 2 * d + 1 : 2 * d].type == HF_CFD_BC_OPEN)
+                        kk = lo_in ? !solid_at(g, il[0], il[1], il[2]) : !solid_at(g, i, j, k);
+                    g->kf[d][FI(g, d, i, j, k)] = kk;
+                }
+    }
+    if (hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK) return HF_EINVAL;
+    int closed = 0;
+    for (size_t c = 0; c < g->grid.n_cells && !closed; c++) {
+        const int id = hf_poisson_component(g->ps, c);
+        closed = id >= 0 && hf_poisson_component_closed(g->ps, id);
+    }
+    if (closed) return HF_OK; /* (the whole system stays) */
+    hf_poisson_hypre_opts o;
+    hf_poisson_hypre_default(&o);
+    o.distributed = 1;
+    const size_t nb = (size_t)(sp->K[sp->r + 1] - sp->K[sp->r]) * n[0] * n[1];
+    hf_status st = hf_hypre_create(&sp->hy, n, &o);
+    if (st != HF_OK) return st;
+    if (!(sp->diag = malloc(nb * sizeof(double))) || !(sp->bm = malloc(nb * sizeof(double))))
+        return HF_ENOMEM;
+    hf_poisson_free(g->ps);
+    g->ps = NULL;
+    double **drop[] = {&g->kf[0], &g->kf[1], &g->kf[2], &g->rhs, &g->sol};
+    for (size_t q = 0; q < sizeof drop / sizeof drop[0]; q++) {
+        free(*drop[q]);
+        *drop[q] = NULL;
+    }
+    return HF_OK;
+}
+
 hf_status hf_gas_split_init(hf_gas *g)
 {
     const int R = hf_par_size(), r = hf_par_rank(), N = g->n[2];
@@ -146,12 +196,18 @@ hf_status hf_gas_split_init(hf_gas *g)
     if (st != HF_OK) return st;
     hf_gas *loc = sp->part;
     loc->halo = sp;
+    hf_poisson_free(loc->ps); /* (a part's pressure goes through the split's solve) */
+    loc->ps = NULL;
     int o0, o1;
     own_of(sp, r, &o0, &o1);
     loc->kv0 = o0 - z0;
     loc->kv1 = o1 - z0;
     memcpy(loc->xmid, g->xmid, sizeof g->xmid);
     hf_gas_push_fields(g, NULL); /* the whole gas's start: its hydrostatic pressure, ... */
+    if (g->par.pressure_solver == HF_POISSON_HYPRE) {
+        st = local_solver(sp);
+        if (st != HF_OK) return st;
+    }
     /* what the whole gas no longer needs: the parts hold the inputs and the step's state
      * (a checkpoint gathers them, gas_io.c) */
     double **drop[] = {&g->fex[0], &g->fex[1], &g->fex[2], &g->ufix[0], &g->ufix[1],
@@ -171,7 +227,8 @@ void hf_gas_split_free(hf_gas *g)
     struct hf_gas_split *sp = g->sp;
     if (!sp) return;
     hf_gas_free(sp->part);
-    free(sp->K); free(sp->vb); free(sp->cpb); free(sp->cb);
+    hf_hypre_free(sp->hy);
+    free(sp->K); free(sp->vb); free(sp->cpb); free(sp->cb); free(sp->diag); free(sp->bm);
     for (int d = 0; d < 3; d++) free(sp->fb[d]);
     free(sp);
     g->sp = NULL;
@@ -218,15 +275,16 @@ hf_status hf_gas_split_inflow(hf_gas *g, int face, double u_in)
 /* ---------------------------------------------------------------------------------------- */
 /* In the part's step                                                                         */
 
-/* Rank q's halo, in the whole grid's vertex planes: [h[0], h[1]) below its own planes and
- * [h[2], h[3]) above (within its part, the ghost planes beyond excluded). */
-static void halo_of(const struct hf_gas_split *sp, int q, int h[4])
+/* Rank q's halo, in the whole grid's planes of vertices (cells = 0) or cells (cells = 1):
+ * [h[0], h[1]) below its own planes and [h[2], h[3]) above (within its part, the ghost planes
+ * beyond excluded); its own planes [h[1], h[2]). */
+static void halo_of(const struct hf_gas_split *sp, int q, int cells, int h[4])
 {
-    const int N = sp->whole->n[2];
+    const int N = sp->whole->n[2], top = cells ? N : N + 1;
     h[0] = sp->K[q] - HF_GAS_HALO > 0 ? sp->K[q] - HF_GAS_HALO : 0;
     h[1] = sp->K[q];
-    h[2] = q == sp->R - 1 ? N + 1 : sp->K[q + 1];
-    h[3] = sp->K[q + 1] + HF_GAS_HALO < N ? sp->K[q + 1] + HF_GAS_HALO + 1 : N + 1;
+    h[2] = q == sp->R - 1 ? top : sp->K[q + 1];
+    h[3] = sp->K[q + 1] + HF_GAS_HALO + !cells < top ? sp->K[q + 1] + HF_GAS_HALO + !cells : top;
 }
 
 /* [a0, a1) and [b0, b1) intersected into [*c0, *c1); its length. */
@@ -237,47 +295,118 @@ static int meet(int a0, int a1, int b0, int b1, int *c0, int *c1)
     return *c1 > *c0 ? *c1 - *c0 : 0;
 }
 
-void hf_gas_split_exchange(hf_gas *loc, double *a[3])
+/* The halo planes of nc fields of the part, vertex fields (padded) or unpadded cell fields,
+ * from their owners. */
+static void exchange(struct hf_gas_split *sp, double *const *a, int nc, int cells)
 {
-    struct hf_gas_split *sp = loc->halo;
     const double t0 = hf_clock_seconds();
-    const size_t plane = vplane(loc);
+    const hf_gas *loc = sp->part;
+    const size_t plane = cells ? (size_t)loc->n[0] * loc->n[1] : vplane(loc);
+    const int base = (cells ? 0 : GV) - sp->z0; /* array plane of the grid's plane k: k + base */
     const MPI_Comm comm = hf_par_comm();
-    /* (at most 2 H ranks within H planes, 2 messages of 3 components each) */
-    MPI_Request req[12 * HF_GAS_HALO];
-    int nr = 0;
-    int mine[4], o0, o1;
-    halo_of(sp, sp->r, mine);
-    own_of(sp, sp->r, &o0, &o1);
+    /* (at most 2 H ranks within H planes, 2 messages of up to 3 fields each) */
+    MPI_Request req[12 * HF_GAS_HALO + 12];
+    int nr = 0, mine[4];
+    halo_of(sp, sp->r, cells, mine);
     /* each halo plane comes from its owner, each own plane goes to the ranks whose halo
      * holds it: only the neighbours within H planes (a rank owning fewer than H planes has
      * the next ones' too) */
     for (int q = 0; q < sp->R; q++) {
         if (q == sp->r) continue;
-        int h[4], q0, q1, c0, c1;
-        halo_of(sp, q, h);
-        own_of(sp, q, &q0, &q1);
+        int h[4], c0, c1;
+        halo_of(sp, q, cells, h);
         for (int side = 0; side < 2; side++) {
             /* what q sends me, what I send q */
-            if (meet(mine[2 * side], mine[2 * side + 1], q0, q1, &c0, &c1))
-                for (int c = 0; c < 3; c++)
-                    MPI_Irecv(a[c] + (size_t)(c0 + GV - sp->z0) * plane,
-                              (int)((size_t)(c1 - c0) * plane), MPI_DOUBLE, q, c, comm,
-                              &req[nr++]);
-            if (meet(h[2 * side], h[2 * side + 1], o0, o1, &c0, &c1))
-                for (int c = 0; c < 3; c++)
-                    MPI_Isend(a[c] + (size_t)(c0 + GV - sp->z0) * plane,
-                              (int)((size_t)(c1 - c0) * plane), MPI_DOUBLE, q, c, comm,
-                              &req[nr++]);
+            if (meet(mine[2 * side], mine[2 * side + 1], h[1], h[2], &c0, &c1))
+                for (int c = 0; c < nc; c++)
+                    MPI_Irecv(a[c] + (size_t)(c0 + base) * plane, (int)((size_t)(c1 - c0) * plane),
+                              MPI_DOUBLE, q, c, comm, &req[nr++]);
+            if (meet(h[2 * side], h[2 * side + 1], mine[1], mine[2], &c0, &c1))
+                for (int c = 0; c < nc; c++)
+                    MPI_Isend(a[c] + (size_t)(c0 + base) * plane, (int)((size_t)(c1 - c0) * plane),
+                              MPI_DOUBLE, q, c, comm, &req[nr++]);
         }
     }
     MPI_Waitall(nr, req, MPI_STATUSES_IGNORE);
     hf_par_add_comm_seconds(hf_clock_seconds() - t0);
 }
 
+void hf_gas_split_exchange(hf_gas *loc, double *a[3]) { exchange(loc->halo, a, 3, 0); }
+
+/* hypre on each rank's own cells (sp->hy): the system assembled from the part's coefficients
+ * alone, no whole system anywhere. */
+static hf_status coeffs_local(struct hf_gas_split *sp)
+{
+    hf_gas *loc = sp->part;
+    int bad = 0;
+    for (int d = 0; d < 3; d++) {
+        const size_t nf = d == 0 ? loc->nfx : d == 1 ? loc->nfy : loc->nfz;
+        for (size_t f = 0; f < nf; f++) bad |= !(loc->kf[d][f] >= 0.0) || !isfinite(loc->kf[d][f]);
+    }
+    if (hf_par_any(bad)) return HF_ENONFINITE;
+    const hf_status st = hf_hypre_assemble_part(sp->hy, loc->kf[0], loc->kf[1], loc->kf[2],
+                                                sp->z0, sp->diag);
+    return hf_par_any(st != HF_OK) ? HF_ENONFINITE : HF_OK;
+}
+
+static hf_status solve_local(struct hf_gas_split *sp, double rtol, double atol, int max_iter,
+                             int *iters, double *rel, double *absr)
+{
+    hf_gas *loc = sp->part;
+    const int nx = loc->n[0], ny = loc->n[1], N = sp->whole->n[2];
+    const size_t nxy = (size_t)nx * ny, off = (size_t)(sp->K[sp->r] - sp->z0) * nxy;
+    const size_t nb = (size_t)(sp->K[sp->r + 1] - sp->K[sp->r]) * nxy;
+    const double *b = loc->rhs + off;
+    double *x = loc->sol + off, bb = 0.0;
+    int bad = 0;
+    for (size_t c = 0; c < nb; c++) { /* (an inactive cell's b is left out, as poisson.c does) */
+        bad |= !isfinite(b[c]);
+        sp->bm[c] = sp->diag[c] > 0.0 ? b[c] : 0.0;
+        bb += sp->bm[c] * sp->bm[c];
+    }
+    if (hf_par_any(bad)) return HF_ENONFINITE;
+    hf_par_sum(&bb, 1);
+    const double bn = sqrt(bb);
+    int it = 0, conv = 1;
+    hf_status st = HF_OK;
+    memset(loc->sol, 0, loc->grid.n_cells * sizeof(double));
+    if (bn > fmax(rtol * bn, atol)) {
+        st = hf_hypre_solve_part(sp->hy, sp->bm, x, bn, rtol, atol, max_iter, &it, &conv);
+        if (st != HF_OK) return st;
+    }
+    double *xs[1] = {loc->sol};
+    exchange(sp, xs, 1, 1); /* the halo's cells from their owners */
+    /* the true residual |b - A x| over the own cells, summed over the ranks */
+    double rr = 0.0;
+    const double *kx = loc->kf[0], *ky = loc->kf[1], *kz = loc->kf[2];
+    for (int k = sp->K[sp->r]; k < sp->K[sp->r + 1]; k++)
+        for (int j = 0; j < ny; j++)
+            for (int i = 0; i < nx; i++) {
+                const int l = k - sp->z0;
+                const size_t c = hf_cfd_cell_index(&loc->grid, i, j, l), q = c - off;
+                bad |= !isfinite(loc->sol[c]);
+                if (!(sp->diag[q] > 0.0)) continue;
+                double ax = sp->diag[q] * loc->sol[c];
+                if (i > 0) ax -= kx[FXI(loc, i, j, l)] * loc->sol[c - 1];
+                if (i < nx - 1) ax -= kx[FXI(loc, i + 1, j, l)] * loc->sol[c + 1];
+                if (j > 0) ax -= ky[FYI(loc, i, j, l)] * loc->sol[c - nx];
+                if (j < ny - 1) ax -= ky[FYI(loc, i, j + 1, l)] * loc->sol[c + nx];
+                if (k > 0) ax -= kz[FZI(loc, i, j, l)] * loc->sol[c - nxy];
+                if (k < N - 1) ax -= kz[FZI(loc, i, j, l + 1)] * loc->sol[c + nxy];
+                rr += (sp->bm[q] - ax) * (sp->bm[q] - ax);
+            }
+    hf_par_sum(&rr, 1);
+    if (hf_par_any(bad)) return HF_ENONFINITE;
+    *iters = it;
+    *absr = sqrt(rr);
+    *rel = bn > 0.0 ? *absr / bn : 0.0;
+    return conv ? HF_OK : HF_ECONVERGE;
+}
+
 hf_status hf_gas_split_coeffs(hf_gas *loc)
 {
     struct hf_gas_split *sp = loc->halo;
+    if (sp->hy) return coeffs_local(sp);
     hf_gas *g = sp->whole;
     const int k0 = sp->K[sp->r], k1 = sp->K[sp->r + 1];
     for (int d = 0; d < 3; d++) {
@@ -319,6 +448,7 @@ hf_status hf_gas_split_solve(hf_gas *loc, double rtol, double atol, int max_iter
                              int *iters, double *rel, double *absr)
 {
     struct hf_gas_split *sp = loc->halo;
+    if (sp->hy) return solve_local(sp, rtol, atol, max_iter, iters, rel, absr);
     hf_gas *g = sp->whole;
     const size_t nxy = (size_t)g->n[0] * g->n[1];
     const int k0 = sp->K[sp->r], k1 = sp->K[sp->r + 1];

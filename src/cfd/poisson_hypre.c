@@ -48,7 +48,7 @@ struct hf_hypre {
     HYPRE_StructVector b, x;
     HYPRE_StructSolver pcg, pre;
     int have_solver;
-    double *values; /* 7 N matrix values, then reused */
+    double *values; /* 7 values a cell of this rank's box, then reused */
 };
 
 void hf_poisson_hypre_default(hf_poisson_hypre_opts *o)
@@ -144,7 +144,8 @@ hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre
         for (int q = 0; q <= R; q++)
             h->bounds[q] = hf_par_part((size_t)n[2], q, R) * (size_t)n[0] * (size_t)n[1];
     }
-    h->values = malloc(7 * h->N * sizeof(double));
+    const size_t nbox = (size_t)(h->k1 - h->k0) * (size_t)n[0] * (size_t)n[1];
+    h->values = malloc(7 * (nbox ? nbox : 1) * sizeof(double)); /* (this rank's box only) */
     if (!h->values) { free(h->bounds); free(h); return HF_ENOMEM; }
     HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {n[0] - 1, n[1] - 1, h->k1 - 1};
     int err = HYPRE_StructGridCreate(h->comm, 3, &h->grid);
@@ -174,28 +175,60 @@ hf_status hf_hypre_create(hf_hypre **out, const int n[3], const hf_poisson_hypre
 #define FYI(i, j, k) ((size_t)(i) + (size_t)nx * ((size_t)(j) + (size_t)(ny + 1) * (size_t)(k)))
 #define FZI(i, j, k) ((size_t)(i) + (size_t)nx * ((size_t)(j) + (size_t)ny * (size_t)(k)))
 
-hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, const double *kz,
-                            const double *diag)
+/* The 7 matrix values of this rank's box into h->values, from face coefficients whose z-plane
+ * k is the grid's plane k + z0 (the whole grid's arrays: z0 = 0; a part of a split grid: its
+ * first plane) and a diagonal over the box's cells (diag NULL: the sum of the six faces, kept
+ * in out_diag when not NULL). */
+static void fill_values(hf_hypre *h, const double *kx, const double *ky, const double *kz,
+                        int z0, const double *diag, double *out_diag)
 {
     const int nx = h->n[0], ny = h->n[1], nz = h->n[2];
     double *v = h->values;
-    size_t c = (size_t)h->k0 * (size_t)nx * (size_t)ny;
+    size_t c = (size_t)h->k0 * (size_t)nx * (size_t)ny, q = 0;
     for (int k = h->k0; k < h->k1; k++)
         for (int j = 0; j < ny; j++)
-            for (int i = 0; i < nx; i++, c++, v += 7) {
-                if (!(diag[c] > 0.0)) {
+            for (int i = 0; i < nx; i++, c++, q++, v += 7) {
+                const int l = k - z0;
+                const double d = diag ? diag[c]
+                                      : kx[FXI(i, j, l)] + kx[FXI(i + 1, j, l)] + ky[FYI(i, j, l)] +
+                                            ky[FYI(i, j + 1, l)] + kz[FZI(i, j, l)] +
+                                            kz[FZI(i, j, l + 1)];
+                if (out_diag) out_diag[q] = d;
+                if (!(d > 0.0)) {
                     v[0] = 1.0;
                     v[1] = v[2] = v[3] = v[4] = v[5] = v[6] = 0.0;
                     continue;
                 }
-                v[0] = diag[c];
-                v[1] = i > 0 ? -kx[FXI(i, j, k)] : 0.0;
-                v[2] = i < nx - 1 ? -kx[FXI(i + 1, j, k)] : 0.0;
-                v[3] = j > 0 ? -ky[FYI(i, j, k)] : 0.0;
-                v[4] = j < ny - 1 ? -ky[FYI(i, j + 1, k)] : 0.0;
-                v[5] = k > 0 ? -kz[FZI(i, j, k)] : 0.0;
-                v[6] = k < nz - 1 ? -kz[FZI(i, j, k + 1)] : 0.0;
+                v[0] = d;
+                v[1] = i > 0 ? -kx[FXI(i, j, l)] : 0.0;
+                v[2] = i < nx - 1 ? -kx[FXI(i + 1, j, l)] : 0.0;
+                v[3] = j > 0 ? -ky[FYI(i, j, l)] : 0.0;
+                v[4] = j < ny - 1 ? -ky[FYI(i, j + 1, l)] : 0.0;
+                v[5] = k > 0 ? -kz[FZI(i, j, l)] : 0.0;
+                v[6] = k < nz - 1 ? -kz[FZI(i, j, l + 1)] : 0.0;
             }
+}
+
+static hf_status setup(hf_hypre *h);
+
+hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, const double *kz,
+                            const double *diag)
+{
+    fill_values(h, kx, ky, kz, 0, diag, NULL);
+    return setup(h);
+}
+
+hf_status hf_hypre_assemble_part(hf_hypre *h, const double *kx, const double *ky,
+                                 const double *kz, int z0, double *diag)
+{
+    fill_values(h, kx, ky, kz, z0, NULL, diag);
+    return setup(h);
+}
+
+/* The matrix from h->values, and PCG with its preconditioner set up on it. */
+static hf_status setup(hf_hypre *h)
+{
+    const int nx = h->n[0], ny = h->n[1];
     HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {nx - 1, ny - 1, h->k1 - 1};
     HYPRE_Int ent[7] = {0, 1, 2, 3, 4, 5, 6};
     const int mine = h->k1 > h->k0;
@@ -203,7 +236,7 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
     int err = mine ? HYPRE_StructMatrixSetBoxValues(h->A, lo, hi, 7, ent, h->values) : 0;
     err |= HYPRE_StructMatrixAssemble(h->A);
     /* PCG's set-up wants the vectors; their values do not matter here */
-    memset(h->values, 0, h->N * sizeof(double));
+    memset(h->values, 0, (size_t)(h->k1 - h->k0) * (size_t)nx * (size_t)ny * sizeof(double));
     if (mine) err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
     err |= HYPRE_StructVectorAssemble(h->b);
     if (mine) err |= HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values);
@@ -246,18 +279,18 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
     return HF_OK;
 }
 
-hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, double atol,
-                         int max_iter, int *iters, int *converged)
+/* PCG on this rank's box: b and x its cells' (bn: |b| over the whole grid); *err_out the
+ * error of getting x back (left to the caller, who may have a collective to reach first). */
+static hf_status solve_box(hf_hypre *h, const double *b, double *x, double bn, double rtol,
+                           double atol, int max_iter, int *iters, int *converged, int *err_out)
 {
-    if (!h->have_solver) return HF_EINVAL;
     HYPRE_Int lo[3] = {0, 0, h->k0}, hi[3] = {h->n[0] - 1, h->n[1] - 1, h->k1 - 1};
     const int mine = h->k1 > h->k0;
-    const size_t c0 = (size_t)h->k0 * (size_t)h->n[0] * (size_t)h->n[1];
     const size_t nc = (size_t)(h->k1 - h->k0) * (size_t)h->n[0] * (size_t)h->n[1];
     memset(h->values, 0, nc * sizeof(double));
     int err = mine ? HYPRE_StructVectorSetBoxValues(h->x, lo, hi, h->values) : 0;
     err |= HYPRE_StructVectorAssemble(h->x);
-    memcpy(h->values, b + c0, nc * sizeof(double));
+    memcpy(h->values, b, nc * sizeof(double));
     if (mine) err |= HYPRE_StructVectorSetBoxValues(h->b, lo, hi, h->values);
     err |= HYPRE_StructVectorAssemble(h->b);
     err |= HYPRE_StructPCGSetTol(h->pcg, rtol);
@@ -272,19 +305,43 @@ hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, d
     HYPRE_StructPCGGetFinalRelativeResidualNorm(h->pcg, &rel);
     HYPRE_ClearAllErrors();
     if (serr & ~HYPRE_ERROR_CONV) return HF_EINVAL;
-    double bb = 0.0;
-    for (size_t c = 0; c < h->N; c++) bb += b[c] * b[c];
-    const double bn = sqrt(bb);
     *iters = (int)it;
     /* hypre's own test, as PCG's last recursive residual met it (the slack covers the square
      * root of its <r, r> / <b, b>) */
     *converged = bn == 0.0 || rel * bn <= fmax(rtol * bn, atol) * (1.0 + 1e-12);
-    err = mine ? HYPRE_StructVectorGetBoxValues(h->x, lo, hi, x + c0) : 0;
+    *err_out = mine ? HYPRE_StructVectorGetBoxValues(h->x, lo, hi, x) : 0;
+    return HF_OK;
+}
+
+hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, double atol,
+                         int max_iter, int *iters, int *converged)
+{
+    if (!h->have_solver) return HF_EINVAL;
+    const size_t c0 = (size_t)h->k0 * (size_t)h->n[0] * (size_t)h->n[1];
+    double bb = 0.0;
+    for (size_t c = 0; c < h->N; c++) bb += b[c] * b[c];
+    int err = 0;
+    hf_status st = solve_box(h, b + c0, x + c0, sqrt(bb), rtol, atol, max_iter, iters,
+                             converged, &err);
+    if (st != HF_OK) return st;
     /* (every rank reaches the share: an error is reported after it, on every rank) */
     if (h->bounds) {
         err = hf_par_any(err != 0);
         hf_par_share(x, h->bounds);
     }
     if (err) { HYPRE_ClearAllErrors(); return HF_EINVAL; }
+    return HF_OK;
+}
+
+hf_status hf_hypre_solve_part(hf_hypre *h, const double *b, double *x, double bn, double rtol,
+                              double atol, int max_iter, int *iters, int *converged)
+{
+    if (!h->have_solver) return HF_EINVAL;
+    int err = 0;
+    hf_status st = solve_box(h, b, x, bn, rtol, atol, max_iter, iters, converged, &err);
+    if (hf_par_any(st != HF_OK || err != 0)) {
+        HYPRE_ClearAllErrors();
+        return HF_EINVAL;
+    }
     return HF_OK;
 }

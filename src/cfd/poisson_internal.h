@@ -26,4 +26,15 @@ hf_status hf_hypre_assemble(hf_hypre *h, const double *kx, const double *ky, con
 hf_status hf_hypre_solve(hf_hypre *h, const double *b, double *x, double rtol, double atol,
                          int max_iter, int *iters, int *converged);
 
+/* A split grid's own system (gas_split.c; o->distributed): the matrix of this rank's box from
+ * the face coefficients of its part of the grid (z-plane k of the arrays is the grid's plane
+ * k + z0; the box's planes hf_par_part(n[2], r, R) .. are inside), each cell's diagonal the sum
+ * of its six faces (written to diag, the box's cells, when not NULL); and PCG on the box: b and
+ * x its cells' only, bn the norm of the whole b. Collective; the outcome is alike on every
+ * rank. */
+hf_status hf_hypre_assemble_part(hf_hypre *h, const double *kx, const double *ky,
+                                 const double *kz, int z0, double *diag);
+hf_status hf_hypre_solve_part(hf_hypre *h, const double *b, double *x, double bn, double rtol,
+                              double atol, int max_iter, int *iters, int *converged);
+
 #endif

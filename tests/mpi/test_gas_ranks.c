@@ -10,7 +10,8 @@
  *     pressures, face fluxes, solver iterations), with and without project_stages, also on a
  *     grid with fewer z-planes than ranks (some ranks then compute nothing);
  *   - the grid is split: each rank's part holds its planes and H halo planes on each side,
- *     the whole gas none of the step's work arrays; a checkpoint taken half way and loaded
+ *     the whole gas none of the step's work arrays (with hypre not the pressure system
+ *     either: each rank's box is assembled from its part); a checkpoint taken half way and loaded
  *     into a new distributed gas continues bitwise;
  *   - with hypre (its distributed solve) the gas is bitwise the same on every rank and equals
  *     the one-rank multigrid gas to the solver tolerance (1e-6 of the scale of the velocity
@@ -176,6 +177,11 @@ static void check_case(const char *name, const int n[3], int solver, int project
         CHECK(sp && sp->part && sp->part->n[2] <= sp->K[sp->r + 1] - sp->K[sp->r] + 2 * HF_GAS_HALO &&
                   !dis->ua[0] && !dis->R0[0] && !dis->sig[0] && !dis->pc,
               "%s: the grid is not split", name);
+        /* hypre: each rank's box from its part alone, no whole system (the block leaves no
+         * closed region) */
+        if (solver == HF_POISSON_HYPRE)
+            CHECK(sp && sp->hy && !dis->ps && !dis->kf[0] && !dis->rhs,
+                  "%s: hypre does not solve on the parts alone", name);
     }
     const size_t nv3 = 3 * g.n_vertices, nc = g.n_cells, nf = (size_t)(n[2] + 1) * n[0] * n[1];
     const double us = max_abs(a.u, nv3), ps = max_abs(a.p, nc);
