@@ -7,8 +7,9 @@
  * (hf_poisson_hypre_opts.distributed on several ranks): on the run's communicator
  * (hf_par_comm()), each rank the box of its z-planes of cells [k0, k1) (near-equal parts;
  * none when there are more ranks than planes). Every rank passes the whole b and gets the
- * whole x (its planes from hypre, the others shared from their ranks: hf_par_share), so the
- * caller stays replicated. Matrix: the 7-point stencil (centre, -x, +x, -y, +y,
+ * whole x (its planes from hypre, the others shared from their ranks: hf_par_share); or, for
+ * a split grid's part (gas_split.c: hf_hypre_assemble_part, hf_hypre_solve_part), the matrix
+ * from the part's own coefficients and b and x of the rank's box alone. Matrix: the 7-point stencil (centre, -x, +x, -y, +y,
  * -z, +z), full storage; row c: diagonal diag_c (the sum of the six face coefficients, so a
  * boundary face with k > 0 is the Dirichlet neighbour x = 0 and one with k = 0 is Neumann,
  * plus poisson.c's pin of a closed component), off-diagonals -k_f towards the neighbours in
