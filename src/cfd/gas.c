@@ -772,9 +772,11 @@ static double viscous_dt(const hf_gas *g, double *wmax_out)
                 if (e > emax) emax = e;
             }
     if (g->halo) { /* over the whole grid */
-        wmax = -hf_gas_split_min(-wmax);
-        emin = hf_gas_split_min(emin);
-        emax = -hf_gas_split_min(-emax);
+        double mx[2] = {wmax, emax};
+        hf_par_max(mx, 2);
+        hf_par_min(&emin, 1);
+        wmax = mx[0];
+        emax = mx[1];
     }
     if (wmax_out) *wmax_out = wmax;
     if (g->par.eta > 0.0 && emax > 0.0)
@@ -956,7 +958,7 @@ static hf_status project(hf_gas *g, double dt, double *us[3], double *uo[3], int
                     uo[c][q] = v;
                 }
             }
-    if (g->halo) bad = hf_gas_split_any(bad); /* (every rank returns alike) */
+    if (g->halo) bad = hf_par_any(bad); /* (every rank returns alike) */
     return bad ? HF_ENONFINITE : HF_OK;
 }
 

@@ -100,14 +100,12 @@ void hf_gas_split_planes(hf_gas *g, double *whole, double *part, int kind, int t
  * checkpoint's order) or, src NULL, from the whole gas's own fields; with the scalars. */
 void hf_gas_push_fields(hf_gas *g, const double *const *src);
 /* In a rank's part: the halo planes of a vertex field from their owners; the face
- * coefficients into the whole system; the pressure equation solved whole; the viscous limit
- * and a failure flag over all ranks. */
+ * coefficients and the pressure equation (the whole system's, or hypre's on each rank's own
+ * cells). */
 void hf_gas_split_exchange(hf_gas *loc, double *a[3]);
 hf_status hf_gas_split_coeffs(hf_gas *loc);
 hf_status hf_gas_split_solve(hf_gas *loc, double rtol, double atol, int max_iter, int precond,
                              int *iters, double *rel, double *absr);
-double hf_gas_split_min(double v);
-int hf_gas_split_any(int flag);
 
 /* The probes' masks from the solid cells (probe.c; once, at init). */
 void hf_gas_probe_masks(hf_gas *g);

@@ -6,21 +6,20 @@
  * vertex planes alike, the last rank also the top one. It steps a gas of its own, the part: the
  * cells [K_r - H, K_{r+1} + H) (H = HF_GAS_HALO, clipped to the grid) with the whole grid's
  * faces where it reaches them and HF_CFD_BC_HALO faces inside the grid. The part computes its
- * own planes; the H planes on each side of them are the halo, which holds the owners' values:
- * exchanged after each stage of the step (the explicit terms read the velocity two planes
- * beyond a plane, the pressure and voidage one). The pressure equation is the whole grid's:
- * every part's coefficients and right-hand side of its own cells are gathered into the whole
- * system, solved by the whole gas's solver (the multigrid on every rank, so the bits of one
- * rank; or hypre's distributed solve), and every part takes the solution on its planes. So a
- * part's own planes carry bitwise the values one rank computes for them.
+ * own planes; the H planes on each side of them are the halo, which holds the owners' values,
+ * sent point to point after each stage of the step (the explicit terms read the velocity two
+ * planes beyond a plane, the first stage's own projection one more). The pressure equation is
+ * the whole grid's: with the multigrid every part's coefficients and right-hand side are
+ * gathered into the whole system, which every rank solves (so the bits of one rank); with
+ * hypre each rank's box of hypre's grid is assembled from its part and solved on its own
+ * right-hand side. So a part's own planes carry the values one rank computes for them.
  *
- * After each step the owned planes of the fields that a step leaves (the velocity, pressure,
- * face fluxes, vertex voidage and the continuity source) are gathered into the whole gas on
- * every rank, whose read-out functions, probes, checkpoint and stable step then work on the
- * whole grid as on one rank. The inputs (voidage, forces, a velocity, an inflow) are given to
- * the whole gas and copied into the part's planes. The whole gas keeps the fields it is read
- * by and the pressure system; the step's work arrays (two Runge-Kutta stages, the stresses,
- * the predicted fluxes, the correction) live only in the parts.
+ * After each step the own planes of what the rest of the program reads (velocity, pressure,
+ * face fluxes, continuity source) are gathered into the whole gas on every rank, whose
+ * read-out, probes, checkpoint and stable step then work on the whole grid as on one rank. The
+ * inputs (voidage, forces, a velocity, an inflow) are given to the whole gas and passed on as
+ * the part's planes of the caller's arrays. The step's work arrays and the inputs a step keeps
+ * live only in the parts (a checkpoint gathers the latter, gas_io.c).
  */
 #include "cfd/gas_internal.h"
 #include "core/clock.h"
@@ -97,6 +96,26 @@ void hf_gas_split_planes(hf_gas *g, double *whole, double *part, int kind, int t
     hf_par_share(whole, bounds);
 }
 
+/* Whether the solver's last coefficients leave a closed region (a connected set of fluid
+ * cells reaching no open face). */
+static int any_closed(const hf_poisson *ps, size_t n_cells)
+{
+    for (size_t c = 0; c < n_cells; c++) {
+        const int id = hf_poisson_component(ps, c);
+        if (id >= 0 && hf_poisson_component_closed(ps, id)) return 1;
+    }
+    return 0;
+}
+
+/* Free the arrays and leave NULL in their places. */
+static void drop(double **const *a, size_t n)
+{
+    for (size_t q = 0; q < n; q++) {
+        free(*a[q]);
+        *a[q] = NULL;
+    }
+}
+
 /* With hypre and no closed region (whose pin and zero mean need the whole system; the regions
  * are the geometry's: two fluid cells always share a positive coefficient), each rank's hypre
  * box is assembled from its part alone, and the whole gas drops its system. */
@@ -122,12 +141,7 @@ static hf_status local_solver(struct hf_gas_split *sp)
                 }
     }
     if (hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK) return HF_EINVAL;
-    int closed = 0;
-    for (size_t c = 0; c < g->grid.n_cells && !closed; c++) {
-        const int id = hf_poisson_component(g->ps, c);
-        closed = id >= 0 && hf_poisson_component_closed(g->ps, id);
-    }
-    if (closed) return HF_OK; /* (the whole system stays) */
+    if (any_closed(g->ps, g->grid.n_cells)) return HF_OK; /* (the whole system stays) */
     hf_poisson_hypre_opts o;
     hf_poisson_hypre_default(&o);
     o.distributed = 1;
@@ -138,11 +152,8 @@ static hf_status local_solver(struct hf_gas_split *sp)
         return HF_ENOMEM;
     hf_poisson_free(g->ps);
     g->ps = NULL;
-    double **drop[] = {&g->kf[0], &g->kf[1], &g->kf[2], &g->rhs, &g->sol};
-    for (size_t q = 0; q < sizeof drop / sizeof drop[0]; q++) {
-        free(*drop[q]);
-        *drop[q] = NULL;
-    }
+    double **const sys[] = {&g->kf[0], &g->kf[1], &g->kf[2], &g->rhs, &g->sol};
+    drop(sys, sizeof sys / sizeof sys[0]);
     return HF_OK;
 }
 
@@ -210,13 +221,10 @@ hf_status hf_gas_split_init(hf_gas *g)
     }
     /* what the whole gas no longer needs: the parts hold the inputs and the step's state
      * (a checkpoint gathers them, gas_io.c) */
-    double **drop[] = {&g->fex[0], &g->fex[1], &g->fex[2], &g->ufix[0], &g->ufix[1],
-                       &g->ufix[2], &g->beta, &g->epsv, &g->epsv_prev, &g->eps_prev,
-                       &g->deps, &g->s_new, &g->csum, &g->cabs};
-    for (size_t q = 0; q < sizeof drop / sizeof drop[0]; q++) {
-        free(*drop[q]);
-        *drop[q] = NULL;
-    }
+    double **const kept[] = {&g->fex[0], &g->fex[1], &g->fex[2], &g->ufix[0], &g->ufix[1],
+                             &g->ufix[2], &g->beta, &g->epsv, &g->epsv_prev, &g->eps_prev,
+                             &g->deps, &g->s_new, &g->csum, &g->cabs};
+    drop(kept, sizeof kept / sizeof kept[0]);
     free(g->inflow_free);
     g->inflow_free = NULL;
     return HF_OK;
@@ -417,13 +425,7 @@ hf_status hf_gas_split_coeffs(hf_gas *loc)
     int bad = hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK;
     if (hf_par_any(bad)) return HF_ENONFINITE;
     /* a closed region must keep its gas volume (as on one rank): the whole region's sums */
-    if (sp->closed < 0) {
-        sp->closed = 0;
-        for (size_t c = 0; c < g->grid.n_cells && !sp->closed; c++) {
-            const int id = hf_poisson_component(g->ps, c);
-            sp->closed = id >= 0 && hf_poisson_component_closed(g->ps, id);
-        }
-    }
+    if (sp->closed < 0) sp->closed = any_closed(g->ps, g->grid.n_cells);
     if (!sp->closed) return HF_OK;
     const double V = g->h * g->h * g->h;
     for (size_t c = 0; c < g->grid.n_cells; c++) g->csum[c] = g->cabs[c] = 0.0;
@@ -461,14 +463,6 @@ hf_status hf_gas_split_solve(hf_gas *loc, double rtol, double atol, int max_iter
     memcpy(loc->sol, g->sol + (size_t)sp->z0 * nxy, loc->grid.n_cells * sizeof(double));
     return st;
 }
-
-double hf_gas_split_min(double v)
-{
-    hf_par_min(&v, 1);
-    return v;
-}
-
-int hf_gas_split_any(int flag) { return hf_par_any(flag); }
 
 /* ---------------------------------------------------------------------------------------- */
 
