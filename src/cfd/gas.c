@@ -853,7 +853,7 @@ static hf_status setup_pressure(hf_gas *g, double dt)
                 g->s_new[cp] = solid_at(g, i, j, k) ? 0.0
                                : g->have_deps ? g->deps[cp] : (g->eps[cp] - g->eps_prev[cp]) / dt;
             }
-    if (g->halo) return hf_gas_split_coeffs(g); /* the whole system, on every rank */
+    if (g->halo) return hf_gas_split_coeffs(g); /* (the split's system: gas_split.c) */
     if (hf_poisson_set_coeffs(g->ps, g->kf[0], g->kf[1], g->kf[2]) != HF_OK) return HF_ENONFINITE;
     /* A connected region of fluid cells without an open face (a closed box, a pocket sealed by
      * solid cells) can only take a voidage change that keeps its gas volume. */
